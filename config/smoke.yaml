@@ -1,0 +1,56 @@
+# obe-artifact: smoke configuration (same schema, tiny budgets) for tests and CI.
+#   [paper]   stated in Tosatto et al. (2019)
+#   [authors] the authors' code (MushroomRL generate_taxi; carloderamo/thompson 2018 lab code)
+#   [gym]     gymnasium's own environment definition
+#   [ours]    our choice, with the reason
+# Validated against config/schema.yaml (unknown keys are errors).
+
+output_root: results/smoke  # smoke runs never touch the full-scale outputs
+figures_dir: results/smoke/figures
+
+tabular:
+  seeds: {first: 0, count: 4}
+  block_size: 2
+  algorithms: [ql, oiql, bql, oql]   # [paper] Sec. III
+  hyper:
+    n_members: 10          # [authors] M = 10 heads (thompson lab code); the paper does not state M
+    eta: 10.0              # [paper] "In OQL we use eta = 10"
+    init_mean: 0.0         # [paper] Q(s,a) ~ N(mu = 0, sigma = 2) for QL, BQL, OQL (Q~); Q_E = 0
+    init_std: 2.0          # [paper] sigma = 2 read as the standard deviation
+    alpha_init: 1.0        # [authors] alpha(s,a) = n(s,a)^-0.3 (thompson: ExponentialParameter(1, exp=.3))
+    alpha_exponent: 0.3    # [authors] idem; n counts visits including the current one, so the first alpha is 1
+    epsilon_init: 1.0      # [authors] QL epsilon(s) = n(s)^-0.5 (thompson)
+    epsilon_exponent: 0.5  # [authors] idem
+    bootstrap_prob: 1.0    # [ours] BQL bootstrap mask off (each head sees every transition): the paper
+                           #        gives no mask for the tabular case; N(0,2) init gives the diversity
+  envs:
+    chain:
+      model:
+        n_states: 50       # [paper] 50-Chain
+        gamma: 0.99        # [ours] paper silent; MushroomRL's default for finite MDPs
+        # horizon: N + 9 = 59 [Osband et al. 2016, the paper's ref. 25] (chain() default)
+      oiql_init: 1.0       # [paper] OIQL initial value 1 on N-Chain
+      steps: 2000
+      eval_every: 500     # [ours] 51 evaluation points per curve
+    taxi:
+      model:
+        success_prob: 0.9  # [authors] generate_taxi prob = .9
+        gamma: 0.99        # [authors] generate_taxi gamma = .99
+        horizon: 200       # [ours] authors use an infinite horizon; a greedy policy can then loop
+                           #        forever, so episodes are truncated at 200 steps (the optimal
+                           #        route is about 30 steps), as gymnasium's toy-text Taxi does
+      oiql_init: 15.0      # [paper] OIQL initial value 15 on Taxi
+      steps: 2000
+      eval_every: 500
+    frozenlake:
+      model:
+        gamma: 0.99        # [ours] paper silent
+        # map "8x8", slippery, time limit 200: [gym] FrozenLake8x8-v1
+      oiql_init: 1.0       # [paper] OIQL initial value 1 on Frozen Lake
+      steps: 2000
+      eval_every: 500
+
+stats:
+  ci: 0.95                 # [paper] 95% confidence intervals
+  bootstrap_resamples: 200
+  bootstrap_seed: 0        # [ours] seed of every bootstrap, so tables are reproducible

@@ -1,0 +1,1 @@
+"""Learning algorithms: tabular (QL, OIQL, BQL, OQL) and deep (DQN, BDQN, ODQN)."""

@@ -1,0 +1,85 @@
+"""Config loading, strict validation and the per-job run specs the Snakefile passes on.
+
+``load_config`` validates against ``config/schema.yaml`` (unknown keys, wrong
+types, empty seed lists and unknown algorithms fail, naming the key) and then
+checks what a schema cannot express (a budget that is a multiple of the
+evaluation period). Run specs are plain, sorted JSON so Snakemake's params
+are pure and an unchanged config never triggers a rerun.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+SCHEMA = REPO / "config" / "schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A config file that does not satisfy the schema; the message names the key."""
+
+
+def _path(err) -> str:
+    return "/".join(str(p) for p in err.absolute_path) or "<root>"
+
+
+def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
+    """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
+    import jsonschema
+
+    schema = yaml.safe_load(Path(schema_path).read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        lines = [f"  {_path(e)}: {e.message}" for e in errors]
+        raise ConfigError(f"{source}: invalid configuration\n" + "\n".join(lines))
+    for env, block in config["tabular"]["envs"].items():
+        if block["steps"] % block["eval_every"]:
+            raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
+                              f"multiple of eval_every ({block['eval_every']})")
+    return config
+
+
+def load_config(path: str | Path) -> dict:
+    path = Path(path)
+    with path.open() as fh:
+        config = yaml.safe_load(fh)
+    if not isinstance(config, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    return validate(config, str(path))
+
+
+# --------------------------------------------------------------------------- seeds and blocks
+def seed_list(seeds: dict) -> list[int]:
+    return list(range(seeds["first"], seeds["first"] + seeds["count"]))
+
+
+def blocks(seeds: list[int], block_size: int) -> list[list[int]]:
+    return [seeds[i:i + block_size] for i in range(0, len(seeds), block_size)]
+
+
+def tabular_blocks(config: dict) -> list[int]:
+    tab = config["tabular"]
+    return list(range(len(blocks(seed_list(tab["seeds"]), tab["block_size"]))))
+
+
+def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
+    """The complete, self-contained description of one tabular training job."""
+    tab = config["tabular"]
+    if env not in tab["envs"]:
+        raise ConfigError(f"unknown tabular environment {env!r}; configured: {sorted(tab['envs'])}")
+    if algo not in tab["algorithms"]:
+        raise ConfigError(f"unknown tabular algorithm {algo!r}; configured: {tab['algorithms']}")
+    all_blocks = blocks(seed_list(tab["seeds"]), tab["block_size"])
+    if not 0 <= block < len(all_blocks):
+        raise ConfigError(f"seed block {block} out of range 0..{len(all_blocks) - 1}")
+    e = tab["envs"][env]
+    hyper = dict(tab["hyper"])
+    hyper["init_value"] = float(e["oiql_init"])
+    if algo in ("ql", "oiql"):
+        hyper["n_members"] = 1
+    return {
+        "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
+        "seeds": all_blocks[block], "steps": e["steps"], "eval_every": e["eval_every"],
+    }
