@@ -1,0 +1,137 @@
+# obe-artifact workflow: config -> seeded training -> summaries -> figures/tables -> report.
+#
+#   snakemake --cores 2 figures                       # everything, paper scale
+#   snakemake --cores 2 figures/fig3_returns_taxi.pdf # one figure (and only what it needs)
+#   snakemake --cores 2 figures --configfile config/smoke.yaml   # tiny budgets, own output root
+#
+# Each file has exactly one producing rule. Figure and table rules read summary
+# tables only, so changing a plot never retrains anything. Training params are
+# the canonical JSON run spec of the job: an unchanged config means nothing to do.
+import sys
+
+from snakemake.utils import validate
+
+sys.path.insert(0, str(Path(workflow.basedir) / "src"))
+from obe.config import tabular_blocks, tabular_spec, validate as obe_validate  # noqa: E402
+from obe.results import canonical_json  # noqa: E402
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "config/schema.yaml")
+obe_validate(config, "config")
+
+R = config["output_root"]
+F = config["figures_dir"]
+TAB = config["tabular"]
+TAB_ENVS = list(TAB["envs"])
+TAB_ALGOS = TAB["algorithms"]
+TAB_BLOCKS = tabular_blocks(config)
+STATS = config["stats"]
+PY = "python -m obe"
+
+
+wildcard_constraints:
+    env="|".join(TAB_ENVS),
+    algo="|".join(TAB_ALGOS),
+    block=r"\d+",
+    ext="pdf|png",
+
+
+def both(path):
+    return [path.replace("{ext}", e) for e in ("pdf", "png")]
+
+
+FIGURES = (
+    both(f"{F}/fig1_entropic_map.{{ext}}")
+    + [p for env in TAB_ENVS for p in both(f"{F}/fig3_returns_{env}.{{ext}}")]
+    + [p for env in TAB_ENVS for p in both(f"{F}/fig3_time_to_max_{env}.{{ext}}")]
+    + [f"{F}/table_tabular_summary.md", f"{F}/table_tabular_summary.csv"]
+)
+
+
+rule figures:
+    """Every figure and table of the paper."""
+    input:
+        FIGURES,
+
+
+# --------------------------------------------------------------------------- training
+rule train_tabular:
+    """One tabular (env, algo) over one block of seeds."""
+    output:
+        f"{R}/runs/tabular/{{env}}/{{algo}}/block{{block}}.csv.gz",
+    params:
+        spec=lambda w: canonical_json(tabular_spec(config, w.env, w.algo, int(w.block))),
+    log:
+        f"{R}/logs/train_tabular/{{env}}_{{algo}}_block{{block}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    shell:
+        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+
+
+# --------------------------------------------------------------------------- aggregation
+rule aggregate_tabular:
+    """All seed blocks of one tabular env -> learning curves + per-seed scores."""
+    input:
+        lambda w: expand(f"{R}/runs/tabular/{w.env}/{{algo}}/block{{block}}.csv.gz",
+                         algo=TAB_ALGOS, block=TAB_BLOCKS),
+    output:
+        curves=f"{R}/summary/tabular/{{env}}_curves.csv.gz",
+        scores=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
+    params:
+        ci=STATS["ci"],
+    shell:
+        "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
+        "--ci {params.ci}"
+
+
+# --------------------------------------------------------------------------- figures / tables
+rule fig1_entropic_map:
+    """Fig. 1: function estimates and their entropic-map combination for several eta."""
+    output:
+        f"{F}/fig1_entropic_map.{{ext}}",
+    shell:
+        "{PY} plot entropic_map --out {output}"
+
+
+rule fig3_returns:
+    """Fig. 3, top row (tabular): average return with 95% CI."""
+    input:
+        f"{R}/summary/tabular/{{env}}_curves.csv.gz",
+    output:
+        f"{F}/fig3_returns_{{env}}.{{ext}}",
+    shell:
+        "{PY} plot returns --env {wildcards.env} --curves {input} --out {output}"
+
+
+rule fig3_time_to_max:
+    """Fig. 3, bottom row (tabular): steps before the maximum reward was first observed."""
+    input:
+        f"{R}/summary/tabular/{{env}}_scores.csv.gz",
+    output:
+        f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
+    shell:
+        "{PY} plot time_to_max --env {wildcards.env} --scores {input} --out {output}"
+
+
+rule table_tabular_summary:
+    """Summary table of the tabular half (paper statistics + rliable IQM / P(improvement))."""
+    input:
+        expand(f"{R}/summary/tabular/{{env}}_scores.csv.gz", env=TAB_ENVS),
+    output:
+        md=f"{F}/table_tabular_summary.md",
+        csv=f"{F}/table_tabular_summary.csv",
+    params:
+        ci=STATS["ci"],
+        reps=STATS["bootstrap_resamples"],
+        seed=STATS["bootstrap_seed"],
+    shell:
+        "{PY} table --half tabular --scores {input} --ci {params.ci} --reps {params.reps} "
+        "--seed {params.seed} --csv {output.csv} --md {output.md}"

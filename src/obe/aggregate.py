@@ -1,0 +1,139 @@
+"""Run tables -> summary tables (analysis only; plotting lives in :mod:`obe.plots`).
+
+* :func:`curves`: per (algo, metric, step) the mean over seeds with a
+  Student-t 95% confidence interval (the paper's "95% confidence intervals").
+* :func:`per_seed_scores`: one row per (algo, seed): final return, area under
+  the curve (mean evaluation return over all evaluation points, the paper's
+  grid-search criterion), steps to the maximum reward and whether it was reached.
+* :func:`summary_table`: per (env, algo) the paper's statistics plus rliable's
+  IQM with a stratified-bootstrap CI and the probability that OQL/ODQN improves
+  on each baseline.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from . import results
+
+#: The paper's method in each half; probability of improvement is reported against it.
+METHOD = {"tabular": "oql", "deep": "odqn"}
+
+
+def t_interval(values: np.ndarray, ci: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high) of a Student-t confidence interval; NaNs are dropped."""
+    v = np.asarray(values, float)
+    v = v[~np.isnan(v)]
+    n = v.size
+    if n == 0:
+        return np.nan, np.nan, np.nan
+    mean = v.mean()
+    if n == 1:
+        return mean, mean, mean
+    half = stats.t.ppf(0.5 + ci / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def curves(runs: pd.DataFrame, ci: float = 0.95) -> pd.DataFrame:
+    """Learning curves with confidence bands, from the concatenated run tables of one env."""
+    keep = runs[runs.metric.isin([results.EVAL_RETURN, results.TRAIN_RETURN])]
+    rows = []
+    for (env, algo, metric, step), g in keep.groupby(["env", "algo", "metric", "step"], sort=True):
+        mean, lo, hi = t_interval(g.value.to_numpy(), ci)
+        rows.append((env, algo, metric, int(step), int(g.value.notna().sum()), mean, lo, hi))
+    return pd.DataFrame(rows, columns=["env", "algo", "metric", "step", "n", "mean", "ci_low",
+                                       "ci_high"])
+
+
+def per_seed_scores(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per (env, algo, seed) with the scalar scores of that seed."""
+    ev = runs[runs.metric == results.EVAL_RETURN]
+    last = ev.loc[ev.groupby(["env", "algo", "seed"]).step.idxmax()]
+    out = last[["env", "algo", "seed", "value"]].rename(columns={"value": "final_return"})
+    auc = ev.groupby(["env", "algo", "seed"]).value.mean().rename("auc").reset_index()
+    out = out.merge(auc, on=["env", "algo", "seed"])
+    for metric, col in ((results.STEPS_TO_MAX, "steps_to_max"), (results.MAX_REACHED, "reached")):
+        m = runs[runs.metric == metric][["env", "algo", "seed", "value", "step"]]
+        m = m.rename(columns={"value": col, "step": "budget" if col == "steps_to_max" else "_b"})
+        out = out.merge(m.drop(columns=[c for c in m.columns if c == "_b"]),
+                        on=["env", "algo", "seed"])
+    out["reached"] = out["reached"].astype(bool)
+    return out.sort_values(["env", "algo", "seed"]).reset_index(drop=True)
+
+
+def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: int) -> pd.DataFrame:
+    """Per (env, algo): final return [CI], AUC [CI], median steps-to-max, fraction reached,
+    IQM of the final return [stratified bootstrap CI], P(method > algo) [CI]."""
+    import warnings
+
+    import rliable.library as rly
+    import rliable.metrics as rm
+
+    method = METHOD[half]
+    rows = []
+    for env, g_env in scores.groupby("env", sort=True):
+        finals = {a: g.sort_values("seed").final_return.to_numpy()[:, None]
+                  for a, g in g_env.groupby("algo")}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            iqm, iqm_ci = rly.get_interval_estimates(
+                finals, lambda x: np.array([rm.aggregate_iqm(x)]), reps=reps,
+                confidence_interval_size=ci, random_state=np.random.RandomState(seed))
+            poi, poi_ci = {}, {}
+            if method in finals:
+                pairs = {f"{method},{a}": (finals[method], finals[a]) for a in finals if a != method}
+                if pairs:
+                    poi, poi_ci = rly.get_interval_estimates(
+                        pairs, rm.probability_of_improvement, reps=reps,
+                        confidence_interval_size=ci, random_state=np.random.RandomState(seed))
+        for algo, g in g_env.groupby("algo", sort=False):
+            f_mean, f_lo, f_hi = t_interval(g.final_return.to_numpy(), ci)
+            a_mean, a_lo, a_hi = t_interval(g.auc.to_numpy(), ci)
+            key = f"{method},{algo}"
+            rows.append({
+                "env": env, "algo": algo, "n": len(g),
+                "final_return": f_mean, "final_ci_low": f_lo, "final_ci_high": f_hi,
+                "auc": a_mean, "auc_ci_low": a_lo, "auc_ci_high": a_hi,
+                "median_steps_to_max": float(np.median(g.steps_to_max)),
+                "fraction_reached": float(g.reached.mean()),
+                "budget": int(g.budget.iloc[0]),
+                "iqm_final": float(iqm[algo][0]), "iqm_ci_low": float(iqm_ci[algo][0][0]),
+                "iqm_ci_high": float(iqm_ci[algo][1][0]),
+                "p_improve": float(np.ravel(poi[key])[0]) if key in poi else np.nan,
+                "p_improve_ci_low": float(np.ravel(poi_ci[key])[0]) if key in poi else np.nan,
+                "p_improve_ci_high": float(np.ravel(poi_ci[key])[1]) if key in poi else np.nan,
+            })
+    order = {a: i for i, a in enumerate(["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"])}
+    df = pd.DataFrame(rows)
+    df["_o"] = df.algo.map(order).fillna(99)
+    return df.sort_values(["env", "_o"]).drop(columns="_o").reset_index(drop=True)
+
+
+def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
+    """The summary table as Markdown with a caption stating n and the CI methods."""
+    method = METHOD[half]
+    pct = int(round(ci * 100))
+    lines = [
+        f"| env | algo | n | final return [{pct}% CI] | AUC [{pct}% CI] | median steps to max "
+        f"| reached | IQM final [{pct}% CI] | P({method} > algo) [{pct}% CI] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in df.itertuples():
+        poi = ("—" if np.isnan(r.p_improve) else
+               f"{r.p_improve:.2f} [{r.p_improve_ci_low:.2f}, {r.p_improve_ci_high:.2f}]")
+        med = f"{r.median_steps_to_max:,.0f}" + (" (censored)" if r.fraction_reached < 0.5 else "")
+        lines.append(
+            f"| {r.env} | {r.algo.upper()} | {r.n} | {r.final_return:.3f} [{r.final_ci_low:.3f}, "
+            f"{r.final_ci_high:.3f}] | {r.auc:.3f} [{r.auc_ci_low:.3f}, {r.auc_ci_high:.3f}] | "
+            f"{med} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
+            f"{r.iqm_ci_high:.3f}] | {poi} |")
+    caption = (
+        f"\n*n seeds per row. Final return: expected undiscounted return of the greedy (majority-"
+        f"vote) policy at the end of the budget, computed exactly from the model; mean with a "
+        f"Student-t {pct}% CI over seeds. AUC: mean evaluation return over all evaluation points "
+        f"(unsmoothed), Student-t CI. Median steps to max: training steps until the MDP's largest "
+        f"reward was first observed; seeds that never saw it count as the budget (censored). "
+        f"IQM and P({method} > algo): rliable, stratified bootstrap with {reps} resamples, "
+        f"percentile {pct}% CI, fixed bootstrap seed.*\n")
+    return "\n".join(lines) + "\n" + caption

@@ -1,0 +1,125 @@
+"""Command line: ``python -m obe train|aggregate|table|plot ...`` (called by the Snakefile)."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+
+def _threads(n: int) -> None:
+    """Make numba, torch and BLAS use exactly ``n`` threads (Snakemake's ``threads``)."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[var] = str(n)
+    import numba
+
+    numba.set_num_threads(n)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(n)
+
+
+def cmd_train(args) -> None:
+    from . import results
+
+    _threads(args.threads)
+    spec = json.loads(args.spec)
+    t0 = time.perf_counter()
+    if spec.get("kind") == "tabular":
+        from .train import train_tabular
+
+        df = train_tabular(spec, progress=True)
+    elif spec.get("kind") == "deep":
+        import torch
+
+        torch.set_num_threads(args.threads)
+        from .train_deep import train_deep_block
+
+        df = train_deep_block(spec, progress=True, threads=args.threads)
+    else:
+        raise SystemExit(f"train: spec has unknown kind {spec.get('kind')!r}")
+    results.write_table(df, args.out)
+    print(f"wrote {args.out}: {len(df)} rows, {len(spec['seeds'])} seeds, "
+          f"{time.perf_counter() - t0:.1f}s", file=sys.stderr)
+
+
+def cmd_aggregate(args) -> None:
+    from . import aggregate, results
+
+    runs = results.read_tables(args.runs)
+    results.write_table(aggregate.curves(runs, args.ci), args.curves)
+    results.write_table(aggregate.per_seed_scores(runs), args.scores)
+
+
+def cmd_table(args) -> None:
+    import pandas as pd
+
+    from . import aggregate, results
+
+    scores = pd.concat([pd.read_csv(p) for p in args.scores], ignore_index=True)
+    df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
+    results.write_table(df, args.csv)
+    results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
+
+
+def cmd_plot(args) -> None:
+    import pandas as pd
+
+    from . import plots
+
+    if args.kind == "entropic_map":
+        plots.figure_entropic_map(args.out)
+    elif args.kind == "returns":
+        plots.figure_returns(pd.read_csv(args.curves[0]), args.env, args.out)
+    elif args.kind == "time_to_max":
+        plots.figure_time_to_max(pd.read_csv(args.scores[0]), args.env, args.out)
+    elif args.kind == "fig3":
+        envs = args.envs
+        plots.figure_fig3({e: pd.read_csv(c) for e, c in zip(envs, args.curves)},
+                          {e: pd.read_csv(s) for e, s in zip(envs, args.scores)}, envs, args.out)
+    else:
+        raise SystemExit(f"plot: unknown kind {args.kind!r}")
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m obe", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    t = sub.add_parser("train", help="run one training job (a run spec) and write its table")
+    t.add_argument("--spec", required=True, help="run spec as JSON (see obe.config)")
+    t.add_argument("--out", required=True, help="output .csv.gz")
+    t.add_argument("--threads", type=int, default=1)
+    t.set_defaults(func=cmd_train)
+
+    a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")
+    a.add_argument("--runs", nargs="+", required=True)
+    a.add_argument("--curves", required=True)
+    a.add_argument("--scores", required=True)
+    a.add_argument("--ci", type=float, required=True)
+    a.set_defaults(func=cmd_aggregate)
+
+    tb = sub.add_parser("table", help="per-seed scores -> summary table (.csv + .md)")
+    tb.add_argument("--scores", nargs="+", required=True)
+    tb.add_argument("--half", choices=["tabular", "deep"], required=True)
+    tb.add_argument("--ci", type=float, required=True)
+    tb.add_argument("--reps", type=int, required=True)
+    tb.add_argument("--seed", type=int, required=True)
+    tb.add_argument("--csv", required=True)
+    tb.add_argument("--md", required=True)
+    tb.set_defaults(func=cmd_table)
+
+    pl = sub.add_parser("plot", help="draw one figure from summary tables")
+    pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3"])
+    pl.add_argument("--env")
+    pl.add_argument("--envs", nargs="+")
+    pl.add_argument("--curves", nargs="+", default=[])
+    pl.add_argument("--scores", nargs="+", default=[])
+    pl.add_argument("--out", required=True)
+    pl.set_defaults(func=cmd_plot)
+
+    args = p.parse_args(argv)
+    args.func(args)
+
+
+if __name__ == "__main__":
+    main()

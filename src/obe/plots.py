@@ -1,0 +1,133 @@
+"""Figures. These functions only draw what the summary tables already contain."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from .results import atomic_write_bytes  # noqa: E402
+
+LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL (ours)",
+         "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN (ours)"}
+ORDER = ["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"]
+PALETTE = dict(zip(ORDER, sns.color_palette("colorblind", 7)))
+ENV_TITLE = {"chain": "50-Chain", "taxi": "Taxi", "frozenlake": "Frozen Lake 8x8",
+             "taxi_deep": "Taxi (deep)", "acrobot": "Acrobot"}
+
+
+def _style():
+    sns.set_theme(context="paper", style="whitegrid", font_scale=1.0)
+
+
+def save(fig, path: str | Path) -> None:
+    """Save with fixed metadata (no timestamps) so identical data give identical files."""
+    import io
+
+    path = Path(path)
+    buf = io.BytesIO()
+    meta = {"CreationDate": None} if path.suffix == ".pdf" else {"Software": None}
+    fig.savefig(buf, format=path.suffix[1:], bbox_inches="tight", dpi=150, metadata=meta)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def returns_panel(ax, curves: pd.DataFrame, env: str, legend: bool = True) -> None:
+    ev = curves[curves.metric == "eval_return"]
+    for algo in [a for a in ORDER if a in set(ev.algo)]:
+        g = ev[ev.algo == algo].sort_values("step")
+        ax.plot(g.step, g["mean"], color=PALETTE[algo], label=LABEL[algo], lw=1.4)
+        ax.fill_between(g.step, g.ci_low, g.ci_high, color=PALETTE[algo], alpha=0.2, lw=0)
+    n = int(ev.n.max()) if len(ev) else 0
+    ax.set_title(f"{ENV_TITLE.get(env, env)} (n={n})")
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("average return")
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
+    if legend:
+        ax.legend(frameon=False, fontsize=7)
+
+
+def time_to_max_panel(ax, scores: pd.DataFrame, env: str) -> None:
+    algos = [a for a in ORDER if a in set(scores.algo)]
+    data = [scores[scores.algo == a].steps_to_max.to_numpy() for a in algos]
+    ax.boxplot(data, tick_labels=[LABEL[a].replace(" (ours)", "") for a in algos],
+               showfliers=False, widths=0.6, medianprops={"color": "k"})
+    rng = np.random.default_rng(0)  # jitter only, fixed
+    for i, a in enumerate(algos):
+        g = scores[scores.algo == a]
+        x = i + 1 + rng.uniform(-0.18, 0.18, len(g))
+        hit = g.reached.to_numpy()
+        ax.scatter(x[hit], g.steps_to_max[hit], s=6, color=PALETTE[a], alpha=0.7, lw=0)
+        ax.scatter(x[~hit], g.steps_to_max[~hit], s=14, marker="x", color="0.3", lw=0.7,
+                   label="never reached (censored at budget)" if i == 0 or not hit.all() else None)
+    budget = scores.budget.max()
+    ax.axhline(budget, color="0.5", ls=":", lw=0.8)
+    ax.set_title(f"{ENV_TITLE.get(env, env)}: steps to max reward")
+    ax.set_ylabel("steps before max reward")
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(0, 3))
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles[:1], labels[:1], frameon=False, fontsize=6, loc="lower right")
+
+
+def figure_returns(curves: pd.DataFrame, env: str, path) -> None:
+    _style()
+    fig, ax = plt.subplots(figsize=(4, 3))
+    returns_panel(ax, curves, env)
+    save(fig, path)
+    plt.close(fig)
+
+
+def figure_time_to_max(scores: pd.DataFrame, env: str, path) -> None:
+    _style()
+    fig, ax = plt.subplots(figsize=(4, 3))
+    time_to_max_panel(ax, scores, env)
+    save(fig, path)
+    plt.close(fig)
+
+
+def figure_fig3(curves: dict, scores: dict, envs: list, path) -> None:
+    """The paper's Fig. 3: returns (top row) and steps-to-max boxes (bottom row)."""
+    _style()
+    fig, axes = plt.subplots(2, len(envs), figsize=(3.2 * len(envs), 5.6), squeeze=False)
+    for j, env in enumerate(envs):
+        returns_panel(axes[0, j], curves[env], env, legend=True)
+        time_to_max_panel(axes[1, j], scores[env], env)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
+
+
+def figure_entropic_map(path, etas=(0.0, 1.0, 3.0, 10.0), n_estimates: int = 5, seed: int = 0):
+    """Fig. 1: function estimates (left) and their entropic-map combination (right)."""
+    from .operators import log_mean_exp
+
+    _style()
+    rng = np.random.default_rng(seed)
+    x = np.linspace(0, 1, 400)
+    truth = np.sin(2 * np.pi * x) * 0.5 + x
+    # estimates: the truth plus smooth random perturbations (random Fourier features)
+    freqs = rng.uniform(1, 4, (n_estimates, 3))
+    phases = rng.uniform(0, 2 * np.pi, (n_estimates, 3))
+    amps = rng.normal(0, 0.25, (n_estimates, 3))
+    est = truth + (amps[:, :, None] * np.sin(2 * np.pi * freqs[:, :, None] * x + phases[:, :, None])).sum(1)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(7, 2.8), sharey=True)
+    for m in range(n_estimates):
+        a1.plot(x, est[m], lw=1, color=sns.color_palette("Greys", n_estimates + 2)[m + 2])
+    a1.set_title("function estimates $Q_m$")
+    cols = sns.color_palette("viridis", len(etas))
+    for eta, c in zip(etas, cols):
+        a2.plot(x, log_mean_exp(est, eta, axis=0), color=c, lw=1.4,
+                label=rf"$\eta={eta:g}$" + (" (mean)" if eta == 0 else ""))
+    a2.plot(x, est.max(0), color="k", ls="--", lw=0.8, label=r"max ($\eta\to\infty$)")
+    a2.set_title(r"entropic map $\frac{1}{\eta}\log\frac{1}{M}\sum_m e^{\eta Q_m}$")
+    a2.legend(frameon=False, fontsize=7)
+    for a in (a1, a2):
+        a.set_xlabel("x")
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
