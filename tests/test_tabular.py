@@ -1,0 +1,177 @@
+"""Tabular learners: maths (eq. 12, split = Definition 1), determinism, batch invariance,
+kernel vs plain reference loop, bad input."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from obe.algorithms.tabular import (
+    TabularHyper, definition1_target, evaluate_block, greedy_policy, init_block, oql_targets,
+    policy_return, reference_run, run_chunk,
+)
+from obe.environments import chain, frozen_lake, taxi
+from obe.operators import central_moment
+from obe.train import train_tabular
+
+BASE = dict(n_members=10, eta=10.0, init_mean=0.0, init_std=2.0, init_value=1.0, alpha_init=1.0,
+            alpha_exponent=0.3, epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0)
+
+
+def hyper(algo, **kw):
+    d = dict(BASE, **kw)
+    if algo in ("ql", "oiql"):
+        d["n_members"] = 1
+    return TabularHyper(algo=algo, **d)
+
+
+def run_block(h, model, seeds, steps, chunks=(1,)):
+    state, rngs = init_block(h, model, seeds)
+    rs, rc = np.zeros(len(seeds)), np.zeros(len(seeds), np.int64)
+    total = 0
+    for frac in chunks:
+        n = int(steps * frac)
+        run_chunk(h, model, state, rngs, n, rs, rc)
+        total += n
+    return state, rs, rc
+
+
+# ----------------------------------------------------------------------------- maths
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_moment_scaling_eq12(n):
+    """After an OQL update of (s,a) the n-th central moment of the members is x (1-alpha)^n."""
+    rng = np.random.default_rng(n)
+    M, A, gamma, eta = 10, 4, 0.99, 10.0
+    for _ in range(50):
+        q_sa = rng.normal(0, 2, M)                 # members at the updated cell
+        q_next, qe_next = rng.normal(0, 2, (M, A)), rng.normal(0, 1, A)
+        alpha = rng.uniform(0.05, 0.95)
+        y_tilde, _ = oql_targets(q_next, qe_next, 0.3, False, gamma, eta)
+        after = q_sa + alpha * (y_tilde - q_sa)
+        assert central_moment(after, n) == pytest.approx((1 - alpha) ** n * central_moment(q_sa, n),
+                                                         rel=1e-9, abs=1e-12)
+
+
+def test_split_equals_definition1_on_same_transitions():
+    """Q~ + Q_E from eqs. 9-11 equals Q from Definition 1, transition by transition."""
+    model = taxi()
+    h = hyper("oql", alpha_init=0.7)
+    q, q_e, *_ = reference_run(h, model, seed=3, n_steps=0)
+    q_def1 = q + q_e[None]
+    rng = np.random.default_rng(0)
+    S, A = model.n_states, model.n_actions
+    for t in range(3000):
+        s, a, s2 = rng.integers(S), rng.integers(A), rng.integers(S)
+        r, done, alpha = rng.normal(), bool(rng.random() < 0.05), rng.uniform(0.1, 1)
+        y_t, y_e = oql_targets(q[:, s2], q_e[s2], r, done, model.gamma, h.eta)
+        q[:, s, a] += alpha * (y_t - q[:, s, a])
+        q_e[s, a] += alpha * (y_e - q_e[s, a])
+        y = definition1_target(q_def1[:, s2], r, done, model.gamma, h.eta)
+        q_def1[:, s, a] += alpha * (y - q_def1[:, s, a])
+    assert np.abs(q + q_e[None] - q_def1).max() < 1e-10
+
+
+def test_obe_equals_be_for_identical_members():
+    q_next = np.tile(np.array([0.5, -1.0, 2.0]), (6, 1))
+    y_t, y_e = oql_targets(q_next, np.zeros(3), 1.0, False, 0.9, 10.0)
+    assert y_t == pytest.approx(1.0 + 0.9 * 2.0) and y_e == pytest.approx(0.0, abs=1e-12)
+
+
+def test_terminal_targets():
+    assert oql_targets(np.ones((3, 2)), np.ones(2), 2.5, True, 0.9, 10.0) == (2.5, 0.0)
+
+
+def test_policy_return_exact_on_chain():
+    m = chain(10)  # horizon 19; always right: reach s10 after 8 steps, then 11 more pays
+    pi = np.zeros((10, 2))
+    pi[:, 1] = 1
+    assert policy_return(pi, m.next_state, m.prob, m.reward, m.terminal, m.start, m.horizon) == \
+        pytest.approx(19 - 8 + 1)
+
+
+def test_majority_vote_ties_are_uniform():
+    q = np.zeros((1, 1, 4))  # all tied: never all on action 0
+    assert greedy_policy(q)[0] == pytest.approx(np.full(4, 0.25))
+    q = np.array([[[1.0, 0.0]], [[1.0, 0.0]], [[0.0, 1.0]]])
+    assert greedy_policy(q)[0] == pytest.approx([1.0, 0.0])
+
+
+# ----------------------------------------------------------------------------- behaviour
+@pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
+@pytest.mark.parametrize("model_fn", [chain, taxi, frozen_lake])
+def test_kernel_matches_reference_loop(algo, model_fn):
+    model = model_fn()
+    h = hyper(algo, init_value=15.0 if model.name == "taxi" else 1.0,
+              bootstrap_prob=0.7 if algo == "bql" else 1.0)
+    seeds, steps = [5, 11], 1500
+    state, rs, rc = run_block(h, model, seeds, steps, chunks=(0.3, 0.7))
+    for i, seed in enumerate(seeds):
+        q, q_e, first_max, returns = reference_run(h, model, seed, steps)
+        np.testing.assert_allclose(state.q[i], q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state.q_e[i], q_e, rtol=0, atol=1e-12)
+        assert state.first_max[i] == first_max
+        assert rc[i] == len(returns) and rs[i] == pytest.approx(sum(returns))
+
+
+@pytest.mark.parametrize("algo", ["ql", "oql"])
+def test_batch_invariance_bit_identical(algo):
+    model = taxi()
+    h = hyper(algo)
+    alone, _, _ = run_block(h, model, [17], 3000)
+    block, _, _ = run_block(h, model, list(range(64)), 3000)
+    assert np.array_equal(alone.q[0], block.q[17])
+    assert np.array_equal(alone.q_e[0], block.q_e[17])
+    assert np.array_equal(evaluate_block(alone, model), evaluate_block(block, model)[17:18])
+
+
+def spec(algo="oql", seeds=(0, 1), env="chain"):
+    hyp = dict(BASE)
+    if algo in ("ql", "oiql"):
+        hyp["n_members"] = 1
+    return {"kind": "tabular", "env": env, "model": {}, "algo": algo, "hyper": hyp,
+            "seeds": list(seeds), "steps": 600, "eval_every": 200}
+
+
+def test_same_seed_same_table_and_block_invariant(tmp_path):
+    from obe.results import write_table
+
+    a, b = train_tabular(spec()), train_tabular(spec())
+    write_table(a, tmp_path / "a.csv.gz")
+    write_table(b, tmp_path / "b.csv.gz")
+    assert (tmp_path / "a.csv.gz").read_bytes() == (tmp_path / "b.csv.gz").read_bytes()
+    single = train_tabular(spec(seeds=(1,)))
+    cols = ["seed", "step", "metric", "value"]
+    pd_a = a[a.seed == 1][cols].reset_index(drop=True)
+    assert pd_a.equals(single[cols].reset_index(drop=True))
+
+
+def test_table_metrics_and_censoring():
+    df = train_tabular(spec(algo="ql"))
+    assert set(df.metric) == {"eval_return", "train_return", "steps_to_max_reward",
+                              "max_reward_reached"}
+    stm = df[df.metric == "steps_to_max_reward"].value.to_numpy()
+    hit = df[df.metric == "max_reward_reached"].value.to_numpy()
+    assert ((hit == 0) <= (stm == 600)).all()  # never reached -> censored at the budget
+    assert sorted(df[df.metric == "eval_return"].step.unique()) == [0, 200, 400, 600]
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kw, msg", [
+    (dict(algo="qlearn"), "unknown tabular algorithm 'qlearn'"),
+    (dict(algo="oql", eta=-1.0), "eta must be a finite number >= 0, got -1.0"),
+    (dict(algo="oql", eta=float("nan")), "eta must be a finite number >= 0, got nan"),
+    (dict(algo="bql", n_members=1), r"n_members \(M\) must be >= 2, got 1"),
+])
+def test_bad_hyper(kw, msg):
+    d = dict(BASE, **{k: v for k, v in kw.items() if k != "algo"})
+    with pytest.raises(ValueError, match=msg):
+        TabularHyper(algo=kw["algo"], **d)
+
+
+def test_empty_seed_range():
+    with pytest.raises(ValueError, match="empty seed list"):
+        train_tabular(spec(seeds=()))
+
+
+def test_unknown_env():
+    with pytest.raises(ValueError, match="unknown tabular environment 'maze'"):
+        train_tabular(spec(env="maze"))
