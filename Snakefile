@@ -19,8 +19,8 @@ from obe.results import canonical_json  # noqa: E402
 configfile: "config/config.yaml"
 
 
+obe_validate(config, "config")  # our messages name the key path, e.g. tabular/seeds/count
 validate(config, "config/schema.yaml")
-obe_validate(config, "config")
 
 R = config["output_root"]
 F = config["figures_dir"]

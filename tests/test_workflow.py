@@ -1,0 +1,81 @@
+"""The Snakemake DAG: dry runs, the whole smoke DAG end to end, idempotence, single-figure
+rebuilds, and config errors caught before any job runs."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
+
+
+def smk(*args, check=True):
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    proc = subprocess.run([SNAKEMAKE, *args], cwd=ROOT, capture_output=True, text=True, env=env,
+                          timeout=900)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+@pytest.mark.parametrize("configfile", ["config/config.yaml", "config/smoke.yaml"])
+def test_dry_run_builds_dag(configfile):
+    out = smk("-n", "-F", "figures", "--configfile", configfile, "--quiet", "rules").stdout
+    assert "train_tabular" in out and "fig3_returns" in out
+
+
+@pytest.fixture(scope="module")
+def smoke_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("smoke")
+    over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={root}",
+            f"figures_dir={root}/figures"]
+    smk("--cores", "2", "figures", *over)
+    return root, over
+
+
+def test_smoke_dag_end_to_end(smoke_root):
+    root, over = smoke_root
+    smoke = yaml.safe_load((ROOT / "config/smoke.yaml").read_text())
+    for env in smoke["tabular"]["envs"]:
+        for kind in ("returns", "time_to_max"):
+            for ext in ("pdf", "png"):
+                assert (root / "figures" / f"fig3_{kind}_{env}.{ext}").stat().st_size > 0
+    assert (root / "figures" / "fig1_entropic_map.pdf").exists()
+    table = (root / "figures" / "table_tabular_summary.md").read_text()
+    assert "OQL" in table and "stratified bootstrap" in table
+    # a second dry run has nothing to do: params are pure
+    out = smk("-n", "figures", *over).stdout + smk("-n", "figures", *over).stderr
+    assert "Nothing to be done" in out
+
+
+def test_single_figure_rebuild_touches_only_its_rule(smoke_root):
+    root, over = smoke_root
+    target = root / "figures" / "fig3_returns_taxi.pdf"
+    target.unlink()
+    out = smk("-n", str(target), *over, "--quiet", "rules").stdout
+    rules = {line.split()[0] for line in out.splitlines()
+             if line.strip() and line.split()[0] not in ("Job", "total", "---", "rule")}
+    assert "fig3_returns" in rules
+    assert not rules & {"train_tabular", "aggregate_tabular", "fig3_time_to_max"}
+    smk("--cores", "1", str(target), *over)
+    assert target.exists()
+
+
+@pytest.mark.parametrize("patch, key", [
+    ({"tabular": {"hyper": {"etaa": 1.0}}}, "etaa"),
+    ({"tabular": {"block_size": "big"}}, "tabular/block_size"),
+    ({"tabular": {"seeds": {"first": 0, "count": 0}}}, "tabular/seeds/count"),
+    ({"tabular": {"algorithms": ["ql", "sarsa"]}}, "sarsa"),
+])
+def test_bad_config_fails_before_any_job(tmp_path, patch, key):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(patch))
+    proc = smk("-n", "figures", "--configfile", "config/smoke.yaml", str(bad), check=False)
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    assert key in text
+    assert "train_tabular" not in text.split("Error")[0] or "Job stats" not in text
