@@ -24,6 +24,7 @@ validate(config, "config/schema.yaml")
 
 R = config["output_root"]
 F = config["figures_dir"]
+P = config["report_dir"]
 TAB = config["tabular"]
 TAB_ENVS = list(TAB["envs"])
 TAB_ALGOS = TAB["algorithms"]
@@ -52,9 +53,11 @@ FIGURES = (
 
 
 rule figures:
-    """Every figure and table of the paper."""
+    """Every figure and table of the paper, and the reproduction report."""
     input:
         FIGURES,
+        f"{P}/report.md",
+        f"{P}/report.html",
 
 
 # --------------------------------------------------------------------------- training
@@ -135,3 +138,23 @@ rule table_tabular_summary:
     shell:
         "{PY} table --half tabular --scores {input} --ci {params.ci} --reps {params.reps} "
         "--seed {params.seed} --csv {output.csv} --md {output.md}"
+
+
+# --------------------------------------------------------------------------- report
+rule report:
+    """The reproduction report: claims, verdicts, tables and figures, all read from outputs."""
+    input:
+        tabular_csv=f"{F}/table_tabular_summary.csv",
+        tabular_md=f"{F}/table_tabular_summary.md",
+        config="config/config.yaml",
+        deviations="paper/deviations.md",
+        figures=[p for p in FIGURES if p.endswith(".png")],
+        benchmarks=expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
+                          env=TAB_ENVS, algo=TAB_ALGOS, block=TAB_BLOCKS),
+    output:
+        md=f"{P}/report.md",
+        html=f"{P}/report.html",
+    shell:
+        "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
+        "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
+        "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures}"

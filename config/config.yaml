@@ -8,6 +8,7 @@
 
 output_root: results        # [ours] generated data (git-ignored)
 figures_dir: figures        # [ours] committed figures and tables
+report_dir: paper           # [ours] the reproduction report (report.md, report.html)
 
 tabular:
   seeds: {first: 0, count: 64}   # [paper] "averaging over 64 different seeds"; seeds 0..63

@@ -4,7 +4,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: obe-artifact workflow configuration
 type: object
 additionalProperties: false
-required: [output_root, figures_dir, tabular, stats]
+required: [output_root, figures_dir, report_dir, tabular, stats]
 $defs:
   seeds:
     type: object
@@ -22,6 +22,7 @@ $defs:
 properties:
   output_root: {type: string, minLength: 1}
   figures_dir: {type: string, minLength: 1}
+  report_dir: {type: string, minLength: 1}
   tabular:
     type: object
     additionalProperties: false

@@ -7,6 +7,7 @@
 
 output_root: results/smoke  # smoke runs never touch the full-scale outputs
 figures_dir: results/smoke/figures
+report_dir: results/smoke/paper
 
 tabular:
   seeds: {first: 0, count: 4}

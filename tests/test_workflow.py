@@ -32,7 +32,7 @@ def test_dry_run_builds_dag(configfile):
 def smoke_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("smoke")
     over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={root}",
-            f"figures_dir={root}/figures"]
+            f"figures_dir={root}/figures", f"report_dir={root}/paper"]
     smk("--cores", "2", "figures", *over)
     return root, over
 
@@ -47,6 +47,9 @@ def test_smoke_dag_end_to_end(smoke_root):
     assert (root / "figures" / "fig1_entropic_map.pdf").exists()
     table = (root / "figures" / "table_tabular_summary.md").read_text()
     assert "OQL" in table and "stratified bootstrap" in table
+    report = (root / "paper" / "report.md").read_text()
+    assert "Deviations and errata" in report and "| claim (paper) |" in report
+    assert (root / "paper" / "report.html").exists()
     # a second dry run has nothing to do: params are pure
     out = smk("-n", "figures", *over).stdout + smk("-n", "figures", *over).stderr
     assert "Nothing to be done" in out

@@ -81,6 +81,16 @@ def cmd_plot(args) -> None:
         raise SystemExit(f"plot: unknown kind {args.kind!r}")
 
 
+def cmd_report(args) -> None:
+    from . import report
+
+    report.build(args.out, tabular_csv=args.tabular_csv, tabular_md=args.tabular_md,
+                 config_path=args.config, deviations=args.deviations,
+                 figures_dir=args.figures_dir, bench_files=args.benchmarks,
+                 extra_sections=[tuple(s.split("=", 1)) for s in args.section],
+                 figure_paths=args.figures)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(prog="python -m obe", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -116,6 +126,18 @@ def main(argv=None) -> None:
     pl.add_argument("--scores", nargs="+", default=[])
     pl.add_argument("--out", required=True)
     pl.set_defaults(func=cmd_plot)
+
+    rp = sub.add_parser("report", help="build the reproduction report from summary tables")
+    rp.add_argument("--out", required=True)
+    rp.add_argument("--tabular-csv", required=True)
+    rp.add_argument("--tabular-md", required=True)
+    rp.add_argument("--config", required=True)
+    rp.add_argument("--deviations", required=True)
+    rp.add_argument("--figures-dir", required=True)
+    rp.add_argument("--benchmarks", nargs="*", default=[])
+    rp.add_argument("--figures", nargs="*", default=[])
+    rp.add_argument("--section", action="append", default=[], help="TITLE=markdown file")
+    rp.set_defaults(func=cmd_report)
 
     args = p.parse_args(argv)
     args.func(args)

@@ -1,0 +1,159 @@
+"""The reproduction report (paper/report.md + report.html), built from summary tables.
+
+Every number in the report is read here from a generated table; verdicts are computed by
+the named functions below, each stating its threshold, so a changed result changes the
+report. Nothing is typed by hand except the prose of ``paper/deviations.md``.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .results import atomic_write_text
+
+#: A claim is "reproduced" when it holds in every environment it is made for, "partly" when
+#: it holds in some, "not reproduced" when in none.
+VERDICTS = ("reproduced", "partly", "not reproduced")
+
+
+def _verdict(flags) -> str:
+    flags = list(flags)
+    if all(flags):
+        return VERDICTS[0]
+    return VERDICTS[1] if any(flags) else VERDICTS[2]
+
+
+def _row(df, env, algo):
+    r = df[(df.env == env) & (df.algo == algo)]
+    if r.empty:
+        raise KeyError(f"summary table has no row for {env}/{algo}")
+    return r.iloc[0]
+
+
+def tabular_claims(summary: pd.DataFrame) -> list[dict]:
+    """Claims of Sec. III-A about the tabular algorithms, checked on the summary table."""
+    envs = list(dict.fromkeys(summary.env))
+    claims = []
+
+    flags, notes = [], []
+    for env in envs:
+        g = summary[summary.env == env]
+        best = g.loc[g.auc.idxmax()]
+        flags.append(best.algo == "oql")
+        notes.append(f"{env}: best AUC {best.algo.upper()} {best.auc:.3f}; OQL "
+                     f"{_row(summary, env, 'oql').auc:.3f}")
+    claims.append({"claim": "OQL learns faster than the other tabular algorithms "
+                            "(highest area under the learning curve)",
+                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
+
+    flags, notes = [], []
+    for env in [e for e in ("chain", "taxi") if e in envs]:
+        o = _row(summary, env, "oql")
+        others = [_row(summary, env, a) for a in ("ql", "bql")]
+        flags.append(all(o.median_steps_to_max < x.median_steps_to_max for x in others))
+        notes.append(f"{env}: median steps to max OQL {o.median_steps_to_max:,.0f} "
+                     f"({o.fraction_reached:.0%} reached), QL {others[0].median_steps_to_max:,.0f}"
+                     f", BQL {others[1].median_steps_to_max:,.0f}")
+    claims.append({"claim": "On Chain and Taxi, OQL finds the highest reward faster than BQL or QL",
+                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
+
+    flags, notes = [], []
+    for env in envs:
+        g = summary[summary.env == env]
+        oi = _row(summary, env, "oiql")
+        flags.append(oi.median_steps_to_max <= g.median_steps_to_max.min())
+        notes.append(f"{env}: OIQL median {oi.median_steps_to_max:,.0f} vs fastest other "
+                     f"{g[g.algo != 'oiql'].median_steps_to_max.min():,.0f}")
+    claims.append({"claim": "OIQL also finds high rewards fast (box plots)",
+                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
+
+    flags, notes = [], []
+    for env in envs:
+        g = summary[summary.env == env]
+        o = _row(summary, env, "oql")
+        best = g.final_return.max()
+        flags.append(o.final_return >= 0.9 * best)
+        notes.append(f"{env}: OQL final {o.final_return:.3f} vs best {best:.3f}")
+    claims.append({"claim": "OQL converges to a near-optimal solution (final return >= 90% of the "
+                            "best algorithm's)",
+                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
+    return claims
+
+
+def claims_markdown(claims: list[dict]) -> str:
+    lines = ["| claim (paper) | measured here | verdict |", "|---|---|---|"]
+    for c in claims:
+        lines.append(f"| {c['claim']} | {c['measured']} | **{c['verdict']}** |")
+    return "\n".join(lines) + "\n"
+
+
+_LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_]*):(?P<value>[^#]*)(#\s*(?P<comment>.*))?$")
+
+
+def hyper_table(config_path: str | Path) -> str:
+    """Markdown table of every config value with the source comment next to it."""
+    rows, stack = [], []
+    for raw in Path(config_path).read_text().splitlines():
+        m = _LINE.match(raw)
+        if not m:
+            continue
+        depth = len(m["indent"]) // 2
+        stack = stack[:depth] + [m["key"]]
+        value = m["value"].strip()
+        if value:
+            rows.append(("/".join(stack), value, (m["comment"] or "").strip()))
+    lines = ["| key | value | source and reason |", "|---|---|---|"]
+    lines += [f"| `{k}` | `{v}` | {c.replace('|', '/')} |" for k, v, c in rows]
+    return "\n".join(lines) + "\n"
+
+
+def resources_table(bench_files) -> str:
+    """Wall time and peak memory per job from Snakemake benchmark files."""
+    rows = []
+    for f in sorted(map(Path, bench_files)):
+        b = pd.read_csv(f, sep="\t")
+        rows.append((f.parent.name + "/" + f.stem, float(b.s.iloc[0]), float(b.max_rss.iloc[0])))
+    if not rows:
+        return "_no benchmark files_\n"
+    total = sum(r[1] for r in rows)
+    lines = ["| job | wall s | peak RSS MB |", "|---|---|---|"]
+    lines += [f"| {j} | {s:.1f} | {m:.0f} |" for j, s, m in rows]
+    lines.append(f"| **sum over {len(rows)} jobs (1 core each)** | {total:.1f} | "
+                 f"{max(r[2] for r in rows):.0f} (max) |")
+    return "\n".join(lines) + "\n"
+
+
+def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
+          bench_files, extra_sections=(), figure_paths=()) -> None:
+    summary = pd.read_csv(tabular_csv)
+    fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
+    parts = [
+        "# Reproduction report: Exploration Driven by an Optimistic Bellman Equation\n",
+        "Tosatto, D'Eramo, Pajarinen, Restelli, Peters (IJCNN 2019). Generated by "
+        "`snakemake --cores 2 figures` from seeded runs; every number below is read from the "
+        "summary tables by `obe.report`.\n",
+        "## Claims, tabular half\n", claims_markdown(tabular_claims(summary)),
+        "\n### Summary table (tabular)\n", Path(tabular_md).read_text(), "\n",
+    ]
+    for p in figure_paths:
+        if str(p).endswith(".png"):
+            parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
+    for title, path in extra_sections:
+        parts += [f"\n## {title}\n", Path(path).read_text(), "\n"]
+    parts += ["\n", Path(deviations).read_text(), "\n## Hyper-parameters (from `config/config.yaml`)\n",
+              hyper_table(config_path), "\n## Resources (Snakemake benchmark files)\n",
+              resources_table(bench_files)]
+    md = "\n".join(parts)
+    atomic_write_text(out_md, md)
+    import markdown
+
+    html = markdown.markdown(md, extensions=["tables", "fenced_code"])
+    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse;font-size:85%}td,th{border:1px solid #ccc;"
+             "padding:2px 6px}img{max-width:32em}")
+    atomic_write_text(Path(out_md).with_suffix(".html"),
+                      f"<!doctype html><meta charset='utf-8'><title>obe-artifact report</title>"
+                      f"<style>{style}</style>\n{html}")

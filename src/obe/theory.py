@@ -1,0 +1,574 @@
+"""Numerical checks of the analytic claims of Sec. II, as pure functions returning tables.
+
+Each check is data (a run spec built from the validated config by :func:`theory_spec`) plus a
+function that returns a pandas table; :mod:`obe.theory_cli` writes the tables and draws them.
+
+* eq. 12  -- :func:`oql_trace` runs OQL with per-update instrumentation and
+  :func:`moment_scaling_table` compares the n-th central moment of the updated cell after
+  the update with ``(1 - alpha)^n`` times the moment before.
+* bonus vs visits -- :func:`bonus_visits_table`: the second moment of a cell after N visits
+  against ``prod_i (1 - alpha_i)^2`` of its initial one, and the bonus U of eq. 7 against the
+  visit count.
+* eq. 8  -- :func:`bonus_taylor`: U against its small-eta expansion on random ensembles;
+  the leading coefficient is ``eta gamma^2 M_2 / 2`` (M_2 of V'), not ``eta gamma M_2``.
+* OBE operator -- :func:`optimistic_bellman`, :func:`contraction_table`,
+  :func:`fixed_point_table`: max-norm contraction on random pairs of ensembles and the fixed
+  point of optimistic value iteration against value iteration.
+* eqs. 9-11 vs Definition 1 -- :func:`identity_table` (from the recorded transitions of
+  :func:`oql_trace`): ``Q~ + Q_E`` against a Definition-1 table updated on the same transitions.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .algorithms.tabular import (U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
+                                 definition1_target, init_tables, oql_targets, seed_streams)
+from .environments.tabular import TabularMDP, make_model
+from .operators import bonus, central_moment, check_eta, log_mean_exp
+
+__all__ = [
+    "CHECKS", "READINGS", "theory_spec", "schedules",
+    "oql_trace", "predicted_moment_ratio", "moment_scaling_table", "bonus_visits_table",
+    "bonus_taylor", "taylor_fit_table",
+    "expected_next_values", "optimistic_bellman", "bellman", "value_iteration",
+    "optimistic_value_iteration", "random_pair", "contraction_table", "fixed_point_table",
+    "identity_table",
+]
+
+CHECKS = ("oql_trace", "bonus_taylor", "obe_operator")
+
+#: Readings of eq. 11's exponent, each an explicit split Q = Q~ + Q_E updated on the same
+#: transitions as a Definition-1 table. ``max_inside`` is the one the artifact uses
+#: (``eta gamma max_a' [Q~_k + Q_E](s', a')``, see ``oql_targets``); the other two are the
+#: typeset formula ``e^{eta gamma max_a' Q~_k(s', a') + Q_E(s', a')}`` with a' bound to
+#: ``argmax Q~_k``: ``typeset_literal`` (Q_E outside eta gamma, as printed) and
+#: ``typeset_scaled`` (Q_E inside eta gamma).
+READINGS = ("max_inside", "typeset_literal", "typeset_scaled")
+
+FAMILIES = ("independent", "perturbation", "shift", "member_shift")
+
+
+# --------------------------------------------------------------------------- specs
+def schedules(config: dict) -> list[dict]:
+    """The alpha schedules of the OQL trace: the config's own (if requested) plus the extra ones."""
+    th = config["theory"]["oql_trace"]
+    hyper = config["tabular"]["hyper"]
+    out = []
+    if th["include_config_schedule"]:
+        out.append({"name": "config", "alpha_init": float(hyper["alpha_init"]),
+                    "alpha_exponent": float(hyper["alpha_exponent"])})
+    for sch in th["extra_schedules"]:
+        out.append({"name": str(sch["name"]), "alpha_init": float(sch["alpha_init"]),
+                    "alpha_exponent": float(sch["alpha_exponent"])})
+    names = [s["name"] for s in out]
+    if not out or len(set(names)) != len(names):
+        raise ValueError(f"theory/oql_trace: need >= 1 schedule with unique names, got {names}")
+    return out
+
+
+def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
+    """The complete, self-contained description of one theory check (plain JSON data)."""
+    th = config["theory"]
+    tab = config["tabular"]
+    if check == "oql_trace":
+        if env not in tab["envs"]:
+            raise ValueError(f"unknown tabular environment {env!r}; configured: {sorted(tab['envs'])}")
+        hyper = dict(tab["hyper"])
+        hyper["init_value"] = float(tab["envs"][env]["oiql_init"])  # unused by OQL
+        t = th["oql_trace"]
+        return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),
+                "hyper": hyper, "schedules": schedules(config), "seed": int(th["seed"]),
+                "steps": int(t["steps"]), "snapshot_every": int(t["snapshot_every"]),
+                "orders": [int(n) for n in t["orders"]],
+                "spread_floor": float(t["spread_floor"]),
+                "standardized_floor": float(t["standardized_floor"]),
+                "rel_tol": float(t["rel_tol"])}
+    if check == "bonus_taylor":
+        t = th["bonus_taylor"]
+        return {"check": check, "seed": int(th["seed"]), "n_members": int(tab["hyper"]["n_members"]),
+                "gammas": [float(g) for g in t["gammas"]], "etas": dict(t["etas"]),
+                "eta_fit_max": float(t["eta_fit_max"]), "n_ensembles": int(t["n_ensembles"]),
+                "value_std": float(t["value_std"])}
+    if check == "obe_operator":
+        t = th["obe_operator"]
+        return {"check": check, "seed": int(th["seed"]),
+                "envs": {e: dict(b["model"]) for e, b in tab["envs"].items()},
+                "n_members": int(tab["hyper"]["n_members"]),
+                "etas": sorted({float(tab["hyper"]["eta"]), *map(float, t["extra_etas"])}),
+                "n_pairs": int(t["n_pairs"]), "families": list(t["families"]),
+                "value_std": float(t["value_std"]), "perturbation_std": float(t["perturbation_std"]),
+                "tol": float(t["tol"]), "max_iter": int(t["max_iter"]),
+                "n_random_inits": int(t["n_random_inits"]),
+                "identity_tol": float(t["identity_tol"])}
+    raise ValueError(f"unknown theory check {check!r}; known: {list(CHECKS)}")
+
+
+# --------------------------------------------------------------------------- model helpers
+def expected_next_values(q: np.ndarray, model: TabularMDP) -> np.ndarray:
+    """``V'_m(s, a) = sum_s' P(s'|s, a) max_a' Q_m(s', a')`` (Problem 1); a terminal s' is worth 0.
+
+    ``q``: (M, S, A) -> (M, S, A).
+    """
+    v = q.max(axis=2)                                                  # (M, S)
+    w = model.prob * (~model.terminal)[model.next_state]               # (S, A, K)
+    return (v[:, model.next_state] * w[None]).sum(-1)                  # (M, S, A)
+
+
+def expected_reward(model: TabularMDP) -> np.ndarray:
+    """``R-bar(s, a)`` (S, A)."""
+    return (model.prob * model.reward).sum(-1)
+
+
+# --------------------------------------------------------------------------- eq. 12 trace
+def predicted_moment_ratio(n_visits, alpha_init: float, alpha_exponent: float, order: int = 2):
+    """``prod_{i=1..N} (1 - alpha_i)^order`` with ``alpha_i = alpha_init i^-alpha_exponent``."""
+    n_visits = np.asarray(n_visits, dtype=np.int64)
+    top = int(n_visits.max()) if n_visits.size else 0
+    i = np.arange(1, top + 1, dtype=float)
+    logs = np.concatenate([[0.0], np.cumsum(order * np.log1p(-np.minimum(alpha_init * i ** -alpha_exponent, 1.0)))]) \
+        if top else np.zeros(1)
+    return np.exp(logs[n_visits])
+
+
+def _moments(x: np.ndarray, orders) -> list[float]:
+    d = x - x.mean()
+    return [float(np.mean(d ** n)) for n in orders]
+
+
+def _split_alt_target(q_t_next, q_e_next, r, done, gamma, eta, reading):
+    """(y~, y_E) of eq. 11 read as typeset, with a' bound to each member's ``argmax Q~_k(s', .)``.
+
+    ``typeset_literal``: ``(1/eta) log mean_k exp(eta gamma max Q~_k + Q_E(s', a'_k))``;
+    ``typeset_scaled``: ``(1/eta) log mean_k exp(eta gamma [max Q~_k + Q_E(s', a'_k)])``;
+    both minus ``gamma mean_k max Q~_k``.
+    """
+    if done:
+        return float(r), 0.0
+    v_tilde = gamma * q_t_next.max(axis=1)                             # (M,)
+    q_e_at = q_e_next[q_t_next.argmax(axis=1)]                         # (M,) Q_E(s', a'_k)
+    if reading == "typeset_literal":
+        x = v_tilde + q_e_at / eta                                     # eta x = eta gamma max Q~ + Q_E
+    elif reading == "typeset_scaled":
+        x = v_tilde + gamma * q_e_at
+    else:
+        raise ValueError(f"unknown reading {reading!r}")
+    return float(r + v_tilde.mean()), float(log_mean_exp(x, eta) - v_tilde.mean())
+
+
+def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
+              orders=(2, 3, 4), snapshot_every: int | None = None) -> dict[str, pd.DataFrame]:
+    """Run OQL like :func:`obe.algorithms.tabular.reference_run` and record every update.
+
+    The trajectory (initial tables, behaviour, transitions) is exactly reference_run's for the
+    same seed. Alongside the split tables (Q~, Q_E) it keeps, on the same transitions, a
+    Definition-1 table ``Q_i`` and one split per alternative reading of eq. 11
+    (:data:`READINGS`).
+
+    Returns three tables:
+
+    * ``updates``: one row per step: ``step, s, a, n`` (visits of (s, a) including this one),
+      ``alpha, done, m2_init`` (cell's M_2 at t = 0), ``u_sample`` (eq. 7 with the sampled s',
+      on Q = Q~ + Q_E before the update), and for ``qty`` in (``qtilde``, ``q``):
+      ``{qty}_m{n}_before``, ``{qty}_m{n}_after`` and ``{qty}_scale`` (max |member| before or
+      after); ``id_{reading}``: max_i |Q_i - (Q~_i + Q_E)| on the updated cell after the update.
+    * ``cells``: snapshots every ``snapshot_every`` steps and at the end, one row per (s, a):
+      ``n, m2, m2_init, q_e, u_model`` (eq. 7 with the model's expected V', Problem 1).
+    * ``identity``: per snapshot and reading, the max abs error over all cells.
+    """
+    if hyper.algo != "oql":
+        raise ValueError(f"oql_trace needs algo 'oql', got {hyper.algo!r}")
+    orders = tuple(sorted({int(n) for n in orders} | {2}))          # M_2 is always needed (floors)
+    gamma, eta = model.gamma, hyper.eta
+    init_rng, rng = seed_streams(seed)
+    q, q_e = init_tables(hyper, model, init_rng)                       # (M, S, A), (S, A)
+    M, S, A = q.shape
+    q_def = q.copy()                                                   # Definition 1 (Q_E = 0 at t=0)
+    alts = {rd: (q.copy(), q_e.copy()) for rd in READINGS[1:]}
+    m2_init = central_moment(q, 2, axis=0)                             # (S, A)
+    n_sa = np.zeros((S, A), np.int64)
+    start_cum = np.cumsum(model.start)
+    start_cum[-1] = 1.0
+    cum = model.cum_prob
+    need_reset, s, head, t_ep = True, 0, 0, 0
+    snap = snapshot_every or n_steps
+
+    def argmax_tie(row, u):
+        ties = np.flatnonzero(row == row.max())
+        return int(ties[min(int(u * len(ties)), len(ties) - 1)])
+
+    rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
+    for qty in ("qtilde", "q"):
+        for n in orders:
+            rec[f"{qty}_m{n}_before"], rec[f"{qty}_m{n}_after"] = [], []
+        rec[f"{qty}_scale"] = []
+    for rd in READINGS:
+        rec[f"id_{rd}"] = []
+    cells, ident = [], []
+
+    def snapshot(step):
+        q_full = q + q_e[None]
+        u_model = bonus(gamma * expected_next_values(q_full, model), eta, axis=0)   # eq. 7
+        ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
+        cells.append(pd.DataFrame({
+            "step": step, "s": ss.ravel(), "a": aa.ravel(), "n": n_sa.ravel(),
+            "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": m2_init.ravel(),
+            "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
+        for rd in READINGS:
+            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
+            ident.append({"step": step, "reading": rd,
+                          "max_abs_error": float(np.abs(q_def - (qt + qe[None])).max())})
+
+    snapshot(0)
+    for t in range(n_steps):
+        u = rng.random(hyper.n_slots)
+        if need_reset:
+            s = int(min(np.searchsorted(start_cum, u[U_START], side="right"), S - 1))
+            head = min(int(u[U_HEAD] * M), M - 1)
+            t_ep, need_reset = 0, False
+        a = argmax_tie(q[head, s] + q_e[s], u[U_TIE])                  # pi_o of Sec. II-A d)
+        k = int(min(np.searchsorted(cum[s, a], u[U_TRANS], side="right"), cum.shape[-1] - 1))
+        s2, r = int(model.next_state[s, a, k]), float(model.reward[s, a, k])
+        done = bool(model.terminal[s2])
+        n_sa[s, a] += 1
+        alpha = hyper.alpha_init * n_sa[s, a] ** (-hyper.alpha_exponent)
+
+        before_t = q[:, s, a].copy()
+        before_q = before_t + q_e[s, a]
+        u_sample = 0.0 if done else float(bonus(gamma * (q[:, s2] + q_e[s2][None]).max(axis=1), eta))
+        # the artifact's split (eqs. 9-11) ...
+        y_t, y_e = oql_targets(q[:, s2], q_e[s2], r, done, gamma, eta)
+        q[:, s, a] += alpha * (y_t - q[:, s, a])
+        q_e[s, a] += alpha * (y_e - q_e[s, a])
+        # ... Definition 1 on the same transition ...
+        y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
+        q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
+        # ... and the typeset readings of eq. 11
+        for rd, (qt, qe) in alts.items():
+            ya, yb = _split_alt_target(qt[:, s2], qe[s2], r, done, gamma, eta, rd)
+            qt[:, s, a] += alpha * (ya - qt[:, s, a])
+            qe[s, a] += alpha * (yb - qe[s, a])
+
+        after_t = q[:, s, a]
+        after_q = after_t + q_e[s, a]
+        rec["step"].append(t + 1)
+        rec["s"].append(s)
+        rec["a"].append(a)
+        rec["n"].append(int(n_sa[s, a]))
+        rec["alpha"].append(alpha)
+        rec["done"].append(done)
+        rec["m2_init"].append(float(m2_init[s, a]))
+        rec["u_sample"].append(u_sample)
+        for qty, b, af in (("qtilde", before_t, after_t), ("q", before_q, after_q)):
+            for n, mb, ma in zip(orders, _moments(b, orders), _moments(af, orders)):
+                rec[f"{qty}_m{n}_before"].append(mb)
+                rec[f"{qty}_m{n}_after"].append(ma)
+            rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
+        for rd in READINGS:
+            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
+            rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
+
+        t_ep += 1
+        if done or t_ep >= model.horizon:
+            need_reset = True
+        s = s2
+        if (t + 1) % snap == 0 or t + 1 == n_steps:
+            if not cells or cells[-1].step.iloc[0] != t + 1:
+                snapshot(t + 1)
+    updates = pd.DataFrame(rec)
+    return {"updates": updates, "cells": pd.concat(cells, ignore_index=True),
+            "identity": pd.DataFrame(ident)}
+
+
+def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
+    """Run an ``oql_trace`` spec: every schedule on the spec's env; tables carry env and schedule."""
+    model = make_model(spec["env"], **spec["model"])
+    out = {"updates": [], "cells": [], "identity": []}
+    for sch in spec["schedules"]:
+        h = dict(spec["hyper"], alpha_init=sch["alpha_init"], alpha_exponent=sch["alpha_exponent"])
+        hyper = TabularHyper(algo="oql", **h)
+        res = oql_trace(model, hyper, spec["seed"], spec["steps"], spec["orders"],
+                        spec["snapshot_every"])
+        for key, df in res.items():
+            df.insert(0, "alpha_exponent", sch["alpha_exponent"])
+            df.insert(0, "alpha_init", sch["alpha_init"])
+            df.insert(0, "schedule", sch["name"])
+            df.insert(0, "env", spec["env"])
+            out[key].append(df)
+    return {k: pd.concat(v, ignore_index=True) for k, v in out.items()}
+
+
+def moment_scaling_table(updates: pd.DataFrame, orders, spread_floor: float,
+                         standardized_floor: float, rel_tol: float) -> pd.DataFrame:
+    """Eq. 12 per (env, schedule, quantity, n): measured M_n after vs ``(1 - alpha)^n`` M_n before.
+
+    An update is *informative* when the cell's members are spread above rounding before it
+    (``sqrt(M_2) > spread_floor * scale``) and ``|M_n| > standardized_floor * M_2^(n/2)``
+    (an odd moment that is ~0 by symmetry has no meaningful relative error). It is *checked*
+    when it is informative and ``alpha < 1``. ``alpha = 1`` updates predict M_n = 0 (the
+    members collapse onto the shared target); their residual ``|M_n after| / |M_n before|``
+    is reported separately.
+    """
+    rows = []
+    keys = ["env", "schedule", "alpha_init", "alpha_exponent"]
+    for key, g in updates.groupby(keys, sort=False):
+        alpha = g.alpha.to_numpy()
+        for qty in ("qtilde", "q"):
+            m2b = g[f"{qty}_m2_before"].to_numpy()
+            scale = g[f"{qty}_scale"].to_numpy()
+            spread_ok = np.sqrt(np.maximum(m2b, 0.0)) > spread_floor * np.maximum(scale, 1e-300)
+            for n in orders:
+                mb = g[f"{qty}_m{n}_before"].to_numpy()
+                ma = g[f"{qty}_m{n}_after"].to_numpy()
+                informative = spread_ok & (np.abs(mb) > standardized_floor * np.maximum(m2b, 0) ** (n / 2))
+                partial = alpha < 1.0
+                checked = informative & partial
+                pred = (1.0 - alpha) ** n * mb
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    rel = np.abs(ma - pred) / np.abs(pred)
+                    std = np.abs(ma - pred) / ((1.0 - alpha) ** n * m2b ** (n / 2))
+                    collapse = np.abs(ma) / np.abs(mb)
+                coll = informative & ~partial
+                n_checked = int(checked.sum())
+                max_rel = float(rel[checked].max()) if n_checked else np.nan
+                rows.append(dict(zip(keys, key)) | {
+                    "quantity": qty, "n": n, "updates": len(g),
+                    "alpha_one_updates": int((~partial).sum()),
+                    "informative": int(informative.sum()), "checked": n_checked,
+                    "max_rel_error": max_rel,
+                    "median_rel_error": float(np.median(rel[checked])) if n_checked else np.nan,
+                    "max_standardized_error": float(std[checked].max()) if n_checked else np.nan,
+                    "max_collapse_residual": float(collapse[coll].max()) if coll.any() else np.nan,
+                    "verdict": ("holds" if max_rel <= rel_tol else "fails") if n_checked
+                    else "vacuous (no informative update with alpha < 1)",
+                })
+    return pd.DataFrame(rows)
+
+
+def bonus_visits_table(updates: pd.DataFrame, cells: pd.DataFrame, spread_floor: float,
+                       rel_tol: float) -> pd.DataFrame:
+    """Per (env, schedule): M_2 after N visits vs ``prod (1 - alpha_i)^2`` M_2 at t = 0, and U vs n.
+
+    The product law is checked on updates whose member spread is above rounding. ``U`` is eq. 7
+    with the model's expected next values (``u_model`` of the final snapshot).
+    """
+    from scipy.stats import spearmanr
+
+    rows = []
+    keys = ["env", "schedule", "alpha_init", "alpha_exponent"]
+    finals = cells[cells.step == cells.groupby(keys).step.transform("max")]
+    for key, g in updates.groupby(keys, sort=False):
+        a_init, a_exp = key[2], key[3]
+        pred = predicted_moment_ratio(g.n.to_numpy(), a_init, a_exp, 2) * g.m2_init.to_numpy()
+        meas = g.qtilde_m2_after.to_numpy()
+        ok = (np.sqrt(np.maximum(meas, 0)) > spread_floor * g.qtilde_scale.to_numpy()) & (pred > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.abs(meas - pred) / pred
+        c = finals[(finals[keys[0]] == key[0]) & (finals.schedule == key[1])]
+        visited = c[c.n > 0]
+        rho = (float(spearmanr(visited.n, visited.u_model).statistic)
+               if len(visited) > 2 and visited.u_model.nunique() > 1 else np.nan)
+        max_rel = float(rel[ok].max()) if ok.any() else np.nan
+        rows.append(dict(zip(keys, key)) | {
+            "updates": len(g), "checked": int(ok.sum()), "max_n_checked": int(g.n[ok].max()) if ok.any() else 0,
+            "max_rel_error_m2_product": max_rel,
+            "verdict": ("holds" if max_rel <= rel_tol else "fails") if ok.any() else "vacuous",
+            "min_u_sample": float(g.u_sample.min()), "min_u_model": float(c.u_model.min()),
+            "cells_visited": int(len(visited)), "cells": int(len(c)),
+            "median_u_unvisited": float(c[c.n == 0].u_model.median()) if (c.n == 0).any() else np.nan,
+            "median_u_visited": float(visited.u_model.median()) if len(visited) else np.nan,
+            "spearman_u_vs_n": rho,
+        })
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- eq. 8
+def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: float,
+                 seed: int) -> pd.DataFrame:
+    """U (eq. 7) on random ensembles ``V'_m ~ N(0, value_std)`` over a grid of eta and gamma.
+
+    Columns: ``ensemble, gamma, eta, u`` and the moments ``m2, m3, m4`` of V' with the
+    candidate expansions ``paper`` (eq. 8 as printed: eta gamma M_2), ``first`` (eta gamma^2
+    M_2 / 2) and ``second`` (first + eta^2 gamma^3 M_3 / 6).
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8]))
+    v = rng.normal(0.0, value_std, size=(n_ensembles, n_members))     # (E, M) V'_m
+    m2, m3, m4 = (central_moment(v, n, axis=1) for n in (2, 3, 4))
+    etas = np.asarray(etas, float)
+    frames = []
+    for gamma in gammas:
+        x = gamma * v                                                    # (E, M) x_m = gamma V'_m
+        for eta in etas:
+            u = bonus(x, eta, axis=1)                                    # eq. 7
+            frames.append(pd.DataFrame({
+                "ensemble": np.arange(n_ensembles), "gamma": gamma, "eta": eta, "u": u,
+                "m2": m2, "m3": m3, "m4": m4,
+                "paper": eta * gamma * m2,
+                "first": eta * gamma ** 2 * m2 / 2,
+                "second": eta * gamma ** 2 * m2 / 2 + eta ** 2 * gamma ** 3 * m3 / 6}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def eta_grid(spec_etas: dict) -> np.ndarray:
+    return np.logspace(math.log10(spec_etas["min"]), math.log10(spec_etas["max"]), int(spec_etas["num"]))
+
+
+def taylor_fit_table(data: pd.DataFrame, eta_fit_max: float) -> pd.DataFrame:
+    """Fit ``U / (gamma^2 M_2) = c1 eta + c2 eta^2`` per ensemble for eta <= eta_fit_max.
+
+    The paper's eq. 8 predicts ``c1 = 1 / gamma`` (U = eta gamma M_2); the expansion of
+    ``(1/eta) log mean exp(eta x)`` predicts ``c1 = 1/2``, and ``c2 = gamma M_3 / (6 M_2)``.
+    ``paper_coef`` is the fitted slope in the paper's units (U / (eta gamma M_2), claimed 1).
+    """
+    rows = []
+    small = data[data.eta <= eta_fit_max]
+    for gamma, g in small.groupby("gamma"):
+        c1s, c2_err = [], []
+        for _, e in g.groupby("ensemble"):
+            y = (e.u / (gamma ** 2 * e.m2)).to_numpy()
+            X = np.stack([e.eta.to_numpy(), e.eta.to_numpy() ** 2], 1)
+            (c1, c2), *_ = np.linalg.lstsq(X, y, rcond=None)
+            c1s.append(c1)
+            pred_c2 = gamma * e.m3.iloc[0] / (6 * e.m2.iloc[0])
+            c2_err.append(abs(c2 - pred_c2))
+        c1s = np.asarray(c1s)
+        rows.append({"gamma": gamma, "ensembles": len(c1s), "etas_in_fit": int(g.eta.nunique()),
+                     "eta_fit_max": eta_fit_max,
+                     "c1_mean": float(c1s.mean()), "c1_min": float(c1s.min()), "c1_max": float(c1s.max()),
+                     "c1_predicted": 0.5, "c1_paper": 1.0 / gamma,
+                     "paper_coef_mean": float(gamma * c1s.mean()), "paper_coef_claimed": 1.0,
+                     "max_abs_err_c1": float(np.abs(c1s - 0.5).max()),
+                     "max_abs_err_c2": float(np.max(c2_err))})
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- OBE operator
+def optimistic_bellman(q: np.ndarray, model: TabularMDP, eta: float, r_bar=None) -> np.ndarray:
+    """Optimistic Bellman operator (eq. 4 with Problem 1's V'): (M, S, A) -> (M, S, A).
+
+    ``T(Q)_i(s, a) = R(s, a) + (1/eta) log mean_m exp(eta gamma V'_m(s, a))`` -- the same for
+    every member i.
+    """
+    eta = check_eta(eta)
+    r_bar = expected_reward(model) if r_bar is None else r_bar
+    x = model.gamma * expected_next_values(q, model)                   # (M, S, A)
+    t = r_bar + log_mean_exp(x, eta, axis=0)                           # (S, A)
+    return np.broadcast_to(t, q.shape).copy()
+
+
+def bellman(q1: np.ndarray, P: np.ndarray, r_bar: np.ndarray, cont: np.ndarray, gamma: float):
+    """Ordinary optimal Bellman operator (eq. 1) on dense ``P[s, a, s']``: (S, A) -> (S, A)."""
+    return r_bar + gamma * P @ (cont * q1.max(axis=1))
+
+
+def value_iteration(model: TabularMDP, tol: float, max_iter: int):
+    """Q* by value iteration on the dense model; returns (Q*, iterations)."""
+    P, r_bar = model.dense()
+    cont = (~model.terminal).astype(float)
+    q = np.zeros_like(r_bar)
+    for it in range(1, max_iter + 1):
+        q_new = bellman(q, P, r_bar, cont, model.gamma)
+        if np.abs(q_new - q).max() <= tol:
+            return q_new, it
+        q = q_new
+    raise RuntimeError(f"value iteration did not reach tol={tol} in {max_iter} iterations")
+
+
+def optimistic_value_iteration(model: TabularMDP, q0: np.ndarray, eta: float, tol: float,
+                               max_iter: int):
+    """Iterate the optimistic operator from ``q0`` (M, S, A).
+
+    Returns (Q, iterations, max successive-difference ratio) -- the last bounded by gamma
+    for a gamma-contraction.
+    """
+    r_bar = expected_reward(model)
+    q, prev_diff, worst = q0, None, 0.0
+    for it in range(1, max_iter + 1):
+        q_new = optimistic_bellman(q, model, eta, r_bar)
+        diff = np.abs(q_new - q).max()
+        if prev_diff is not None and prev_diff > 1e3 * tol:
+            worst = max(worst, diff / prev_diff)
+        if diff <= tol:
+            return q_new, it, worst
+        q, prev_diff = q_new, diff
+    raise RuntimeError(f"optimistic value iteration did not reach tol={tol} in {max_iter} iterations")
+
+
+def random_pair(family: str, shape, value_std: float, perturbation_std: float,
+                rng: np.random.Generator):
+    """A pair of ensembles (Q, Q') of one family of :data:`FAMILIES`."""
+    scale = value_std * 10.0 ** rng.uniform(-1, 1)
+    q = rng.normal(0.0, scale, size=shape)
+    if family == "independent":
+        return q, rng.normal(0.0, scale, size=shape)
+    if family == "perturbation":
+        return q, q + rng.normal(0.0, perturbation_std * scale, size=shape)
+    if family == "shift":                       # Q' = Q + c: ratio gamma wherever no terminal
+        return q, q + rng.normal(0.0, scale)
+    if family == "member_shift":                # Q'_m = Q_m + c_m: LME is not shift-equivariant
+        return q, q + rng.normal(0.0, scale, size=(shape[0], 1, 1))
+    raise ValueError(f"unknown pair family {family!r}; known: {list(FAMILIES)}")
+
+
+def contraction_table(models: dict, n_members: int, etas, families, n_pairs: int,
+                      value_std: float, perturbation_std: float, seed: int) -> pd.DataFrame:
+    """``||TQ - TQ'||_inf / ||Q - Q'||_inf`` on random pairs, per (env, eta, family)."""
+    rows = []
+    for env_i, (env, model) in enumerate(models.items()):
+        r_bar = expected_reward(model)
+        shape = (n_members, model.n_states, model.n_actions)
+        for eta_i, eta in enumerate(etas):
+            for fam_i, fam in enumerate(families):
+                rng = np.random.default_rng(np.random.SeedSequence([int(seed), 4, env_i, eta_i, fam_i]))
+                ratios = np.empty(n_pairs)
+                for p in range(n_pairs):
+                    q1, q2 = random_pair(fam, shape, value_std, perturbation_std, rng)
+                    num = np.abs(optimistic_bellman(q1, model, eta, r_bar)
+                                 - optimistic_bellman(q2, model, eta, r_bar)).max()
+                    ratios[p] = num / np.abs(q1 - q2).max()
+                rows.append({"env": env, "eta": eta, "family": fam, "pairs": n_pairs,
+                             "gamma": model.gamma, "max_ratio": float(ratios.max()),
+                             "mean_ratio": float(ratios.mean()), "min_ratio": float(ratios.min()),
+                             "holds": bool(ratios.max() <= model.gamma * (1 + 1e-12))})
+    return pd.DataFrame(rows)
+
+
+def fixed_point_table(models: dict, n_members: int, etas, value_std: float, tol: float,
+                      max_iter: int, n_random_inits: int, seed: int) -> pd.DataFrame:
+    """Optimistic VI from identical and from non-identical random ensembles vs value iteration."""
+    rows = []
+    for env_i, (env, model) in enumerate(models.items()):
+        q_star, it_vi = value_iteration(model, tol, max_iter)
+        shape = (n_members, model.n_states, model.n_actions)
+        for eta_i, eta in enumerate(etas):
+            rng = np.random.default_rng(np.random.SeedSequence([int(seed), 5, env_i, eta_i]))
+            for init in range(n_random_inits):
+                base = rng.normal(0.0, value_std, size=shape[1:])
+                for kind, q0 in (("identical", np.broadcast_to(base, shape).copy()),
+                                 ("random", rng.normal(0.0, value_std, size=shape))):
+                    q, it, worst = optimistic_value_iteration(model, q0, eta, tol, max_iter)
+                    rows.append({"env": env, "eta": eta, "init": kind, "init_seed": init,
+                                 "gamma": model.gamma, "iterations": it, "vi_iterations": it_vi,
+                                 "max_abs_diff_to_vi": float(np.abs(q - q_star[None]).max()),
+                                 "member_spread": float((q.max(0) - q.min(0)).max()),
+                                 "max_successive_ratio": worst,
+                                 "spread_after_one_step": float(np.ptp(
+                                     optimistic_bellman(q0, model, eta), axis=0).max())})
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- eqs. 9-11
+def identity_table(updates: pd.DataFrame, identity: pd.DataFrame) -> pd.DataFrame:
+    """Max |Q_i - (Q~_i + Q_E)| per (env, schedule, reading) over recorded transitions and tables."""
+    rows = []
+    keys = ["env", "schedule"]
+    for key, g in updates.groupby(keys, sort=False):
+        idn = identity[(identity.env == key[0]) & (identity.schedule == key[1])]
+        for rd in READINGS:
+            rows.append(dict(zip(keys, key)) | {
+                "reading": rd, "transitions": len(g),
+                "max_abs_error_updated_cells": float(g[f"id_{rd}"].max()),
+                "max_abs_error_full_tables": float(idn[idn.reading == rd].max_abs_error.max())})
+    return pd.DataFrame(rows)
