@@ -22,8 +22,8 @@ tabular:
     alpha_exponent: 0.3    # [authors] idem; n counts visits including the current one, so the first alpha is 1
     epsilon_init: 1.0      # [authors] QL epsilon(s) = n(s)^-0.5 (thompson)
     epsilon_exponent: 0.5  # [authors] idem
-    bootstrap_prob: 1.0    # [ours] BQL bootstrap mask off (each head sees every transition): the paper
-                           #        gives no mask for the tabular case; N(0,2) init gives the diversity
+    bootstrap_prob: 0.6666666666666666  # [authors] BQL: each head sees a transition w.p. 2/3
+                           #        (thompson BootstrappedQLearning p = 2/3); the paper gives no mask
   envs:
     chain:
       model:

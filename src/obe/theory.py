@@ -30,8 +30,8 @@ from .environments.tabular import TabularMDP, make_model
 from .operators import bonus, central_moment, check_eta, log_mean_exp
 
 __all__ = [
-    "CHECKS", "READINGS", "theory_spec", "schedules",
-    "oql_trace", "predicted_moment_ratio", "moment_scaling_table", "bonus_visits_table",
+    "CHECKS", "READINGS", "FAMILIES", "theory_spec", "schedules",
+    "oql_trace", "trace_spec_run", "predicted_moment_ratio", "moment_points", "moment_scaling_table", "bonus_visits_table",
     "bonus_taylor", "taylor_fit_table",
     "expected_next_values", "optimistic_bellman", "bellman", "value_iteration",
     "optimistic_value_iteration", "random_pair", "contraction_table", "fixed_point_table",
@@ -49,6 +49,10 @@ CHECKS = ("oql_trace", "bonus_taylor", "obe_operator")
 READINGS = ("max_inside", "typeset_literal", "typeset_scaled")
 
 FAMILIES = ("independent", "perturbation", "shift", "member_shift")
+
+#: Multiple of machine epsilon (times the operator's magnitude) allowed as rounding when a
+#: measured contraction ratio is compared with gamma.
+ROUNDING_SLACK = 64
 
 
 # --------------------------------------------------------------------------- specs
@@ -128,8 +132,9 @@ def predicted_moment_ratio(n_visits, alpha_init: float, alpha_exponent: float, o
     n_visits = np.asarray(n_visits, dtype=np.int64)
     top = int(n_visits.max()) if n_visits.size else 0
     i = np.arange(1, top + 1, dtype=float)
-    logs = np.concatenate([[0.0], np.cumsum(order * np.log1p(-np.minimum(alpha_init * i ** -alpha_exponent, 1.0)))]) \
-        if top else np.zeros(1)
+    alpha = np.minimum(alpha_init * i ** -alpha_exponent, 1.0)
+    with np.errstate(divide="ignore"):                                 # alpha = 1: log 0 = -inf -> 0
+        logs = np.concatenate([[0.0], np.cumsum(order * np.log1p(-alpha))])
     return np.exp(logs[n_visits])
 
 
@@ -292,6 +297,7 @@ def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
         res = oql_trace(model, hyper, spec["seed"], spec["steps"], spec["orders"],
                         spec["snapshot_every"])
         for key, df in res.items():
+            df.insert(0, "eta", hyper.eta)
             df.insert(0, "alpha_exponent", sch["alpha_exponent"])
             df.insert(0, "alpha_init", sch["alpha_init"])
             df.insert(0, "schedule", sch["name"])
@@ -300,51 +306,83 @@ def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
     return {k: pd.concat(v, ignore_index=True) for k, v in out.items()}
 
 
-def moment_scaling_table(updates: pd.DataFrame, orders, spread_floor: float,
-                         standardized_floor: float, rel_tol: float) -> pd.DataFrame:
-    """Eq. 12 per (env, schedule, quantity, n): measured M_n after vs ``(1 - alpha)^n`` M_n before.
+def moment_points(updates: pd.DataFrame, orders, spread_floor: float,
+                  standardized_floor: float) -> pd.DataFrame:
+    """Eq. 12 per update, tidy: one row per (update, quantity, n).
+
+    Columns: ``env, schedule, alpha_init, alpha_exponent, step, n_visits, alpha, quantity, n,
+    m_before, m_after, predicted`` (``(1 - alpha)^n m_before``), ``measured_factor``
+    (``m_after / m_before``), ``predicted_factor`` (``(1 - alpha)^n``), ``rel_error``
+    (``|m_after - predicted| / |predicted|``), ``std_error`` (the same difference over
+    ``((1 - alpha)^2 M_2)^(n/2)``, i.e. in units of the predicted spread) and the masks
+    ``informative`` / ``checked``.
 
     An update is *informative* when the cell's members are spread above rounding before it
     (``sqrt(M_2) > spread_floor * scale``) and ``|M_n| > standardized_floor * M_2^(n/2)``
     (an odd moment that is ~0 by symmetry has no meaningful relative error). It is *checked*
-    when it is informative and ``alpha < 1``. ``alpha = 1`` updates predict M_n = 0 (the
-    members collapse onto the shared target); their residual ``|M_n after| / |M_n before|``
-    is reported separately.
+    when it is informative and ``alpha < 1``; an ``alpha = 1`` update predicts M_n = 0 (the
+    members collapse onto their shared target).
     """
-    rows = []
     keys = ["env", "schedule", "alpha_init", "alpha_exponent"]
-    for key, g in updates.groupby(keys, sort=False):
-        alpha = g.alpha.to_numpy()
-        for qty in ("qtilde", "q"):
-            m2b = g[f"{qty}_m2_before"].to_numpy()
-            scale = g[f"{qty}_scale"].to_numpy()
-            spread_ok = np.sqrt(np.maximum(m2b, 0.0)) > spread_floor * np.maximum(scale, 1e-300)
-            for n in orders:
-                mb = g[f"{qty}_m{n}_before"].to_numpy()
-                ma = g[f"{qty}_m{n}_after"].to_numpy()
-                informative = spread_ok & (np.abs(mb) > standardized_floor * np.maximum(m2b, 0) ** (n / 2))
-                partial = alpha < 1.0
-                checked = informative & partial
-                pred = (1.0 - alpha) ** n * mb
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    rel = np.abs(ma - pred) / np.abs(pred)
-                    std = np.abs(ma - pred) / ((1.0 - alpha) ** n * m2b ** (n / 2))
-                    collapse = np.abs(ma) / np.abs(mb)
-                coll = informative & ~partial
-                n_checked = int(checked.sum())
-                max_rel = float(rel[checked].max()) if n_checked else np.nan
-                rows.append(dict(zip(keys, key)) | {
-                    "quantity": qty, "n": n, "updates": len(g),
-                    "alpha_one_updates": int((~partial).sum()),
-                    "informative": int(informative.sum()), "checked": n_checked,
-                    "max_rel_error": max_rel,
-                    "median_rel_error": float(np.median(rel[checked])) if n_checked else np.nan,
-                    "max_standardized_error": float(std[checked].max()) if n_checked else np.nan,
-                    "max_collapse_residual": float(collapse[coll].max()) if coll.any() else np.nan,
-                    "verdict": ("holds" if max_rel <= rel_tol else "fails") if n_checked
-                    else "vacuous (no informative update with alpha < 1)",
-                })
+    frames = []
+    alpha = updates.alpha.to_numpy()
+    for qty in ("qtilde", "q"):
+        m2b = updates[f"{qty}_m2_before"].to_numpy()
+        scale = updates[f"{qty}_scale"].to_numpy()
+        spread_ok = np.sqrt(np.maximum(m2b, 0.0)) > spread_floor * np.maximum(scale, 1e-300)
+        for n in orders:
+            mb = updates[f"{qty}_m{n}_before"].to_numpy()
+            ma = updates[f"{qty}_m{n}_after"].to_numpy()
+            informative = spread_ok & (np.abs(mb) > standardized_floor * np.maximum(m2b, 0) ** (n / 2))
+            factor = (1.0 - alpha) ** n
+            pred = factor * mb
+            with np.errstate(divide="ignore", invalid="ignore"):
+                measured = ma / mb
+                rel = np.abs(ma - pred) / np.abs(pred)
+                std = np.abs(ma - pred) / (factor * m2b ** (n / 2))
+            df = updates[keys + ["step", "n", "alpha"]].rename(columns={"n": "n_visits"})
+            frames.append(df.assign(quantity=qty, n=n, m_before=mb, m_after=ma, predicted=pred,
+                                    measured_factor=measured, predicted_factor=factor,
+                                    rel_error=rel, std_error=std, informative=informative,
+                                    checked=informative & (alpha < 1.0)))
+    return pd.concat(frames, ignore_index=True)
+
+
+def moment_scaling_table(updates: pd.DataFrame, orders, spread_floor: float,
+                         standardized_floor: float, rel_tol: float) -> pd.DataFrame:
+    """Eq. 12 per (env, schedule, quantity, n): measured M_n after vs ``(1 - alpha)^n`` M_n before.
+
+    See :func:`moment_points` for the masks. The verdict compares ``max_standardized_error``
+    with ``rel_tol`` (an error in units of the predicted spread is what rounding bounds;
+    ``max_rel_error`` is also reported, and for n = 3 it is inflated by near-symmetric cells).
+    ``alpha = 1`` updates are reported by their residual ``|M_n after| / |M_n before|``.
+    """
+    pts = moment_points(updates, orders, spread_floor, standardized_floor)
+    keys = ["env", "schedule", "alpha_init", "alpha_exponent", "quantity", "n"]
+    rows = []
+    for key, g in pts.groupby(keys, sort=False):
+        chk = g[g.checked]
+        coll = g[g.informative & (g.alpha >= 1.0)]
+        n_checked = len(chk)
+        max_std = float(chk.std_error.max()) if n_checked else np.nan
+        rows.append(dict(zip(keys, key)) | {
+            "updates": len(g), "alpha_one_updates": int((g.alpha >= 1.0).sum()),
+            "informative": int(g.informative.sum()), "checked": n_checked,
+            "max_rel_error": float(chk.rel_error.max()) if n_checked else np.nan,
+            "median_rel_error": float(chk.rel_error.median()) if n_checked else np.nan,
+            "max_standardized_error": max_std,
+            "max_collapse_residual": float(coll.measured_factor.abs().max()) if len(coll) else np.nan,
+            "verdict": _verdict(n_checked, max_std, rel_tol, bool(len(coll))),
+        })
     return pd.DataFrame(rows)
+
+
+def _verdict(n_checked: int, max_err: float, tol: float, collapsed: bool) -> str:
+    if n_checked:
+        return "holds" if max_err <= tol else "fails"
+    if collapsed:
+        return "trivial: alpha = 1 only, members collapse (M_n -> 0)"
+    return "vacuous: no informative update"
 
 
 def bonus_visits_table(updates: pd.DataFrame, cells: pd.DataFrame, spread_floor: float,
@@ -384,6 +422,40 @@ def bonus_visits_table(updates: pd.DataFrame, cells: pd.DataFrame, spread_floor:
     return pd.DataFrame(rows)
 
 
+def m2_product_points(updates: pd.DataFrame) -> pd.DataFrame:
+    """Per update: ``M_2`` of Q~(s, a) after N visits over its t = 0 value, and the prediction."""
+    keys = ["env", "schedule", "alpha_init", "alpha_exponent"]
+    frames = []
+    for key, g in updates.groupby(keys, sort=False):
+        pred = predicted_moment_ratio(g.n.to_numpy(), key[2], key[3], 2)
+        frames.append(g[keys + ["step", "n"]].assign(
+            measured_ratio=g.qtilde_m2_after.to_numpy() / g.m2_init.to_numpy(),
+            predicted_ratio=pred,
+            spread_ok=np.sqrt(np.maximum(g.qtilde_m2_after.to_numpy(), 0)) > 0))
+    return pd.concat(frames, ignore_index=True)
+
+
+def visit_bins(n: np.ndarray) -> np.ndarray:
+    """Bin index of a visit count: 0 -> 0, 1 -> 1, 2-3 -> 2, 4-7 -> 3, ... (log2 bins)."""
+    n = np.asarray(n, dtype=np.int64)
+    return np.where(n == 0, 0, np.floor(np.log2(np.maximum(n, 1))).astype(np.int64) + 1)
+
+
+def bonus_by_visits(cells: pd.DataFrame) -> pd.DataFrame:
+    """U (eq. 7, model V') and Q_E against n(s, a), pooled over snapshots, in log2 visit bins."""
+    keys = ["env", "schedule"]
+    c = cells.assign(bin=visit_bins(cells.n.to_numpy()))
+    rows = []
+    for (env, sch, b), g in c.groupby(keys + ["bin"], sort=True):
+        lo = 0 if b == 0 else 2 ** (b - 1)
+        rows.append({"env": env, "schedule": sch, "bin": int(b), "n_low": lo,
+                     "n_high": 0 if b == 0 else 2 * lo - 1, "n_mid": float(g.n.mean()),
+                     "cells": len(g), "u_median": float(g.u_model.median()),
+                     "u_q25": float(g.u_model.quantile(0.25)), "u_q75": float(g.u_model.quantile(0.75)),
+                     "u_mean": float(g.u_model.mean()), "q_e_median": float(g.q_e.median())})
+    return pd.DataFrame(rows)
+
+
 # --------------------------------------------------------------------------- eq. 8
 def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: float,
                  seed: int) -> pd.DataFrame:
@@ -403,7 +475,8 @@ def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: floa
         for eta in etas:
             u = bonus(x, eta, axis=1)                                    # eq. 7
             frames.append(pd.DataFrame({
-                "ensemble": np.arange(n_ensembles), "gamma": gamma, "eta": eta, "u": u,
+                "ensemble": np.arange(n_ensembles), "n_members": n_members, "gamma": gamma,
+                "eta": eta, "u": u,
                 "m2": m2, "m3": m3, "m4": m4,
                 "paper": eta * gamma * m2,
                 "first": eta * gamma ** 2 * m2 / 2,
@@ -522,16 +595,22 @@ def contraction_table(models: dict, n_members: int, etas, families, n_pairs: int
         for eta_i, eta in enumerate(etas):
             for fam_i, fam in enumerate(families):
                 rng = np.random.default_rng(np.random.SeedSequence([int(seed), 4, env_i, eta_i, fam_i]))
-                ratios = np.empty(n_pairs)
+                ratios, slack = np.empty(n_pairs), np.empty(n_pairs)
                 for p in range(n_pairs):
                     q1, q2 = random_pair(fam, shape, value_std, perturbation_std, rng)
-                    num = np.abs(optimistic_bellman(q1, model, eta, r_bar)
-                                 - optimistic_bellman(q2, model, eta, r_bar)).max()
-                    ratios[p] = num / np.abs(q1 - q2).max()
+                    t1 = optimistic_bellman(q1, model, eta, r_bar)
+                    t2 = optimistic_bellman(q2, model, eta, r_bar)
+                    den = np.abs(q1 - q2).max()
+                    ratios[p] = np.abs(t1 - t2).max() / den
+                    # float64 rounding of the two operator evaluations, relative to the distance
+                    slack[p] = ROUNDING_SLACK * np.finfo(float).eps * (
+                        np.abs(t1).max() + np.abs(t2).max()) / den
+                excess = ratios - model.gamma
                 rows.append({"env": env, "eta": eta, "family": fam, "pairs": n_pairs,
                              "gamma": model.gamma, "max_ratio": float(ratios.max()),
                              "mean_ratio": float(ratios.mean()), "min_ratio": float(ratios.min()),
-                             "holds": bool(ratios.max() <= model.gamma * (1 + 1e-12))})
+                             "max_excess_over_gamma": float(excess.max()),
+                             "holds": bool((excess <= slack).all())})
     return pd.DataFrame(rows)
 
 
@@ -542,6 +621,10 @@ def fixed_point_table(models: dict, n_members: int, etas, value_std: float, tol:
     for env_i, (env, model) in enumerate(models.items()):
         q_star, it_vi = value_iteration(model, tol, max_iter)
         shape = (n_members, model.n_states, model.n_actions)
+        P, r_bar = model.dense()
+        cont = (~model.terminal).astype(float)
+        # both iterations stop at a successive difference <= tol: each is within tol g / (1 - g)
+        bound = 2 * tol * model.gamma / (1 - model.gamma)
         for eta_i, eta in enumerate(etas):
             rng = np.random.default_rng(np.random.SeedSequence([int(seed), 5, env_i, eta_i]))
             for init in range(n_random_inits):
@@ -549,13 +632,19 @@ def fixed_point_table(models: dict, n_members: int, etas, value_std: float, tol:
                 for kind, q0 in (("identical", np.broadcast_to(base, shape).copy()),
                                  ("random", rng.normal(0.0, value_std, size=shape))):
                     q, it, worst = optimistic_value_iteration(model, q0, eta, tol, max_iter)
-                    rows.append({"env": env, "eta": eta, "init": kind, "init_seed": init,
-                                 "gamma": model.gamma, "iterations": it, "vi_iterations": it_vi,
-                                 "max_abs_diff_to_vi": float(np.abs(q - q_star[None]).max()),
-                                 "member_spread": float((q.max(0) - q.min(0)).max()),
-                                 "max_successive_ratio": worst,
-                                 "spread_after_one_step": float(np.ptp(
-                                     optimistic_bellman(q0, model, eta), axis=0).max())})
+                    t0 = optimistic_bellman(q0, model, eta)
+                    diff = float(np.abs(q - q_star[None]).max())
+                    rows.append({
+                        "env": env, "eta": eta, "init": kind, "init_seed": init,
+                        "gamma": model.gamma, "iterations": it, "vi_iterations": it_vi,
+                        # identical members: one application is exactly the ordinary BE (eq. 1)
+                        "one_step_vs_bellman": (float(np.abs(t0 - bellman(base, P, r_bar, cont,
+                                                                          model.gamma)).max())
+                                                if kind == "identical" else np.nan),
+                        "spread_after_one_step": float(np.ptp(t0, axis=0).max()),
+                        "max_successive_ratio": worst,
+                        "member_spread": float(np.ptp(q, axis=0).max()),
+                        "max_abs_diff_to_vi": diff, "bound": bound, "holds": diff <= bound})
     return pd.DataFrame(rows)
 
 
@@ -568,7 +657,42 @@ def identity_table(updates: pd.DataFrame, identity: pd.DataFrame) -> pd.DataFram
         idn = identity[(identity.env == key[0]) & (identity.schedule == key[1])]
         for rd in READINGS:
             rows.append(dict(zip(keys, key)) | {
-                "reading": rd, "transitions": len(g),
+                "eta": float(g.eta.iloc[0]), "reading": rd, "transitions": len(g),
                 "max_abs_error_updated_cells": float(g[f"id_{rd}"].max()),
                 "max_abs_error_full_tables": float(idn[idn.reading == rd].max_abs_error.max())})
+    return pd.DataFrame(rows)
+
+
+def obe_operator_table(contraction: pd.DataFrame, fixed: pd.DataFrame, identity: pd.DataFrame,
+                       identity_tol: float) -> pd.DataFrame:
+    """All operator-level checks in one long table: ``check, env, eta, setting, n, measured,
+    bound, holds``."""
+    rows = []
+    for r in contraction.itertuples():
+        rows.append({"check": "contraction ratio ||TQ-TQ'||/||Q-Q'||", "env": r.env, "eta": r.eta,
+                     "setting": f"pairs: {r.family}", "n": r.pairs, "measured": r.max_ratio,
+                     "bound": r.gamma, "holds": r.holds,
+                     "detail": f"mean {r.mean_ratio:.4f}, min {r.min_ratio:.4f}"})
+    for (env, eta), g in fixed.groupby(["env", "eta"], sort=False):
+        gamma = g.gamma.iloc[0]
+        ident = g[g.init == "identical"]
+        for check, col, sub, bound in (
+                ("identical members: T(Q) = BE(Q) after one step", "one_step_vs_bellman", ident,
+                 identity_tol),
+                ("members identical after one application", "spread_after_one_step", g, 0.0),
+                ("OVI successive-difference ratio", "max_successive_ratio", g, gamma),
+                ("OVI fixed point = VI Q* (identical init)", "max_abs_diff_to_vi", ident,
+                 g.bound.iloc[0]),
+                ("OVI fixed point = VI Q* (random init)", "max_abs_diff_to_vi", g[g.init == "random"],
+                 g.bound.iloc[0])):
+            val = float(sub[col].max())
+            rows.append({"check": check, "env": env, "eta": eta, "setting": f"{len(sub)} inits",
+                         "n": len(sub), "measured": val, "bound": bound, "holds": bool(val <= bound),
+                         "detail": f"OVI iterations {int(sub.iterations.min())}-{int(sub.iterations.max())}"})
+    for r in identity.itertuples():
+        val = max(r.max_abs_error_updated_cells, r.max_abs_error_full_tables)
+        rows.append({"check": "identity Q~ + Q_E = Q (eqs. 9-11 vs Def. 1)", "env": r.env,
+                     "eta": r.eta, "setting": f"eq. 11 {r.reading}, alpha {r.schedule}",
+                     "n": r.transitions, "measured": val, "bound": identity_tol,
+                     "holds": bool(val <= identity_tol), "detail": "max over updated cells and full tables"})
     return pd.DataFrame(rows)

@@ -1,0 +1,257 @@
+#!/usr/bin/env bash
+# Prove profiles/slurm on a real single-node SLURM cluster (Debian packages, no systemd).
+#
+#   sudo bash .ci/slurm_test.sh             # or: CI=1 bash .ci/slurm_test.sh (as root)
+#   VENV=/path/to/venv  SMK_TIMEOUT=600     # optional: venv to use, limit per snakemake run (s)
+#
+# Phases: install slurmctld/slurmd/slurm-client/munge (no accounting: the run uses
+# `--slurm-status-command squeue`), start munged/slurmctld/slurmd without systemd, install
+# snakemake-executor-plugin-slurm==2.8.0 into $VENV, run the smoke DAG through SLURM with
+# profiles/slurm, check every target, run the same DAG locally with profiles/local, check that
+# every training table is byte-identical, check that a failing SLURM job makes snakemake exit
+# non-zero naming its rule, and stop every daemon this script started, by PID (trap on EXIT).
+# Without root or apt-get it prints SKIP and exits 0, except under CI=1, where it fails.
+# Recipe and pitfalls: ../shared/notes/slurm-single-node.md.
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+VENV=${VENV:-.venv}
+SMK_TIMEOUT=${SMK_TIMEOUT:-600}
+SLURM_ROOT=results/smoke_slurm          # output roots: never the developer's results/smoke
+LOCAL_ROOT=results/smoke_local
+LOGDIR=results/slurm_ci                 # snakemake outputs of each phase, for CI artifacts
+SMOKE=(figures --configfile config/smoke.yaml)
+T0=$(date +%s)
+
+# ------------------------------------------------------------------ skip or run
+in_ci() { [ "${CI:-}" = 1 ] || [ "${CI:-}" = true ]; }
+skip_reason=""
+if [ "$(id -u)" != 0 ]; then
+  skip_reason="not root (installing SLURM needs root)"
+elif ! command -v apt-get >/dev/null; then
+  skip_reason="apt-get not available (needs Debian/Ubuntu packages)"
+fi
+if [ -n "$skip_reason" ]; then
+  if in_ci; then echo "FAIL: CI=1 but the SLURM test cannot run: $skip_reason" >&2; exit 1; fi
+  echo "SKIP: SLURM integration test not run: $skip_reason"
+  exit 0
+fi
+[ -x "$VENV/bin/snakemake" ] || { echo "FAIL: no snakemake in VENV=$VENV" >&2; exit 1; }
+export PATH="$(cd "$VENV/bin" && pwd):$PATH"   # sbatch --export=ALL carries it into the jobs
+
+# ------------------------------------------------------------------ timing and cleanup
+TIMINGS=()
+phase_start() { PHASE=$1; PT0=$(date +%s); echo; echo "=== phase $PHASE"; }
+phase_end() { local dt=$(( $(date +%s) - PT0 )); TIMINGS+=("$PHASE ${dt}s"); echo "=== phase $PHASE: ${dt}s"; }
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+STARTED_PIDS=()          # "name:pid" of every daemon this script started
+CREATED_POLICY=0 SLURM_CONF_BACKUP="" ADDED_HOSTS_LINE=""
+cleanup() {
+  local rc=$?
+  set +e
+  if [ ${#STARTED_PIDS[@]} -gt 0 ]; then
+    echo; echo "=== cleanup: stopping daemons started here"
+    if printf '%s\n' "${STARTED_PIDS[@]}" | grep -q '^slurmctld:'; then
+      scancel --user="$(id -un)" 2>/dev/null      # a timed-out run may leave jobs behind
+    fi
+    local entry name pid i
+    for ((i=${#STARTED_PIDS[@]}-1; i>=0; i--)); do   # reverse start order: slurmd first
+      entry=${STARTED_PIDS[$i]}; name=${entry%%:*}; pid=${entry#*:}
+      kill -0 "$pid" 2>/dev/null || { echo "  $name (pid $pid) already gone"; continue; }
+      kill "$pid"
+      for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
+      if kill -0 "$pid" 2>/dev/null; then kill -9 "$pid"; echo "  $name (pid $pid) SIGKILLed";
+      else echo "  $name (pid $pid) stopped"; fi
+    done
+  fi
+  [ "$CREATED_POLICY" = 1 ] && rm -f /usr/sbin/policy-rc.d
+  [ -n "$SLURM_CONF_BACKUP" ] && mv -f "$SLURM_CONF_BACKUP" /etc/slurm/slurm.conf
+  [ -n "$ADDED_HOSTS_LINE" ] && sed -i "\|^$ADDED_HOSTS_LINE\$|d" /etc/hosts
+  echo; echo "=== timings"
+  for t in "${TIMINGS[@]}"; do echo "  $t"; done
+  echo "  total $(( $(date +%s) - T0 ))s"
+  if [ $rc = 0 ]; then echo "PASS: SLURM integration test"; else echo "FAIL: SLURM integration test (rc $rc)"; fi
+  exit $rc
+}
+trap cleanup EXIT
+
+pid_alive() { [ -s "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+
+# Run snakemake under a hard limit: SIGTERM does not stop a snakemake waiting on SLURM, so
+# `timeout -k` follows with SIGKILL. Output goes to the console and to $LOGDIR/<name>.log.
+smk() {
+  local name=$1; shift
+  set +e
+  timeout -k 30 "$SMK_TIMEOUT" snakemake "$@" 2>&1 | tee "$LOGDIR/$name.log"
+  local rc=${PIPESTATUS[0]}
+  set -e
+  [ "$rc" = 124 ] || [ "$rc" = 137 ] && fail "snakemake ($name) hit the ${SMK_TIMEOUT}s limit"
+  return "$rc"
+}
+
+# ------------------------------------------------------------------ 1. packages
+phase_start install
+PKGS="slurmctld slurmd slurm-client munge"
+n_ok=$(dpkg-query -W -f '${Status}\n' $PKGS 2>/dev/null | grep -c '^install ok installed$' || true)
+if [ "$n_ok" != 4 ]; then
+  if [ ! -e /usr/sbin/policy-rc.d ]; then   # keep apt from starting the daemons itself
+    printf '#!/bin/sh\nexit 101\n' > /usr/sbin/policy-rc.d; chmod +x /usr/sbin/policy-rc.d
+    CREATED_POLICY=1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends $PKGS >/dev/null
+else
+  echo "packages already installed: $PKGS"
+fi
+dpkg-query -W slurmctld munge
+phase_end
+
+# ------------------------------------------------------------------ 2. daemons
+phase_start daemons
+for d in slurmctld slurmd; do
+  pid_alive /run/slurm/$d.pid && fail "$d already runs here (pid $(cat /run/slurm/$d.pid)); not touching it"
+done
+[ -s /etc/munge/munge.key ] || mungekey --create --keyfile=/etc/munge/munge.key
+chown munge:munge /etc/munge/munge.key; chmod 400 /etc/munge/munge.key
+install -d -o munge -g munge -m 755 /run/munge       # normally made by systemd-tmpfiles
+if pid_alive /run/munge/munged.pid; then
+  echo "munged already running (pid $(cat /run/munge/munged.pid)): using it, will not stop it"
+else
+  runuser -u munge -- /usr/sbin/munged
+  for _ in $(seq 50); do pid_alive /run/munge/munged.pid && break; sleep 0.1; done
+  STARTED_PIDS+=("munged:$(cat /run/munge/munged.pid)")
+fi
+munge -n | unmunge >/dev/null
+
+H=$(hostname -s)
+if ! getent hosts "$H" >/dev/null; then
+  ADDED_HOSTS_LINE="127.0.0.1 $H"; echo "$ADDED_HOSTS_LINE" >> /etc/hosts
+fi
+# The CI partition has the profile's partition name, so the profile runs unmodified.
+PARTITION=$(python -c 'import yaml; print(yaml.safe_load(open("profiles/slurm/config.yaml"))["default-resources"]["slurm_partition"])')
+MEM=$(( $(free -m | awk '/^Mem:/{print $7}') * 9 / 10 ))
+install -d -o slurm -g slurm /var/spool/slurmctld /var/log/slurm /run/slurm
+install -d /var/spool/slurmd
+if [ -e /etc/slurm/slurm.conf ] && ! grep -q '^# written by obe-artifact .ci/slurm_test.sh' /etc/slurm/slurm.conf; then
+  SLURM_CONF_BACKUP=/etc/slurm/slurm.conf.obe-ci-backup; cp -a /etc/slurm/slurm.conf "$SLURM_CONF_BACKUP"
+fi
+# No accounting (fast): status via squeue, which needs MinJobAge >= 3 x the first status
+# check interval and longer than the longest poll (180 s); 600 is safe.
+cat > /etc/slurm/slurm.conf <<EOF
+# written by obe-artifact .ci/slurm_test.sh
+ClusterName=ci
+SlurmctldHost=$H
+SlurmUser=slurm
+SlurmdUser=root
+AuthType=auth/munge
+StateSaveLocation=/var/spool/slurmctld
+SlurmdSpoolDir=/var/spool/slurmd
+SlurmctldPidFile=/run/slurm/slurmctld.pid
+SlurmdPidFile=/run/slurm/slurmd.pid
+SlurmctldLogFile=/var/log/slurm/slurmctld.log
+SlurmdLogFile=/var/log/slurm/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+AccountingStorageType=accounting_storage/none
+JobAcctGatherType=jobacct_gather/none
+JobCompType=jobcomp/none
+SchedulerType=sched/backfill
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core_Memory
+ReturnToService=2
+MinJobAge=600
+MpiDefault=none
+NodeName=$H CPUs=$(nproc) RealMemory=$MEM State=UNKNOWN
+PartitionName=$PARTITION Nodes=ALL Default=YES MaxTime=INFINITE State=UP
+EOF
+/usr/sbin/slurmctld -c        # -c: forget jobs and node states of an earlier run
+for _ in $(seq 50); do pid_alive /run/slurm/slurmctld.pid && break; sleep 0.1; done
+STARTED_PIDS+=("slurmctld:$(cat /run/slurm/slurmctld.pid)")
+/usr/sbin/slurmd
+for _ in $(seq 50); do pid_alive /run/slurm/slurmd.pid && break; sleep 0.1; done
+STARTED_PIDS+=("slurmd:$(cat /run/slurm/slurmd.pid)")
+for _ in $(seq 60); do sinfo -h -o %t 2>/dev/null | grep -qx idle && break; sleep 1; done
+sinfo
+sinfo -h -o %t | grep -qx idle || { tail -20 /var/log/slurm/slurm*.log; fail "node never became idle"; }
+timeout 60 srun -N1 hostname >/dev/null || fail "srun hostname failed"
+scontrol show config | grep -E '^(MinJobAge|AccountingStorageType)'
+phase_end
+
+# ------------------------------------------------------------------ 3. executor plugin
+phase_start plugin
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check snakemake-executor-plugin-slurm==2.8.0
+"$VENV/bin/python" -m pip show snakemake-executor-plugin-slurm | grep -E '^(Name|Version)'
+phase_end
+
+mkdir -p "$LOGDIR"
+# ------------------------------------------------------------------ 4. smoke DAG on SLURM
+phase_start slurm_run
+rm -rf "$SLURM_ROOT"
+# CI-only overrides: this cluster has no accounting (squeue, not sacct), and a 5 s first
+# status check instead of the profile's 30 s keeps CI short.
+SLURM_ARGS=(--profile profiles/slurm --slurm-status-command squeue
+            --slurm-init-seconds-before-status-checks 5)
+smk slurm_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" \
+  --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures || fail "SLURM smoke run failed"
+n_sub=$(grep -c 'has been submitted with SLURM jobid' "$LOGDIR/slurm_run.log" || true)
+echo "SLURM jobs submitted: $n_sub"
+[ "$n_sub" -gt 0 ] || fail "no job went through SLURM"
+phase_end
+
+# ------------------------------------------------------------------ 5. every target produced
+phase_start check_targets
+# --summary lists every output of the DAG with its status; all must exist and be up to date.
+snakemake "${SMOKE[@]}" --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures \
+  --summary 2>/dev/null > "$LOGDIR/slurm_summary.tsv"
+python - "$LOGDIR/slurm_summary.tsv" <<'EOF'
+import csv, os, sys
+rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
+bad = [r for r in rows if r["status"] != "ok" or r["plan"] != "no update"
+       or not os.path.getsize(r["output_file"])]
+print(f"{len(rows)} targets, {len(bad)} missing or out of date")
+for r in bad:
+    print("  ", r["output_file"], r["status"], r["plan"])
+sys.exit(1 if bad or not rows else 0)
+EOF
+phase_end
+
+# ------------------------------------------------------------------ 6. same DAG locally
+phase_start local_run
+rm -rf "$LOCAL_ROOT"
+smk local_run "${SMOKE[@]}" --profile profiles/local \
+  --config output_root=$LOCAL_ROOT figures_dir=$LOCAL_ROOT/figures || fail "local smoke run failed"
+phase_end
+
+# ------------------------------------------------------------------ 7. byte-identical tables
+phase_start compare
+(cd "$SLURM_ROOT" && find runs -name '*.csv.gz' | sort) > "$LOGDIR/slurm_tables.txt"
+(cd "$LOCAL_ROOT" && find runs -name '*.csv.gz' | sort) > "$LOGDIR/local_tables.txt"
+diff "$LOGDIR/slurm_tables.txt" "$LOGDIR/local_tables.txt" || fail "different sets of training tables"
+n_tab=$(wc -l < "$LOGDIR/slurm_tables.txt")
+[ "$n_tab" -gt 0 ] || fail "no training tables"
+while read -r f; do
+  cmp "$SLURM_ROOT/$f" "$LOCAL_ROOT/$f" || fail "training table differs: $f"
+done < "$LOGDIR/slurm_tables.txt"
+echo "$n_tab training tables byte-identical (SLURM vs local)"
+phase_end
+
+# ------------------------------------------------------------------ 8. a failing job
+phase_start failing_job
+# A realistic failure: one run table is damaged on the shared file system after training
+# (a node dying mid-copy, a full disk). Its newer mtime makes the env's aggregate job rerun
+# on SLURM, where reading the table fails. snakemake must exit non-zero and name the rule.
+bad_table=$SLURM_ROOT/$(head -1 "$LOGDIR/slurm_tables.txt")
+echo "damaging $bad_table"
+head -c 100 "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" > "$bad_table"
+if smk failing_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" \
+     --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures; then
+  fail "snakemake exited 0 although a SLURM job failed"
+fi
+grep -q 'Error in rule aggregate_tabular' "$LOGDIR/failing_run.log" \
+  || fail "snakemake output does not name the failing rule aggregate_tabular"
+grep -E "SLURM-job '[0-9]+' failed|Error in rule" "$LOGDIR/failing_run.log" | sort -u
+echo "failing SLURM job: snakemake exited non-zero and named rule aggregate_tabular"
+cp "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" "$bad_table"   # repair (tables are identical)
+phase_end

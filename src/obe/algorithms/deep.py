@@ -1,0 +1,715 @@
+"""Population-batched DQN, BDQN and ODQN in torch.
+
+A *population* is a block of P seeds, each with an ensemble of M members. All
+weights carry leading ``(seeds, members)`` axes (``(seeds,)`` for a shared
+torso), every layer is one batched matmul over the population, and one Adam
+step updates everything. Seeds never interact:
+
+* the loss is a **sum** over seeds of each seed's loss, so each seed's gradient
+  is exactly the gradient it would get alone (no ``1/P`` factor);
+* Adam is elementwise, so each seed's update only reads its own gradients;
+* each seed owns its random streams (:func:`seed_streams`): network init,
+  replay sampling, bootstrap masks, exploration, environment, evaluation. A
+  stream is consumed in fixed-size per-seed chunks, so seed k draws the same
+  numbers whether it runs alone or in a block (``tests/test_deep.py`` checks
+  bit-identity of whole runs).
+
+Algorithms (section II.B of the paper)
+--------------------------------------
+* ``dqn``: one member, epsilon-greedy behaviour, target network.
+* ``bdqn`` (Osband et al. 2016): M members, a member sampled uniformly per
+  episode and followed greedily, bootstrap masks stored in the replay memory,
+  loss L_B summed over members, evaluation by majority vote over all members.
+* ``odqn`` (Algorithm 1): member 1 (index 0 here) is Q_E, its output layer
+  initialised near 0; members 2..M follow L_B; Q_E regresses on the optimistic
+  target of eq. 13 (see :func:`optimistic_qe_target`); behaviour: at each
+  episode start i ~ U{2..M} and psi = 1 w.p. chi, action
+  argmax_a Q_i(s,a) + psi Q_1(s,a); eta adapted every C steps (each target
+  update) by eq. 15 from the fraction rho of violated eq.-14 constraints over
+  all mini-batch samples of the period; evaluation by majority vote over 2..M.
+
+The three variants differ in two named methods: ``targets`` (regression
+targets and weights) and ``behaviour_action``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .. import torch_ops
+from ..environments.tabular import TabularMDP
+
+__all__ = [
+    "ALGOS",
+    "STREAMS",
+    "DeepHyper",
+    "seed_streams",
+    "UniformStream",
+    "MLPEnsemble",
+    "ConvHeads",
+    "taxi_images",
+    "ReferenceMLP",
+    "ReferenceConvHeads",
+    "PopulationReplay",
+    "bootstrap_target",
+    "optimistic_qe_target",
+    "eta_update",
+    "vote_counts",
+    "vote_policy",
+    "vote_actions",
+    "finite_horizon_return",
+    "PopulationAgent",
+    "DQN",
+    "BDQN",
+    "ODQN",
+    "make_agent",
+]
+
+ALGOS = ("dqn", "bdqn", "odqn")
+
+#: Per-seed random streams, spawned from ``np.random.SeedSequence(seed)`` in this order.
+STREAMS = ("init", "replay", "mask", "explore", "env", "eval")
+
+#: Steps of per-seed uniforms pre-drawn at once (a constant, so that the draws of
+#: a seed never depend on the block it runs in).
+NOISE_CHUNK = 100
+
+
+# =============================================================================== config
+@dataclass(frozen=True)
+class DeepHyper:
+    """Validated deep hyper-parameters (see ``config/deep_defaults.yaml`` for sources)."""
+
+    n_steps: int            #: environment steps per seed (training budget)
+    n_members: int          #: ensemble size M (dqn: must be 1)
+    hidden: int             #: hidden units per member (Acrobot MLP) / per head (Taxi)
+    bootstrap: bool         #: bootstrap masks on (Bernoulli(mask_prob)) or off (all ones)
+    mask_prob: float        #: P(mask = 1) when bootstrapping
+    batch_size: int         #: mini-batch size B
+    initial_replay: int     #: transitions collected with uniform-random actions before learning
+    replay_capacity: int    #: replay memory size (FIFO)
+    target_update: int      #: C: gradient steps between target updates (and eta updates)
+    lr: float               #: Adam learning rate
+    adam_eps: float         #: Adam epsilon
+    gamma: float            #: discount
+    eval_every: int         #: environment steps between evaluations
+    eps_start: float        #: dqn epsilon at step 0
+    eps_end: float          #: dqn epsilon after decay
+    eps_decay_fraction: float  #: fraction of n_steps over which epsilon decays linearly
+    chi: float              #: odqn: probability of the optimistic policy per episode
+    iota_max: float         #: odqn: KL bound of eq. 14
+    eta_init: float         #: odqn: initial eta
+    eta_min: float          #: odqn: lower clip of eta (float32 range guard)
+    eta_max: float          #: odqn: upper clip of eta (float32 range guard)
+    qe_init_scale: float    #: odqn: Q_E output-layer init = Glorot * this
+
+    def __post_init__(self):
+        checks = {
+            "n_steps": self.n_steps >= 1, "n_members": self.n_members >= 1,
+            "hidden": self.hidden >= 1, "mask_prob": 0.0 < self.mask_prob <= 1.0,
+            "batch_size": self.batch_size >= 1,
+            "initial_replay": self.initial_replay >= self.batch_size,
+            "replay_capacity": self.replay_capacity >= self.initial_replay,
+            "target_update": self.target_update >= 1, "lr": self.lr > 0,
+            "adam_eps": self.adam_eps > 0, "gamma": 0.0 <= self.gamma < 1.0,
+            "eval_every": self.eval_every >= 1,
+            "eps_start": 0.0 <= self.eps_start <= 1.0, "eps_end": 0.0 <= self.eps_end <= 1.0,
+            "eps_decay_fraction": 0.0 < self.eps_decay_fraction <= 1.0,
+            "chi": 0.0 <= self.chi <= 1.0, "iota_max": self.iota_max > 0,
+            "eta_min": 0.0 < self.eta_min <= self.eta_init,
+            "eta_max": self.eta_init <= self.eta_max < math.inf,
+            "qe_init_scale": self.qe_init_scale >= 0,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"invalid deep hyper-parameter value(s): "
+                             + ", ".join(f"{k}={getattr(self, k)!r}" for k in bad))
+
+
+# =============================================================================== randomness
+def seed_streams(seed: int) -> dict[str, np.random.Generator]:
+    """One generator per purpose in :data:`STREAMS`, spawned from ``SeedSequence(seed)``."""
+    children = np.random.SeedSequence(int(seed)).spawn(len(STREAMS))
+    return {name: np.random.Generator(np.random.PCG64(ss)) for name, ss in zip(STREAMS, children)}
+
+
+class UniformStream:
+    """Per-seed U[0, 1) numbers, ``width`` per step, pre-drawn ``NOISE_CHUNK`` steps at a time.
+
+    ``next()`` returns a (P, width) float64 array; seed k's rows come from
+    ``rngs[k]`` only, in a fixed order, so they do not depend on the block.
+    """
+
+    def __init__(self, rngs: list[np.random.Generator], width: int):
+        self.rngs, self.width = rngs, int(width)
+        self._buf = np.empty((len(rngs), NOISE_CHUNK, self.width))
+        self._i = NOISE_CHUNK
+
+    def next(self) -> np.ndarray:
+        if self._i == NOISE_CHUNK:
+            for k, rng in enumerate(self.rngs):
+                self._buf[k] = rng.random((NOISE_CHUNK, self.width))
+            self._i = 0
+        out = self._buf[:, self._i]
+        self._i += 1
+        return out
+
+
+def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int, fan_out: int) -> np.ndarray:
+    """Glorot-uniform (the authors' ``tf.glorot_uniform_initializer``), float32."""
+    limit = math.sqrt(6.0 / (fan_in + fan_out))
+    return rng.uniform(-limit, limit, size=shape).astype(np.float32)
+
+
+# =============================================================================== networks
+class MLPEnsemble:
+    """Acrobot: M independent one-hidden-layer MLPs per seed (paper: "each component of
+    the ensemble corresponds to a one-layer neural network").
+
+    Parameters (P seeds, M members, D inputs, H hidden, A actions)::
+
+        w1 (P, M, D, H)  b1 (P, M, H)  w2 (P, M, H, A)  b2 (P, M, A)
+
+    Each layer is one ``baddbmm`` over the P*M member networks.
+    """
+
+    def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int):
+        self.D, self.A, self.M, self.H = obs_dim, n_actions, n_members, hidden
+
+    def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
+                    device: torch.device) -> dict[str, torch.Tensor]:
+        """Glorot weights, zero biases; member 0's output weights times ``qe_scale`` (ODQN)."""
+        D, A, M, H = self.D, self.A, self.M, self.H
+        w1, w2 = [], []
+        for rng in rngs:
+            w1.append(_glorot(rng, (M, D, H), D, H))
+            w2_k = _glorot(rng, (M, H, A), H, A)
+            if qe_scale is not None:
+                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
+            w2.append(w2_k)
+        P = len(rngs)
+        p = {"w1": np.stack(w1), "b1": np.zeros((P, M, H), np.float32),
+             "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
+        return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
+
+    def forward(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
+        """``obs`` (P, N, D) float32 -> Q (P, M, N, A)."""
+        P, N, D = obs.shape
+        M, H, A = self.M, self.H, self.A
+        x = obs.unsqueeze(1).expand(P, M, N, D).reshape(P * M, N, D)  # (P*M, N, D)
+        h = torch.relu(torch.baddbmm(params["b1"].reshape(P * M, 1, H), x,
+                                     params["w1"].reshape(P * M, D, H)))  # (P*M, N, H)
+        q = torch.baddbmm(params["b2"].reshape(P * M, 1, A), h,
+                          params["w2"].reshape(P * M, H, A))  # (P*M, N, A)
+        return q.view(P, M, N, A)
+
+
+def taxi_images(model: TabularMDP) -> np.ndarray:
+    """The observation image of every Taxi state: (S, 4, rows, cols) float32.
+
+    Channels: 0 walls (``#`` cells), 1 the taxi's cell, 2 the cells of the
+    passengers not yet collected, 3 the goal cell. Each state index
+    ``cell + n_cells * flag_index`` of :func:`obe.environments.tabular.taxi`
+    maps to exactly one image, so the network sees the same MDP as the
+    tabular learners. (The wall channel is the same in every state; it lets a
+    translation-equivariant convolution see the walls around the taxi.)
+    """
+    info = model.info
+    grid, cells, passengers, flags = info["grid"], info["cells"], info["passengers"], info["flags"]
+    n_rows, n_cols = len(grid), len(grid[0])
+    n_cells = len(cells)
+    if model.n_states != n_cells * len(flags):
+        raise ValueError("taxi_images: model does not have the cell + n_cells * flag layout")
+    img = np.zeros((model.n_states, 4, n_rows, n_cols), np.float32)
+    walls = np.array([[ch == "#" for ch in row] for row in grid], np.float32)
+    goal = np.array([[ch == "G" for ch in row] for row in grid], np.float32)
+    for f_idx, f in enumerate(flags):
+        for c_idx, (r, c) in enumerate(cells):
+            s = c_idx + n_cells * f_idx
+            img[s, 0] = walls
+            img[s, 1, r, c] = 1.0
+            for (pr, pc), got in zip(passengers, f):
+                if not got:
+                    img[s, 2, pr, pc] = 1.0
+            img[s, 3] = goal
+    return img
+
+
+class ConvHeads:
+    """Taxi: a shared convolutional layer with M heads (Osband et al. 2016 style; paper III.a).
+
+    Torso: one 3x3 convolution (``channels`` filters, zero padding 1, stride
+    ``stride``) + ReLU on the state image (:func:`taxi_images`), flattened to
+    F = L * channels features (L output positions). Head m: Linear(F, H) +
+    ReLU + Linear(H, A). The convolution is an im2col product: the patches of
+    all states are a fixed table (S, L, K), K = 4 * 9, so a mini-batch of state
+    indices gathers its patches and the layer is one ``bmm`` per seed.
+
+    Parameters::
+
+        wc (P, K, C)  bc (P, C)  w1 (P, F, M, H)  b1 (P, M, H)  w2 (P, M, H, A)  b2 (P, M, A)
+
+    Feature order: position-major, channel-minor (``conv(N, C, h, w)`` permuted
+    to ``(N, h, w, C)`` and flattened), as in :class:`ReferenceConvHeads`.
+    """
+
+    def __init__(self, images: np.ndarray, n_actions: int, n_members: int, hidden: int,
+                 channels: int, stride: int, device: torch.device):
+        img = torch.from_numpy(np.ascontiguousarray(images, np.float32))  # (S, Cin, R, Cc)
+        self.S, self.Cin, self.R, self.Cc = img.shape
+        self.stride, self.C = int(stride), int(channels)
+        patches = F.unfold(img, kernel_size=3, padding=1, stride=self.stride)  # (S, K, L)
+        self.K, self.L = patches.shape[1], patches.shape[2]
+        self.patches = patches.transpose(1, 2).contiguous().to(device)  # (S, L, K)
+        self.images = img.to(device)
+        self.A, self.M, self.H = n_actions, n_members, hidden
+        self.F = self.L * self.C
+
+    def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
+                    device: torch.device) -> dict[str, torch.Tensor]:
+        K, C, Fd, M, H, A = self.K, self.C, self.F, self.M, self.H, self.A
+        wc, w1, w2 = [], [], []
+        for rng in rngs:
+            wc.append(_glorot(rng, (K, C), K, 9 * C))  # TF conv fans: 9*Cin, 9*C
+            w1.append(_glorot(rng, (Fd, M, H), Fd, H))
+            w2_k = _glorot(rng, (M, H, A), H, A)
+            if qe_scale is not None:
+                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
+            w2.append(w2_k)
+        P = len(rngs)
+        p = {"wc": np.stack(wc), "bc": np.zeros((P, C), np.float32),
+             "w1": np.stack(w1), "b1": np.zeros((P, M, H), np.float32),
+             "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
+        return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
+
+    def forward(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
+        """``states`` (P, N) int64 state indices -> Q (P, M, N, A)."""
+        P, N = states.shape
+        L, K, C, Fd, M, H = self.L, self.K, self.C, self.F, self.M, self.H
+        x = self.patches[states].view(P, N * L, K)  # (P, N*L, K)
+        feat = torch.relu(torch.baddbmm(params["bc"].unsqueeze(1), x, params["wc"]))  # (P, N*L, C)
+        feat = feat.view(P, N, Fd)  # (P, N, F)
+        h = torch.relu(torch.baddbmm(params["b1"].reshape(P, 1, M * H), feat,
+                                     params["w1"].reshape(P, Fd, M * H)))  # (P, N, M*H)
+        h = h.view(P, N, M, H).transpose(1, 2)  # (P, M, N, H)
+        return torch.matmul(h, params["w2"]) + params["b2"].unsqueeze(2)  # (P, M, N, A)
+
+    def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Q of every state: (P, M, S, A)."""
+        P = params["wc"].shape[0]
+        states = torch.arange(self.S, device=self.patches.device).expand(P, self.S)
+        return self.forward(params, states)
+
+
+class ReferenceMLP(nn.Module):
+    """One seed's Acrobot ensemble as plain ``nn.Linear`` modules (the test/benchmark reference)."""
+
+    def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int):
+        super().__init__()
+        self.members = nn.ModuleList(
+            nn.Sequential(nn.Linear(obs_dim, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
+            for _ in range(n_members))
+
+    @torch.no_grad()
+    def load_population(self, params: dict[str, torch.Tensor], k: int) -> "ReferenceMLP":
+        for m, net in enumerate(self.members):
+            net[0].weight.copy_(params["w1"][k, m].T)
+            net[0].bias.copy_(params["b1"][k, m])
+            net[2].weight.copy_(params["w2"][k, m].T)
+            net[2].bias.copy_(params["b2"][k, m])
+        return self
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """(N, D) -> (M, N, A)."""
+        return torch.stack([net(obs) for net in self.members])
+
+
+class ReferenceConvHeads(nn.Module):
+    """One seed's Taxi network with ``nn.Conv2d`` on the images (the reference for ConvHeads)."""
+
+    def __init__(self, images: np.ndarray, n_actions: int, n_members: int, hidden: int,
+                 channels: int, stride: int):
+        super().__init__()
+        self.register_buffer("images", torch.from_numpy(np.asarray(images, np.float32)))
+        cin, rows, cols = images.shape[1:]
+        self.conv = nn.Conv2d(cin, channels, 3, stride=stride, padding=1)
+        ho, wo = (rows - 1) // stride + 1, (cols - 1) // stride + 1
+        self.heads = nn.ModuleList(
+            nn.Sequential(nn.Linear(ho * wo * channels, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
+            for _ in range(n_members))
+
+    @torch.no_grad()
+    def load_population(self, params: dict[str, torch.Tensor], k: int) -> "ReferenceConvHeads":
+        c = self.conv.weight.shape[0]
+        self.conv.weight.copy_(params["wc"][k].T.reshape(c, *self.conv.weight.shape[1:]))
+        self.conv.bias.copy_(params["bc"][k])
+        for m, head in enumerate(self.heads):
+            head[0].weight.copy_(params["w1"][k, :, m].T)
+            head[0].bias.copy_(params["b1"][k, m])
+            head[2].weight.copy_(params["w2"][k, m].T)
+            head[2].bias.copy_(params["b2"][k, m])
+        return self
+
+    def forward(self, states: torch.Tensor) -> torch.Tensor:
+        """(N,) state indices -> (M, N, A)."""
+        z = torch.relu(self.conv(self.images[states]))  # (N, C, h, w)
+        feat = z.permute(0, 2, 3, 1).flatten(1)  # (N, h*w*C), position-major
+        return torch.stack([head(feat) for head in self.heads])
+
+
+# =============================================================================== replay
+class Batch(NamedTuple):
+    obs: torch.Tensor         # (P, B, ...) observations (Acrobot) or state indices (Taxi)
+    action: torch.Tensor      # (P, B) int64
+    reward: torch.Tensor      # (P, B) float32
+    next_obs: torch.Tensor    # (P, B, ...)
+    terminated: torch.Tensor  # (P, B) bool: s' is absorbing (time-limit ends are not)
+    mask: torch.Tensor        # (P, M, B) float32 bootstrap masks
+
+
+class PopulationReplay:
+    """One FIFO replay memory per seed, filled in lockstep (all seeds add one transition
+    per step, so the write position and the size are shared; the samples are not)."""
+
+    def __init__(self, n_seeds: int, capacity: int, obs_shape: tuple[int, ...], obs_dtype,
+                 n_members: int, device: torch.device):
+        P, cap = n_seeds, capacity
+        self.capacity, self.size, self.pos = cap, 0, 0
+        self.obs = torch.zeros((P, cap, *obs_shape), dtype=obs_dtype, device=device)
+        self.next_obs = torch.zeros_like(self.obs)
+        self.action = torch.zeros((P, cap), dtype=torch.int64, device=device)
+        self.reward = torch.zeros((P, cap), dtype=torch.float32, device=device)
+        self.terminated = torch.zeros((P, cap), dtype=torch.bool, device=device)
+        self.mask = torch.zeros((P, n_members, cap), dtype=torch.float32, device=device)
+
+    def add(self, obs, action, reward, next_obs, terminated, mask) -> None:
+        i = self.pos
+        self.obs[:, i] = obs
+        self.next_obs[:, i] = next_obs
+        self.action[:, i] = action
+        self.reward[:, i] = reward
+        self.terminated[:, i] = terminated
+        self.mask[:, :, i] = mask
+        self.pos = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, u: np.ndarray) -> Batch:
+        """``u`` (P, B) uniforms -> the batch at indices ``floor(u * size)`` (with replacement)."""
+        idx = torch.from_numpy(np.minimum((u * self.size).astype(np.int64), self.size - 1))
+        idx = idx.to(self.action.device)  # (P, B)
+        rows = torch.arange(idx.shape[0], device=idx.device).unsqueeze(1)  # (P, 1)
+        mask = torch.gather(self.mask, 2, idx.unsqueeze(1).expand(-1, self.mask.shape[1], -1))
+        return Batch(self.obs[rows, idx], self.action[rows, idx], self.reward[rows, idx],
+                     self.next_obs[rows, idx], self.terminated[rows, idx], mask)
+
+
+# =============================================================================== targets
+def bootstrap_target(reward: torch.Tensor, q_next: torch.Tensor, terminated: torch.Tensor,
+                     gamma: float) -> torch.Tensor:
+    """BDQN target per member ``r + gamma max_a' Q_k^T(s', a')`` (L_B, section II.B.b).
+
+    ``reward`` (P, B), ``q_next`` (P, K, B, A) target-network values at s',
+    ``terminated`` (P, B) -> (P, K, B); no bootstrap from absorbing s'.
+    """
+    v_next = q_next.amax(dim=-1)  # (P, K, B)
+    live = (~terminated).to(q_next.dtype).unsqueeze(1)  # (P, 1, B)
+    return reward.unsqueeze(1) + gamma * live * v_next
+
+
+def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: torch.Tensor,
+                         gamma: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Q_E target of eq. 13 and the eq.-14 KL of its beliefs.
+
+    ``q_next`` (P, M, B, A): target-network values at s', member 0 = Q_E^T,
+    members 1..M-1 = the unbiased Q~_k^T (the paper's k = 2..M). ``eta`` (P,).
+
+    With Q_k = Q~_k + Q_E (the decomposition of eqs. 9-11), the OBE value of
+    member k at s' is ``V'_k = max_a' [Q~_k^T(s', a') + Q_E^T(s', a')]`` and
+
+        target_E = (1/eta) log( (1/(M-1)) sum_{k=2..M} exp(eta gamma V'_k) )
+                   - gamma (1/(M-1)) sum_{k=2..M} max_a' Q~_k^T(s', a'),
+
+    i.e. Q_E = Q - Q~ with Q from the OBE (eq. 4) and Q~ from eq. 9, both
+    averaged over the M-1 unbiased members. Erratum: eq. 13 prints ``/M``
+    under sums of M-1 terms; with ``/M`` the first term is biased by
+    ``-(1/eta) log(M/(M-1))`` and the second scaled by (M-1)/M, so Q_E would
+    not vanish even for identical members. We use the mean over the M-1
+    members, which makes ``target_E = U`` (eq. 7, >= 0) exactly. A terminal s'
+    has no future: target 0.
+
+    Returns ``(target_E (P, B), kl (P, B))`` where ``kl = KL(b || u)`` of the
+    beliefs ``b_k ∝ exp(eta gamma V'_k)`` (eq. 3, left side of eq. 14).
+    """
+    q_tilde = q_next[:, 1:]  # (P, M-1, B, A)
+    q_e = q_next[:, :1]  # (P, 1, B, A)
+    x_opt = gamma * (q_tilde + q_e).amax(dim=-1)  # (P, M-1, B)  gamma V'_k
+    x_unb = gamma * q_tilde.amax(dim=-1)  # (P, M-1, B)   gamma max_a' Q~_k^T
+    eta_b = eta.to(q_next.dtype).view(-1, 1, 1)  # (P, 1, 1)
+    lme = torch_ops.log_mean_exp(x_opt, eta_b, dim=1)  # (P, B)  eq. 4 / 13
+    live = (~terminated).to(q_next.dtype)  # (P, B)
+    target = live * (lme - x_unb.mean(dim=1))  # (P, B)  eq. 13 (erratum: mean over M-1)
+    kl = torch_ops.kl_to_uniform(torch_ops.beliefs(x_opt, eta_b, dim=1), dim=1)  # (P, B) eq. 14
+    return target, live * kl
+
+
+def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float, eta_max: float) -> torch.Tensor:
+    """Eq. 15: ``eta <- eta / (0.5 + 10 rho)``, clipped to [eta_min, eta_max].
+
+    rho = 0 doubles eta, rho = 0.05 keeps it, rho = 1 divides it by 10.5. The
+    clip is ours: it only keeps ``eta * gamma * Q`` inside float32 range.
+    """
+    return torch.clamp(eta / (0.5 + 10.0 * rho), eta_min, eta_max)
+
+
+# =============================================================================== evaluation
+def vote_counts(q: torch.Tensor) -> torch.Tensor:
+    """Majority-vote counts: ``q`` (P, M, N, A) -> (P, N, A) members greedy for each action."""
+    greedy = q.argmax(dim=-1)  # (P, M, N)
+    return F.one_hot(greedy, q.shape[-1]).sum(dim=1)  # (P, N, A)
+
+
+def vote_policy(q: torch.Tensor) -> torch.Tensor:
+    """Stochastic vote policy (P, N, A): uniform over the actions with the most votes."""
+    counts = vote_counts(q)
+    top = (counts == counts.amax(dim=-1, keepdim=True)).to(torch.float64)
+    return top / top.sum(dim=-1, keepdim=True)
+
+
+def vote_actions(q: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Sample the vote policy: ``u`` (P, N) uniforms pick among the top-voted actions."""
+    counts = vote_counts(q)
+    top = counts == counts.amax(dim=-1, keepdim=True)  # (P, N, A)
+    n_top = top.sum(dim=-1)  # (P, N)
+    pick = torch.minimum((u * n_top).long(), n_top - 1)  # (P, N) index among the top actions
+    rank = torch.cumsum(top.long(), dim=-1) - 1  # (P, N, A)
+    return (top & (rank == pick.unsqueeze(-1))).long().argmax(dim=-1)
+
+
+def finite_horizon_return(model: TabularMDP, policy: np.ndarray) -> np.ndarray:
+    """Exact expected undiscounted return of ``policy`` (P, S, A) over ``model.horizon``
+    steps from ``model.start``: V_0 = 0, V_t = sum_a pi sum_k p [r + (1 - terminal(s')) V_{t-1}(s')].
+    Returns (P,). Same definition as the tabular learners' eval_return.
+    """
+    pi = np.asarray(policy, np.float64)
+    ns, pr, rw = model.next_state, model.prob, model.reward  # (S, A, K)
+    live = (~model.terminal).astype(np.float64)[ns]  # (S, A, K)
+    r_sa = (pr * rw).sum(-1)  # (S, A)
+    v = np.zeros((pi.shape[0], model.n_states))  # (P, S)
+    for _ in range(model.horizon):
+        q = r_sa[None] + (pr[None] * live[None] * v[:, ns]).sum(-1)  # (P, S, A)
+        v = (pi * q).sum(-1)
+    return v @ model.start
+
+
+# =============================================================================== agents
+class PopulationAgent:
+    """Common machinery of the three algorithms for a block of P seeds.
+
+    ``net`` is an :class:`MLPEnsemble` or :class:`ConvHeads` with ``M`` members;
+    observations are (P, D) float32 arrays (Acrobot) or (P,) state indices
+    (Taxi). Subclasses define :meth:`targets` and :meth:`behaviour_action`.
+    """
+
+    name = "base"
+    #: members used by evaluation's majority vote (slice over the member axis)
+    eval_members = slice(None)
+    #: ODQN: member 0 is Q_E (small output init, no bootstrap mask)
+    has_qe = False
+
+    def __init__(self, net, hyper: DeepHyper, streams: list[dict[str, np.random.Generator]],
+                 obs_shape: tuple[int, ...], obs_dtype, device: torch.device):
+        self.net, self.hp, self.device = net, hyper, device
+        self.P = len(streams)
+        self.M = net.M
+        self.params = net.init_params([s["init"] for s in streams],
+                                      hyper.qe_init_scale if self.has_qe else None, device)
+        for p in self.params.values():
+            p.requires_grad_(True)
+        self.target = {k: v.detach().clone() for k, v in self.params.items()}
+        self.opt = torch.optim.Adam(list(self.params.values()), lr=hyper.lr, eps=hyper.adam_eps)
+        self.replay = PopulationReplay(self.P, hyper.replay_capacity, obs_shape, obs_dtype,
+                                       self.M, device)
+        self.replay_noise = UniformStream([s["replay"] for s in streams], hyper.batch_size)
+        self.mask_noise = UniformStream([s["mask"] for s in streams], self.M)
+        # explore: [epsilon coin, random action, member draw, psi coin] each step
+        self.explore_noise = UniformStream([s["explore"] for s in streams], 4)
+        self.member = torch.zeros(self.P, dtype=torch.int64, device=device)  # (P,) followed member
+        self.psi = torch.zeros(self.P, dtype=torch.float32, device=device)  # (P,) ODQN optimism
+        self.new_episode = np.ones(self.P, dtype=bool)
+        self.n_updates = 0
+        self.t = 0
+
+    # -------------------------------------------------------------- helpers
+    def _obs_tensor(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(obs, device=self.device)
+
+    def q_values(self, params, obs: torch.Tensor) -> torch.Tensor:
+        """(P, N, ...) observations -> (P, M, N, A)."""
+        return self.net.forward(params, obs)
+
+    def _target_q_next(self, batch: Batch) -> torch.Tensor:
+        """Target-network Q at s' (P, M, B, A)."""
+        return self.net.forward(self.target, batch.next_obs)
+
+    # -------------------------------------------------------------- acting
+    def start_episodes(self, u_member: np.ndarray, u_psi: np.ndarray) -> None:
+        """Draw the followed member (and psi) for seeds starting an episode. BDQN: U{0..M-1}."""
+        new = torch.from_numpy(self.new_episode).to(self.device)
+        draw = torch.from_numpy(np.minimum((u_member * self.M).astype(np.int64), self.M - 1))
+        self.member = torch.where(new, draw.to(self.device), self.member)
+
+    def behaviour_action(self, q: torch.Tensor, u: np.ndarray) -> torch.Tensor:
+        """Greedy action of each seed's followed member; ``q`` (P, M, A) -> (P,)."""
+        rows = torch.arange(self.P, device=self.device)
+        return q[rows, self.member].argmax(dim=-1)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """(P,) actions for the current observations; uniform-random while filling the replay."""
+        u = self.explore_noise.next()  # (P, 4)
+        self.start_episodes(u[:, 2], u[:, 3])
+        self.new_episode[:] = False
+        if self.t < self.hp.initial_replay:
+            return np.minimum((u[:, 1] * self.net.A).astype(np.int64), self.net.A - 1)
+        q = self.q_values(self.params, self._obs_tensor(obs).unsqueeze(1))[:, :, 0]  # (P, M, A)
+        return self.behaviour_action(q, u).cpu().numpy()
+
+    # -------------------------------------------------------------- learning
+    def observe(self, obs, action, reward, next_obs, terminated, episode_end) -> None:
+        """Store one transition per seed (with fresh bootstrap masks) and learn one step."""
+        u = self.mask_noise.next()  # (P, M)
+        if self.hp.bootstrap:
+            mask = (u < self.hp.mask_prob).astype(np.float32)
+        else:
+            mask = np.ones_like(u, dtype=np.float32)
+        if self.has_qe:
+            mask[:, 0] = 1.0  # Q_E sees every sample (eq. 13 has no mask)
+        self.replay.add(self._obs_tensor(obs), torch.from_numpy(np.asarray(action)),
+                        torch.from_numpy(np.asarray(reward, np.float32)),
+                        self._obs_tensor(next_obs), torch.from_numpy(np.asarray(terminated)),
+                        torch.from_numpy(mask))
+        self.new_episode |= np.asarray(episode_end, bool)
+        self.t += 1
+        if self.replay.size >= self.hp.initial_replay:
+            self.train_step()
+
+    def targets(self, batch: Batch, q_next: torch.Tensor) -> torch.Tensor:
+        """Regression targets (P, M, B) for every member: L_B."""
+        return bootstrap_target(batch.reward, q_next, batch.terminated, self.hp.gamma)
+
+    def train_step(self) -> None:
+        """One Adam step on the population loss sum_seeds sum_k mean_b m (y - Q_k(s, a))^2."""
+        batch = self.replay.sample(self.replay_noise.next())
+        with torch.no_grad():
+            y = self.targets(batch, self._target_q_next(batch))  # (P, M, B)
+        q = self.q_values(self.params, batch.obs)  # (P, M, B, A)
+        idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)  # (P, M, B, 1)
+        q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
+        loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()  # sum over seeds and members
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.n_updates += 1
+        if self.n_updates % self.hp.target_update == 0:
+            self.end_period()
+
+    def end_period(self) -> None:
+        """Every C updates: copy the online weights into the target network."""
+        with torch.no_grad():
+            for k, v in self.params.items():
+                self.target[k].copy_(v)
+
+    # -------------------------------------------------------------- evaluation
+    @torch.no_grad()
+    def eval_q(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q of the voting members: (P, N, ...) -> (P, M_eval, N, A)."""
+        return self.q_values(self.params, obs)[:, self.eval_members]
+
+
+class BDQN(PopulationAgent):
+    """Bootstrapped DQN (Osband et al. 2016): the base machinery as is."""
+
+    name = "bdqn"
+
+
+class DQN(PopulationAgent):
+    """DQN: one member, epsilon-greedy with linear decay, target network."""
+
+    name = "dqn"
+
+    def __init__(self, net, hyper, *args, **kwargs):
+        if net.M != 1:
+            raise ValueError(f"dqn needs n_members = 1, got {net.M}")
+        super().__init__(net, hyper, *args, **kwargs)
+
+    def epsilon(self) -> float:
+        """Linear from eps_start to eps_end over eps_decay_fraction * n_steps steps."""
+        frac = min(1.0, self.t / (self.hp.eps_decay_fraction * self.hp.n_steps))
+        return self.hp.eps_start + frac * (self.hp.eps_end - self.hp.eps_start)
+
+    def behaviour_action(self, q, u):
+        greedy = q[:, 0].argmax(dim=-1)  # (P,)
+        rand = torch.from_numpy(np.minimum((u[:, 1] * self.net.A).astype(np.int64), self.net.A - 1))
+        explore = torch.from_numpy(u[:, 0] < self.epsilon())
+        return torch.where(explore.to(q.device), rand.to(q.device), greedy)
+
+
+class ODQN(PopulationAgent):
+    """Optimistic DQN (Algorithm 1): member 0 = Q_E, members 1..M-1 = BDQN members."""
+
+    name = "odqn"
+    eval_members = slice(1, None)
+    has_qe = True
+
+    def __init__(self, net, hyper, *args, **kwargs):
+        if net.M < 3:
+            raise ValueError(f"odqn needs n_members >= 3 (Q_E + at least 2 unbiased), got {net.M}")
+        super().__init__(net, hyper, *args, **kwargs)
+        self.eta = torch.full((self.P,), hyper.eta_init, dtype=torch.float64, device=self.device)
+        self.violations = torch.zeros(self.P, dtype=torch.float64, device=self.device)  # V
+        self.n_constraints = 0  # samples seen this period (the same for every seed)
+
+    def start_episodes(self, u_member, u_psi):
+        """i ~ U{2..M} (indices 1..M-1) and psi = 1 w.p. chi (Algorithm 1)."""
+        new = torch.from_numpy(self.new_episode).to(self.device)
+        K = self.M - 1
+        draw = 1 + torch.from_numpy(np.minimum((u_member * K).astype(np.int64), K - 1))
+        self.member = torch.where(new, draw.to(self.device), self.member)
+        psi = torch.from_numpy((u_psi < self.hp.chi).astype(np.float32)).to(self.device)
+        self.psi = torch.where(new, psi, self.psi)
+
+    def behaviour_action(self, q, u):
+        """argmax_a Q_i(s, a) + psi Q_1(s, a)."""
+        rows = torch.arange(self.P, device=self.device)
+        return (q[rows, self.member] + self.psi.unsqueeze(1) * q[:, 0]).argmax(dim=-1)
+
+    def targets(self, batch, q_next):
+        y = bootstrap_target(batch.reward, q_next, batch.terminated, self.hp.gamma)  # (P, M, B)
+        y_e, kl = optimistic_qe_target(q_next, batch.terminated, self.eta, self.hp.gamma)
+        self.violations += (kl > self.hp.iota_max).sum(dim=1).to(torch.float64)  # eq. 14
+        self.n_constraints += kl.shape[1]
+        return torch.cat([y_e.unsqueeze(1), y[:, 1:]], dim=1)
+
+    def end_period(self):
+        """Target update, then eq. 15 with rho = V / (C * batch_size) of this period."""
+        super().end_period()
+        rho = self.violations / self.n_constraints
+        self.eta = eta_update(self.eta, rho, self.hp.eta_min, self.hp.eta_max)
+        self.violations.zero_()
+        self.n_constraints = 0
+
+
+AGENTS = {"dqn": DQN, "bdqn": BDQN, "odqn": ODQN}
+
+
+def make_agent(algo: str, net, hyper: DeepHyper, streams, obs_shape, obs_dtype,
+               device: torch.device) -> PopulationAgent:
+    if algo not in AGENTS:
+        raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(AGENTS)}")
+    return AGENTS[algo](net, hyper, streams, obs_shape, obs_dtype, device)

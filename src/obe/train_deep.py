@@ -1,0 +1,262 @@
+"""One block of seeds of one deep (env, algo, hyper) -> the tidy run table.
+
+``train_deep_block("taxi" | "acrobot", "dqn" | "bdqn" | "odqn", hyper, seeds)``
+trains the whole block as one population (:mod:`obe.algorithms.deep`) and
+returns the table of :mod:`obe.results` (``eval_return`` at step 0 and every
+``eval_every`` steps, ``train_return`` per evaluation interval,
+``steps_to_max_reward`` and ``max_reward_reached``), identical for a seed
+whether it runs alone or in a block (on CPU at a fixed thread count).
+
+Evaluation
+----------
+* Taxi: exact. The vote policy of every state comes from one forward pass
+  over the 264 state images (ties in the vote split uniformly) and its
+  expected undiscounted return over the model's horizon (200) from the start
+  distribution is computed on the tabular model -- the same definition as the
+  tabular learners' ``eval_return``.
+* Acrobot: ``eval_episodes`` greedy (vote) episodes per seed, run in parallel
+  to termination or the 500-step limit, from reset states drawn from the
+  seed's ``eval`` stream; ties in the vote are broken uniformly at random
+  (same stream). ``eval_return`` is their mean undiscounted return.
+
+Maximum reward
+--------------
+``steps_to_max_reward`` counts training environment steps (1-based) until a
+one-step reward >= the MDP's maximum reward is first observed: 15 on Taxi (3
+passengers delivered); 0 on Acrobot, the reward gymnasium pays only on the
+step that reaches the goal height, i.e. the first training episode that
+terminates before the time limit. Censored at ``n_steps`` (then
+``max_reward_reached`` = 0). The rows of both metrics carry ``step = n_steps``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+import pandas as pd
+import torch
+
+from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, UniformStream,
+                              finite_horizon_return, make_agent, seed_streams, taxi_images,
+                              vote_actions, vote_policy)
+from .environments.acrobot import MAX_EPISODE_STEPS, N_ACTIONS, OBS_DIM, BatchedAcrobot
+from .environments.tabular import TabularMDP, taxi
+from .results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
+
+__all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
+           "train_deep_block"]
+
+ENVS = ("taxi", "acrobot")
+
+#: Acrobot's maximum one-step reward: 0, paid on the step that reaches the goal.
+ACROBOT_MAX_REWARD = 0.0
+
+#: Environment-specific keys of a deep hyper dict, beside the DeepHyper fields.
+ENV_KEYS = {
+    "taxi": {"conv_channels": int, "conv_stride": int},
+    "acrobot": {"eval_episodes": int, "max_episode_steps": int},
+}
+
+
+def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
+    """Strict check of a deep hyper dict: every key known, every key present, types right.
+
+    Returns the :class:`DeepHyper` and the env-specific settings.
+    """
+    if env_name not in ENVS:
+        raise ValueError(f"unknown deep environment {env_name!r}; known: {list(ENVS)}")
+    fields = {f.name: f.type for f in dataclasses.fields(DeepHyper)}
+    env_keys = ENV_KEYS[env_name]
+    known = set(fields) | set(env_keys)
+    unknown = sorted(set(hyper) - known)
+    if unknown:
+        raise ValueError(f"unknown deep hyper-parameter(s) for {env_name}: {', '.join(unknown)}")
+    missing = sorted(known - set(hyper))
+    if missing:
+        raise ValueError(f"missing deep hyper-parameter(s) for {env_name}: {', '.join(missing)}")
+    casters = {"int": int, "float": float, "bool": bool}
+    core = {}
+    for name, typ in fields.items():
+        v = hyper[name]
+        want = casters[typ if isinstance(typ, str) else typ.__name__]
+        if want is bool and not isinstance(v, (bool, np.bool_)):
+            raise TypeError(f"deep hyper-parameter {name} must be a bool, got {v!r}")
+        if want is int and (isinstance(v, bool) or float(v) != int(v)):
+            raise TypeError(f"deep hyper-parameter {name} must be an integer, got {v!r}")
+        core[name] = want(v)
+    extra = {}
+    for name, want in env_keys.items():
+        v = hyper[name]
+        if isinstance(v, bool) or float(v) != int(v) or int(v) < 1:
+            raise TypeError(f"deep hyper-parameter {name} must be a positive integer, got {v!r}")
+        extra[name] = want(v)
+    if env_name == "taxi" and extra["conv_stride"] not in (1, 2):
+        raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
+    return DeepHyper(**core), extra
+
+
+# =============================================================================== taxi env
+class BatchedTabular:
+    """P independent episodes of a TabularMDP, sampled from its arrays, with auto-reset.
+
+    Each step uses 2 per-seed uniforms from ``noise``: [transition, reset].
+    The successor slot is ``searchsorted(cum_prob[s, a], u, side='right')``,
+    as :class:`obe.environments.gym_env.TabularEnv` samples it.
+    """
+
+    def __init__(self, model: TabularMDP, noise: UniformStream):
+        if noise.width != 2:
+            raise ValueError("BatchedTabular needs 2 uniforms per step")
+        self.model, self.noise = model, noise
+        self.cum = model.cum_prob  # (S, A, K)
+        self.start_cum = np.cumsum(model.start)
+        self.start_cum[-1] = 1.0
+        P = len(noise.rngs)
+        self._u = noise.next()
+        self.state = np.searchsorted(self.start_cum, self._u[:, 1], side="right")  # (P,)
+        self.elapsed = np.zeros(P, dtype=np.int64)
+
+    @property
+    def obs(self) -> np.ndarray:
+        return self.state.copy()
+
+    def step(self, action: np.ndarray):
+        m, s, a = self.model, self.state, np.asarray(action)
+        u = self.noise.next()  # (P, 2)
+        k = (self.cum[s, a] <= u[:, :1]).sum(-1)  # (P,) side='right' searchsorted
+        k = np.minimum(k, self.cum.shape[-1] - 1)
+        s2 = m.next_state[s, a, k]
+        r = m.reward[s, a, k]
+        self.elapsed += 1
+        terminated = m.terminal[s2]
+        truncated = ~terminated & (self.elapsed >= m.horizon)
+        done = terminated | truncated
+        reset = np.searchsorted(self.start_cum, u[:, 1], side="right")
+        self.state = np.where(done, reset, s2)
+        self.elapsed[done] = 0
+        return s2, r, terminated, truncated, self.state.copy()
+
+
+# =============================================================================== evaluation
+@torch.no_grad()
+def _eval_taxi(agent, model: TabularMDP) -> np.ndarray:
+    q = agent.net.forward_all(agent.params)[:, agent.eval_members]  # (P, M_eval, S, A)
+    return finite_horizon_return(model, vote_policy(q).cpu().numpy())
+
+
+@torch.no_grad()
+def _eval_acrobot(agent, eval_rngs: list[np.random.Generator], n_episodes: int,
+                  max_steps: int) -> np.ndarray:
+    """Mean return of ``n_episodes`` vote-greedy episodes per seed, run in parallel."""
+    P, E = len(eval_rngs), n_episodes
+    ep_rngs = [g for rng in eval_rngs for g in rng.spawn(E)]
+    ties = np.stack([rng.random((max_steps, E)) for rng in eval_rngs])  # (P, T, E)
+    env = BatchedAcrobot(ep_rngs, max_steps)
+    obs = env.obs  # (P*E, 6)
+    ret = np.zeros(P * E)
+    alive = np.ones(P * E, dtype=bool)
+    for t in range(max_steps):
+        q = agent.eval_q(torch.as_tensor(obs.reshape(P, E, OBS_DIM), device=agent.device))
+        a = vote_actions(q, torch.as_tensor(ties[:, t], device=agent.device))  # (P, E)
+        out = env.step(a.reshape(-1).cpu().numpy())
+        ret += np.where(alive, out.reward, 0.0)
+        alive &= ~(out.terminated | out.truncated)
+        if not alive.any():
+            break
+        obs = out.obs
+    return ret.reshape(P, E).mean(axis=1)
+
+
+# =============================================================================== training
+def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
+                     progress: bool = False, *, threads: int = 1,
+                     device: str = "cpu") -> pd.DataFrame:
+    """Train ``algo`` on ``env_name`` for every seed of ``seeds`` at once; return the tidy table.
+
+    ``threads`` is passed to ``torch.set_num_threads`` (results are reproducible
+    at a fixed thread count); ``device`` is ``"cpu"`` or a CUDA device.
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
+    if not seeds:
+        raise ValueError("train_deep_block: no seeds")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"train_deep_block: duplicate seeds in {seeds}")
+    hp, extra = validate_hyper(env_name, hyper)
+    if (algo == "dqn") != (hp.n_members == 1):
+        raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
+                         "bdqn/odqn more (set n_members per algorithm in the config)")
+    torch.set_num_threads(int(threads))
+    dev = torch.device(device)
+    streams = [seed_streams(s) for s in seeds]
+    P = len(seeds)
+
+    if env_name == "taxi":
+        model = taxi()
+        net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
+                        extra["conv_channels"], extra["conv_stride"], dev)
+        env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
+        agent = make_agent(algo, net, hp, streams, (), torch.int64, dev)
+        max_reward = model.max_reward
+        evaluate = lambda: _eval_taxi(agent, model)  # noqa: E731
+    else:
+        net = MLPEnsemble(OBS_DIM, N_ACTIONS, hp.n_members, hp.hidden)
+        env = BatchedAcrobot([s["env"] for s in streams], extra["max_episode_steps"])
+        agent = make_agent(algo, net, hp, streams, (OBS_DIM,), torch.float32, dev)
+        max_reward = ACROBOT_MAX_REWARD
+        eval_rngs = [s["eval"] for s in streams]
+        evaluate = lambda: _eval_acrobot(agent, eval_rngs, extra["eval_episodes"],  # noqa: E731
+                                         extra["max_episode_steps"])
+
+    seed_col, step_col, metric_col, value_col = [], [], [], []
+
+    def record(metric: str, step: int, values: np.ndarray) -> None:
+        seed_col.extend(seeds)
+        step_col.extend([step] * P)
+        metric_col.extend([metric] * P)
+        value_col.extend(np.asarray(values, np.float64).tolist())
+
+    record(EVAL_RETURN, 0, evaluate())
+    ep_return = np.zeros(P)  # (P,) return of the running training episode
+    ret_sum, ret_n = np.zeros(P), np.zeros(P)  # finished episodes this eval interval
+    first_max = np.full(P, -1, dtype=np.int64)  # step at which max_reward was first seen
+
+    obs = env.obs
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=hp.n_steps, desc=f"{env_name}/{algo} x{P}", file=sys.stderr,
+                   mininterval=2.0)
+    for t in range(hp.n_steps):
+        action = agent.act(obs)
+        if env_name == "taxi":
+            next_obs, reward, terminated, truncated, obs_after = env.step(action)
+        else:
+            out = env.step(action)
+            next_obs, reward, terminated, truncated, obs_after = out
+        done = terminated | truncated
+        agent.observe(obs, action, reward, next_obs, terminated, done)
+        ep_return += reward
+        hit = (first_max < 0) & (reward >= max_reward)
+        first_max[hit] = t + 1
+        ret_sum += np.where(done, ep_return, 0.0)
+        ret_n += done
+        ep_return[done] = 0.0
+        obs = obs_after
+        if (t + 1) % hp.eval_every == 0 or t + 1 == hp.n_steps:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                record(TRAIN_RETURN, t + 1, np.where(ret_n > 0, ret_sum / ret_n, np.nan))
+            ret_sum[:], ret_n[:] = 0.0, 0.0
+            record(EVAL_RETURN, t + 1, evaluate())
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+
+    reached = first_max > 0
+    record(STEPS_TO_MAX, hp.n_steps, np.where(reached, first_max, hp.n_steps))
+    record(MAX_REACHED, hp.n_steps, reached.astype(np.float64))
+    config = {"env": env_name, "algo": algo, "hyper": dataclasses.asdict(hp), **extra}
+    return make_table(env_name, algo, config,
+                      {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col})
