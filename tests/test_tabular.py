@@ -124,9 +124,9 @@ def test_batch_invariance_bit_identical(algo):
 
 
 def spec(algo="oql", seeds=(0, 1), env="chain"):
-    hyp = dict(BASE)
-    if algo in ("ql", "oiql"):
-        hyp["n_members"] = 1
+    from obe.algorithms.tabular import RELEVANT
+
+    hyp = {k: BASE[k] for k in RELEVANT.get(algo, BASE)}
     return {"kind": "tabular", "env": env, "model": {}, "algo": algo, "hyper": hyp,
             "seeds": list(seeds), "steps": 600, "eval_every": 200}
 
@@ -170,6 +170,25 @@ def test_bad_hyper(kw, msg):
 def test_empty_seed_range():
     with pytest.raises(ValueError, match="empty seed list"):
         train_tabular(spec(seeds=()))
+
+
+def test_spec_hyper_must_be_exactly_the_relevant_ones():
+    bad = spec(algo="ql")
+    bad["hyper"]["eta"] = 10.0
+    with pytest.raises(ValueError, match=r"unexpected \['eta'\]"):
+        train_tabular(bad)
+
+
+def test_unrelated_hyper_change_leaves_other_specs_unchanged():
+    from obe.config import load_config, tabular_spec
+
+    from obe.config import REPO
+
+    cfg = load_config(REPO / "config" / "smoke.yaml")
+    before = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}
+    cfg["tabular"]["hyper"]["bootstrap_prob"] = 0.5
+    after = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}
+    assert [a for a in before if before[a] != after[a]] == ["bql"]
 
 
 def test_unknown_env():

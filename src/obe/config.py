@@ -75,10 +75,11 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     if not 0 <= block < len(all_blocks):
         raise ConfigError(f"seed block {block} out of range 0..{len(all_blocks) - 1}")
     e = tab["envs"][env]
-    hyper = dict(tab["hyper"])
-    hyper["init_value"] = float(e["oiql_init"])
-    if algo in ("ql", "oiql"):
-        hyper["n_members"] = 1
+    from .algorithms.tabular import RELEVANT
+
+    available = dict(tab["hyper"], init_value=float(e["oiql_init"]))
+    # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else
+    hyper = {k: available[k] for k in sorted(RELEVANT[algo])}
     return {
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
         "seeds": all_blocks[block], "steps": e["steps"], "eval_every": e["eval_every"],

@@ -86,10 +86,7 @@ def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
         return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),
                 "hyper": hyper, "schedules": schedules(config), "seed": int(th["seed"]),
                 "steps": int(t["steps"]), "snapshot_every": int(t["snapshot_every"]),
-                "orders": [int(n) for n in t["orders"]],
-                "spread_floor": float(t["spread_floor"]),
-                "standardized_floor": float(t["standardized_floor"]),
-                "rel_tol": float(t["rel_tol"])}
+                "orders": [int(n) for n in t["orders"]]}
     if check == "bonus_taylor":
         t = th["bonus_taylor"]
         return {"check": check, "seed": int(th["seed"]), "n_members": int(tab["hyper"]["n_members"]),
@@ -462,8 +459,8 @@ def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: floa
     """U (eq. 7) on random ensembles ``V'_m ~ N(0, value_std)`` over a grid of eta and gamma.
 
     Columns: ``ensemble, gamma, eta, u`` and the moments ``m2, m3, m4`` of V' with the
-    candidate expansions ``paper`` (eq. 8 as printed: eta gamma M_2), ``first`` (eta gamma^2
-    M_2 / 2) and ``second`` (first + eta^2 gamma^3 M_3 / 6).
+    candidate expansions ``paper_pred`` (eq. 8 as printed: eta gamma M_2), ``first_order``
+    (eta gamma^2 M_2 / 2) and ``second_order`` (first_order + eta^2 gamma^3 M_3 / 6).
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8]))
     v = rng.normal(0.0, value_std, size=(n_ensembles, n_members))     # (E, M) V'_m
@@ -478,9 +475,9 @@ def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: floa
                 "ensemble": np.arange(n_ensembles), "n_members": n_members, "gamma": gamma,
                 "eta": eta, "u": u,
                 "m2": m2, "m3": m3, "m4": m4,
-                "paper": eta * gamma * m2,
-                "first": eta * gamma ** 2 * m2 / 2,
-                "second": eta * gamma ** 2 * m2 / 2 + eta ** 2 * gamma ** 3 * m3 / 6}))
+                "paper_pred": eta * gamma * m2,
+                "first_order": eta * gamma ** 2 * m2 / 2,
+                "second_order": eta * gamma ** 2 * m2 / 2 + eta ** 2 * gamma ** 3 * m3 / 6}))
     return pd.concat(frames, ignore_index=True)
 
 

@@ -119,9 +119,9 @@ def figure_bonus_taylor(data: pd.DataFrame, fit: pd.DataFrame, path) -> None:
     g_max = data.gamma.max()
     e0 = data[(data.gamma == g_max) & (data.ensemble == 0)].sort_values("eta")
     a1.plot(e0.eta, e0.u, "k-", lw=1.6, label="$U$ (eq. 7), exact")
-    a1.plot(e0.eta, e0.paper, ls="--", color="C3", label="eq. 8 as printed: $\\eta\\gamma\\mathcal{M}_2$")
-    a1.plot(e0.eta, e0.first, ls="--", color="C0", label="$\\eta\\gamma^2\\mathcal{M}_2/2$")
-    a1.plot(e0.eta, np.where(e0.second > 0, e0.second, np.nan), ls=":", color="C2",
+    a1.plot(e0.eta, e0.paper_pred, ls="--", color="C3", label="eq. 8 as printed: $\\eta\\gamma\\mathcal{M}_2$")
+    a1.plot(e0.eta, e0.first_order, ls="--", color="C0", label="$\\eta\\gamma^2\\mathcal{M}_2/2$")
+    a1.plot(e0.eta, np.where(e0.second_order > 0, e0.second_order, np.nan), ls=":", color="C2",
             label="$+\\,\\eta^2\\gamma^3\\mathcal{M}_3/6$")
     a1.set_xscale("log")
     a1.set_yscale("log")

@@ -37,7 +37,7 @@ def train_tabular(spec: dict, progress: bool = False):
     if not seeds:
         raise ValueError("tabular run spec: empty seed list")
     model = make_model(spec["env"], **spec["model"])
-    hyper = TabularHyper(algo=spec["algo"], **spec["hyper"])
+    hyper = TabularHyper.from_relevant(spec["algo"], **spec["hyper"])
     state, rngs = init_block(hyper, model, seeds)
     B = len(seeds)
 

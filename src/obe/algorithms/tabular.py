@@ -70,6 +70,22 @@ class TabularHyper:
         if self.init_std < 0:
             raise ValueError(f"init_std must be >= 0, got {self.init_std}")
 
+    @classmethod
+    def from_relevant(cls, algo: str, **kw) -> "TabularHyper":
+        """Build from only the fields ``algo`` reads (see :data:`RELEVANT`).
+
+        The other fields are set to inert values that the algorithm never reads, so a run
+        spec (and hence Snakemake's rerun decision) depends only on what matters to it.
+        """
+        if algo not in RELEVANT:
+            raise ValueError(f"unknown tabular algorithm {algo!r}; known: {list(ALGORITHMS)}")
+        extra = set(kw) - RELEVANT[algo]
+        missing = RELEVANT[algo] - set(kw)
+        if extra or missing:
+            raise ValueError(f"{algo}: hyper-parameters must be exactly {sorted(RELEVANT[algo])}; "
+                             f"unexpected {sorted(extra)}, missing {sorted(missing)}")
+        return cls(algo=algo, **{**INERT, **kw})
+
     @property
     def code(self) -> int:
         return _CODE[self.algo]
@@ -82,6 +98,19 @@ class TabularHyper:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+_ALPHA = {"alpha_init", "alpha_exponent"}
+#: The hyper-parameters each algorithm reads.
+RELEVANT = {
+    "ql": {"init_mean", "init_std", "epsilon_init", "epsilon_exponent"} | _ALPHA,
+    "oiql": {"init_value"} | _ALPHA,
+    "bql": {"n_members", "init_mean", "init_std", "bootstrap_prob"} | _ALPHA,
+    "oql": {"n_members", "eta", "init_mean", "init_std"} | _ALPHA,
+}
+#: Values of the fields an algorithm never reads (see TabularHyper.from_relevant).
+INERT = dict(n_members=1, eta=0.0, init_mean=0.0, init_std=0.0, init_value=0.0, alpha_init=1.0,
+             alpha_exponent=0.0, epsilon_init=0.0, epsilon_exponent=0.0, bootstrap_prob=1.0)
 
 
 # --------------------------------------------------------------------------- state

@@ -1,0 +1,166 @@
+# Theory checks of Sec. II (issue 5): eq. 12, bonus vs visits, eq. 8, the OBE operator and the
+# eqs. 9-11 identity. Included from the Snakefile (after R, F, TAB_ENVS, both() are defined and
+# before `rule figures`, whose input should add THEORY_FIGURES):
+#
+#   include: "workflow/rules/theory.smk"
+#
+# Needs the `theory:` block of config/theory_fragment.yaml in the config. Every check is cheap
+# (< 30 s on one core); data rules write results/theory/*, table and figure rules only read them.
+from obe.theory import theory_spec  # noqa: E402
+
+TH = config["theory"]
+TH_TRACE = TH["oql_trace"]
+TPY = "python -m obe.theory_cli"
+TH_FLOORS = (f"--orders {' '.join(str(n) for n in TH_TRACE['orders'])} "
+             f"--spread-floor {TH_TRACE['spread_floor']} "
+             f"--standardized-floor {TH_TRACE['standardized_floor']}")
+TH_UPDATES = expand(f"{R}/theory/oql_trace/{{env}}_updates.csv.gz", env=TAB_ENVS)
+TH_CELLS = expand(f"{R}/theory/oql_trace/{{env}}_cells.csv.gz", env=TAB_ENVS)
+TH_IDENTITY = expand(f"{R}/theory/oql_trace/{{env}}_identity.csv.gz", env=TAB_ENVS)
+
+THEORY_FIGURES = (
+    both(f"{F}/moment_scaling.{{ext}}")
+    + both(f"{F}/bonus_vs_visits.{{ext}}")
+    + both(f"{F}/bonus_taylor.{{ext}}")
+    + [f"{F}/{name}.{ext}" for name in ("table_moment_scaling", "table_bonus_visits",
+                                         "table_bonus_taylor", "table_obe_operator")
+       for ext in ("md", "csv")]
+)
+
+
+rule theory:
+    """Every theory check (figures and tables)."""
+    input:
+        THEORY_FIGURES,
+
+
+rule theory_trace:
+    """Instrumented OQL on one tabular env, every alpha schedule: per-update moments, U, identity."""
+    output:
+        updates=f"{R}/theory/oql_trace/{{env}}_updates.csv.gz",
+        cells=f"{R}/theory/oql_trace/{{env}}_cells.csv.gz",
+        identity=f"{R}/theory/oql_trace/{{env}}_identity.csv.gz",
+    params:
+        spec=lambda w: canonical_json(theory_spec(config, "oql_trace", w.env)),
+    log:
+        f"{R}/logs/theory/trace_{{env}}.log",
+    benchmark:
+        f"{R}/benchmarks/theory/trace_{{env}}.tsv"
+    threads: 1
+    shell:
+        "{TPY} trace --spec '{params.spec}' --updates {output.updates} --cells {output.cells} "
+        "--identity {output.identity} > {log} 2>&1"
+
+
+rule theory_moment_table:
+    """Eq. 12: max relative error of M_n(after) = (1 - alpha)^n M_n(before), n = 2, 3, 4."""
+    input:
+        TH_UPDATES,
+    output:
+        md=f"{F}/table_moment_scaling.md",
+        csv=f"{F}/table_moment_scaling.csv",
+    params:
+        floors=TH_FLOORS,
+        tol=TH_TRACE["rel_tol"],
+    benchmark:
+        f"{R}/benchmarks/theory/moment_table.tsv"
+    shell:
+        "{TPY} moment-table --updates {input} {params.floors} --rel-tol {params.tol} "
+        "--csv {output.csv} --md {output.md}"
+
+
+rule theory_moment_figure:
+    """Eq. 12: measured vs predicted scaling factor of the central moments."""
+    input:
+        TH_UPDATES,
+    output:
+        f"{F}/moment_scaling.{{ext}}",
+    params:
+        floors=TH_FLOORS,
+    shell:
+        "{TPY} moment-figure --updates {input} {params.floors} --out {output}"
+
+
+rule theory_visits_table:
+    """Bonus vs visits: prod (1 - alpha_i)^2 law of M_2 and U(s, a) against n(s, a)."""
+    input:
+        updates=TH_UPDATES,
+        cells=TH_CELLS,
+    output:
+        md=f"{F}/table_bonus_visits.md",
+        csv=f"{F}/table_bonus_visits.csv",
+    params:
+        floor=TH_TRACE["spread_floor"],
+        tol=TH_TRACE["rel_tol"],
+    shell:
+        "{TPY} visits-table --updates {input.updates} --cells {input.cells} "
+        "--spread-floor {params.floor} --rel-tol {params.tol} --csv {output.csv} --md {output.md}"
+
+
+rule theory_visits_figure:
+    """Bonus vs visits figure."""
+    input:
+        updates=TH_UPDATES,
+        cells=TH_CELLS,
+    output:
+        f"{F}/bonus_vs_visits.{{ext}}",
+    shell:
+        "{TPY} visits-figure --updates {input.updates} --cells {input.cells} --out {output}"
+
+
+rule theory_taylor_data:
+    """Eq. 8: U on random ensembles over a grid of eta and gamma."""
+    output:
+        f"{R}/theory/bonus_taylor.csv.gz",
+    params:
+        spec=canonical_json(theory_spec(config, "bonus_taylor")),
+    benchmark:
+        f"{R}/benchmarks/theory/taylor.tsv"
+    shell:
+        "{TPY} taylor --spec '{params.spec}' --data {output}"
+
+
+rule theory_taylor_table:
+    """Eq. 8: fitted leading coefficient (1/2, not the printed 1/gamma)."""
+    input:
+        f"{R}/theory/bonus_taylor.csv.gz",
+    output:
+        md=f"{F}/table_bonus_taylor.md",
+        csv=f"{F}/table_bonus_taylor.csv",
+    params:
+        fit=TH["bonus_taylor"]["eta_fit_max"],
+    shell:
+        "{TPY} taylor-table --data {input} --eta-fit-max {params.fit} --csv {output.csv} "
+        "--md {output.md}"
+
+
+rule theory_taylor_figure:
+    """Eq. 8 figure."""
+    input:
+        f"{R}/theory/bonus_taylor.csv.gz",
+    output:
+        f"{F}/bonus_taylor.{{ext}}",
+    params:
+        fit=TH["bonus_taylor"]["eta_fit_max"],
+    shell:
+        "{TPY} taylor-figure --data {input} --eta-fit-max {params.fit} --out {output}"
+
+
+rule theory_obe_operator:
+    """OBE operator: contraction ratios, OVI fixed point vs VI, and the eqs. 9-11 identity."""
+    input:
+        updates=TH_UPDATES,
+        identity=TH_IDENTITY,
+    output:
+        md=f"{F}/table_obe_operator.md",
+        csv=f"{F}/table_obe_operator.csv",
+    params:
+        spec=canonical_json(theory_spec(config, "obe_operator")),
+    log:
+        f"{R}/logs/theory/obe_operator.log",
+    benchmark:
+        f"{R}/benchmarks/theory/obe_operator.tsv"
+    threads: 1
+    shell:
+        "{TPY} obe-operator --spec '{params.spec}' --updates {input.updates} "
+        "--identity {input.identity} --csv {output.csv} --md {output.md} > {log} 2>&1"
