@@ -194,3 +194,37 @@ def test_unrelated_hyper_change_leaves_other_specs_unchanged():
 def test_unknown_env():
     with pytest.raises(ValueError, match="unknown tabular environment 'maze'"):
         train_tabular(spec(env="maze"))
+
+
+def test_summary_intervals_do_not_depend_on_other_algorithms():
+    import pandas as pd
+
+    from obe.aggregate import summary_table
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for algo in ("ql", "bql", "oql"):
+        for seed in range(20):
+            rows.append(dict(env="chain", algo=algo, seed=seed, final_return=rng.normal(),
+                             auc=rng.normal(), steps_to_max=100.0, reached=True, budget=100))
+    full = pd.DataFrame(rows)
+    a = summary_table(full, "tabular", 0.95, 200, 0).set_index("algo")
+    b = summary_table(full[full.algo != "bql"], "tabular", 0.95, 200, 0).set_index("algo")
+    for algo in ("ql", "oql"):
+        assert a.loc[algo, "iqm_ci_low"] == b.loc[algo, "iqm_ci_low"]
+    assert a.loc["ql", "p_improve_ci_low"] == b.loc["ql", "p_improve_ci_low"]
+
+
+def test_summary_bootstrap_is_reproducible():
+    import pandas as pd
+
+    from obe.aggregate import summary_table
+
+    rng = np.random.default_rng(1)
+    df = pd.DataFrame([dict(env="taxi", algo=a, seed=s, final_return=rng.normal(), auc=0.0,
+                            steps_to_max=1.0, reached=True, budget=1)
+                       for a in ("ql", "oql") for s in range(16)])
+    a = summary_table(df, "tabular", 0.95, 300, 7)
+    np.random.rand(5)  # unrelated use of the global RNG in between
+    b = summary_table(df, "tabular", 0.95, 300, 7)
+    pd.testing.assert_frame_equal(a, b)

@@ -62,6 +62,34 @@ def per_seed_scores(runs: pd.DataFrame) -> pd.DataFrame:
     return out.sort_values(["env", "algo", "seed"]).reset_index(drop=True)
 
 
+def _rs(seed: int, *names: str) -> np.random.RandomState:
+    """A bootstrap stream keyed by the base seed and names (stable across runs and platforms).
+
+    rliable 1.2.0's ``StratifiedBootstrap.update_indices`` draws from the *global* numpy RNG
+    and ignores ``random_state`` (so its "seeded" intervals change from run to run). We
+    therefore also seed the global RNG with the same key, inside :func:`_global_seed`.
+    """
+    import zlib
+
+    return np.random.RandomState([seed, zlib.crc32("/".join(names).encode())])
+
+
+class _global_seed:
+    """Seed numpy's global RNG for the duration of a rliable call, then restore it."""
+
+    def __init__(self, seed: int, *names: str):
+        import zlib
+
+        self.key = [seed, zlib.crc32("/".join(names).encode())]
+
+    def __enter__(self):
+        self.saved = np.random.get_state()
+        np.random.seed(self.key)
+
+    def __exit__(self, *exc):
+        np.random.set_state(self.saved)
+
+
 def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: int) -> pd.DataFrame:
     """Per (env, algo): final return [CI], AUC [CI], median steps-to-max, fraction reached,
     IQM of the final return [stratified bootstrap CI], P(method > algo) [CI]."""
@@ -77,16 +105,25 @@ def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: i
                   for a, g in g_env.groupby("algo")}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)
-            iqm, iqm_ci = rly.get_interval_estimates(
-                finals, lambda x: np.array([rm.aggregate_iqm(x)]), reps=reps,
-                confidence_interval_size=ci, random_state=np.random.RandomState(seed))
+            # one bootstrap stream per (env, algo) / (env, pair): an interval never depends on
+            # which other algorithms are in the table
+            iqm, iqm_ci = {}, {}
+            for a, x in finals.items():
+                with _global_seed(seed, env, a):
+                    pe, ci_ = rly.get_interval_estimates(
+                        {a: x}, lambda v: np.array([rm.aggregate_iqm(v)]), reps=reps,
+                        confidence_interval_size=ci, random_state=_rs(seed, env, a))
+                iqm[a], iqm_ci[a] = pe[a], ci_[a]
             poi, poi_ci = {}, {}
-            if method in finals:
-                pairs = {f"{method},{a}": (finals[method], finals[a]) for a in finals if a != method}
-                if pairs:
-                    poi, poi_ci = rly.get_interval_estimates(
-                        pairs, rm.probability_of_improvement, reps=reps,
-                        confidence_interval_size=ci, random_state=np.random.RandomState(seed))
+            for a in finals:
+                if method in finals and a != method:
+                    key = f"{method},{a}"
+                    with _global_seed(seed, env, key):
+                        pe, ci_ = rly.get_interval_estimates(
+                            {key: (finals[method], finals[a])}, rm.probability_of_improvement,
+                            reps=reps, confidence_interval_size=ci,
+                            random_state=_rs(seed, env, key))
+                    poi[key], poi_ci[key] = pe[key], ci_[key]
         for algo, g in g_env.groupby("algo", sort=False):
             f_mean, f_lo, f_hi = t_interval(g.final_return.to_numpy(), ci)
             a_mean, a_lo, a_hi = t_interval(g.auc.to_numpy(), ci)
