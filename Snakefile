@@ -52,10 +52,14 @@ FIGURES = (
 )
 
 
+include: "workflow/rules/theory.smk"
+
+
 rule figures:
     """Every figure and table of the paper, and the reproduction report."""
     input:
         FIGURES,
+        THEORY_FIGURES,
         f"{P}/report.md",
         f"{P}/report.html",
 
@@ -148,7 +152,9 @@ rule report:
         tabular_md=f"{F}/table_tabular_summary.md",
         config="config/config.yaml",
         deviations="paper/deviations.md",
-        figures=[p for p in FIGURES if p.endswith(".png")],
+        figures=[p for p in FIGURES + THEORY_FIGURES if p.endswith(".png")],
+        theory=[f"{F}/{n}.csv" for n in ("table_moment_scaling", "table_bonus_visits",
+                                          "table_bonus_taylor", "table_obe_operator")],
         benchmarks=expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
                           env=TAB_ENVS, algo=TAB_ALGOS, block=TAB_BLOCKS),
     output:
@@ -157,4 +163,5 @@ rule report:
     shell:
         "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
-        "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures}"
+        "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures} "
+        "--theory {input.theory}"

@@ -88,7 +88,9 @@ def cmd_report(args) -> None:
                  config_path=args.config, deviations=args.deviations,
                  figures_dir=args.figures_dir, bench_files=args.benchmarks,
                  extra_sections=[tuple(s.split("=", 1)) for s in args.section],
-                 figure_paths=args.figures)
+                 figure_paths=args.figures,
+                 theory=dict(zip(("moments", "visits", "taylor", "operator"), args.theory))
+                 if args.theory else None)
 
 
 def main(argv=None) -> None:
@@ -137,6 +139,8 @@ def main(argv=None) -> None:
     rp.add_argument("--benchmarks", nargs="*", default=[])
     rp.add_argument("--figures", nargs="*", default=[])
     rp.add_argument("--section", action="append", default=[], help="TITLE=markdown file")
+    rp.add_argument("--theory", nargs=4, metavar=("MOMENTS", "VISITS", "TAYLOR", "OPERATOR"),
+                    help="theory tables (.csv): moment scaling, bonus vs visits, eq. 8, operator")
     rp.set_defaults(func=cmd_report)
 
     args = p.parse_args(argv)

@@ -83,10 +83,67 @@ def tabular_claims(summary: pd.DataFrame) -> list[dict]:
     return claims
 
 
+def theory_claims(moments: pd.DataFrame, visits: pd.DataFrame, taylor: pd.DataFrame,
+                  operator: pd.DataFrame) -> list[dict]:
+    """Analytic claims of Sec. II, checked on the theory tables (thresholds live in config)."""
+    claims = []
+    checked = moments[moments.checked > 0]
+    claims.append({
+        "claim": "Eq. 12: after an OQL update the n-th central moment of the members is scaled by "
+                 "exactly (1 - alpha)^n",
+        "measured": (f"{int(checked.checked.sum()):,} informative updates (alpha < 1) over "
+                     f"{checked.env.nunique()} envs, n = {sorted(set(checked.n))}: max relative "
+                     f"error {checked.max_rel_error.max():.1e}; with the config's alpha_1 = 1 the "
+                     f"members collapse at the first visit (trivially true)"),
+        "verdict": _verdict(checked.verdict.eq("holds")) if len(checked) else VERDICTS[2]})
+    ok = visits[visits.checked > 0]
+    claims.append({
+        "claim": "The bonus is always positive and decreases with the number of visits "
+                 "(second moment scaled by prod (1 - alpha_i)^2)",
+        "measured": (f"min U {min(visits.min_u_sample.min(), visits.min_u_model.min()):.2g}; "
+                     f"product law max rel. error {ok.max_rel_error_m2_product.max():.1e}; "
+                     f"Spearman(U, n) from {visits.spearman_u_vs_n.min():.2f} to "
+                     f"{visits.spearman_u_vs_n.max():.2f}"),
+        "verdict": _verdict([(visits.min_u_sample.min() >= 0) and (visits.min_u_model.min() >= 0),
+                             bool(ok.verdict.eq("holds").all()),
+                             bool((visits.spearman_u_vs_n < 0).all())])})
+    claims.append({
+        "claim": "Eq. 8: U = eta gamma M_2 + O(eta^2) (M_2 of V')",
+        "measured": ("fitted coefficient of eta gamma M_2: " + ", ".join(
+            f"{r.paper_coef_mean:.3f} at gamma={r.gamma:g}" for r in taylor.itertuples())
+            + f"; U / (eta gamma^2 M_2) -> {taylor.c1_mean.mean():.4f} (= 1/2): erratum, "
+              "U = eta gamma^2 M_2 / 2 + O(eta^2)"),
+        "verdict": _verdict(np.isclose(taylor.paper_coef_mean, taylor.paper_coef_claimed,
+                                       rtol=0.05))})
+    con = operator[operator.check.str.startswith("contraction")]
+    fp = operator[operator.check.str.startswith("OVI fixed point")]
+    ident = operator[operator.check.str.startswith("identity")]
+    claims.append({
+        "claim": "The optimistic Bellman operator is a max-norm gamma-contraction",
+        "measured": f"largest measured ratio {con.measured.max():.6f} (gamma = "
+                    f"{con.bound.max():g}) over {int(con.n.sum()):,} random pairs",
+        "verdict": _verdict(con.holds.astype(str).eq("True"))})
+    claims.append({
+        "claim": "With identical members OBE behaves as the BE; its solution is the BE's Q*",
+        "measured": f"max abs difference of OVI's and VI's fixed points {fp.measured.max():.1e} "
+                    f"over {len(fp)} runs (identical and random initial ensembles)",
+        "verdict": _verdict(fp.holds.astype(str).eq("True"))})
+    ours = ident[ident.setting.str.contains("max_inside")]
+    typeset = ident[~ident.setting.str.contains("max_inside")]
+    claims.append({
+        "claim": "Q~ + Q_E (eqs. 9-11) equals Q of the OBE / Definition 1",
+        "measured": f"max abs error {ours.measured.max():.1e} on recorded transitions with eq. 11 "
+                    "read as exp(eta gamma max_a'(Q~ + Q_E)); eq. 11 as typeset: errors "
+                    f"{typeset.measured.min():.2g} to {typeset.measured.max():.2g} (erratum)",
+        "verdict": _verdict(ours.holds.astype(str).eq("True"))})
+    return claims
+
+
 def claims_markdown(claims: list[dict]) -> str:
     lines = ["| claim (paper) | measured here | verdict |", "|---|---|---|"]
     for c in claims:
-        lines.append(f"| {c['claim']} | {c['measured']} | **{c['verdict']}** |")
+        cells = [str(c[k]).replace("|", "/") for k in ("claim", "measured", "verdict")]
+        lines.append(f"| {cells[0]} | {cells[1]} | **{cells[2]}** |")
     return "\n".join(lines) + "\n"
 
 
@@ -127,7 +184,7 @@ def resources_table(bench_files) -> str:
 
 
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
-          bench_files, extra_sections=(), figure_paths=()) -> None:
+          bench_files, extra_sections=(), figure_paths=(), theory=None) -> None:
     summary = pd.read_csv(tabular_csv)
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     parts = [
@@ -141,6 +198,15 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     for p in figure_paths:
         if str(p).endswith(".png"):
             parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
+    if theory:
+        t = {k: pd.read_csv(v) for k, v in theory.items()}
+        parts += ["\n## Claims, theory (Sec. II)\n",
+                  claims_markdown(theory_claims(t["moments"], t["visits"], t["taylor"],
+                                                t["operator"]))]
+        for k in ("moments", "visits", "taylor", "operator"):
+            md = Path(theory[k]).with_suffix(".md")
+            if md.exists():
+                parts += [f"\n### {md.stem.replace('_', ' ')}\n", md.read_text(), "\n"]
     for title, path in extra_sections:
         parts += [f"\n## {title}\n", Path(path).read_text(), "\n"]
     parts += ["\n", Path(deviations).read_text(), "\n## Hyper-parameters (from `config/config.yaml`)\n",

@@ -24,15 +24,16 @@ import math
 import numpy as np
 import pandas as pd
 
-from .algorithms.tabular import (U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
+from .algorithms.tabular import (RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
                                  definition1_target, init_tables, oql_targets, seed_streams)
 from .environments.tabular import TabularMDP, make_model
 from .operators import bonus, central_moment, check_eta, log_mean_exp
 
 __all__ = [
     "CHECKS", "READINGS", "FAMILIES", "theory_spec", "schedules",
-    "oql_trace", "trace_spec_run", "predicted_moment_ratio", "moment_points", "moment_scaling_table", "bonus_visits_table",
-    "bonus_taylor", "taylor_fit_table",
+    "oql_trace", "trace_spec_run", "predicted_moment_ratio", "moment_points",
+    "moment_scaling_table", "bonus_visits_table", "m2_product_points", "visit_bins",
+    "bonus_by_visits", "bonus_taylor", "eta_grid", "taylor_fit_table", "expected_reward",
     "expected_next_values", "optimistic_bellman", "bellman", "value_iteration",
     "optimistic_value_iteration", "random_pair", "contraction_table", "fixed_point_table",
     "identity_table",
@@ -80,8 +81,10 @@ def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
     if check == "oql_trace":
         if env not in tab["envs"]:
             raise ValueError(f"unknown tabular environment {env!r}; configured: {sorted(tab['envs'])}")
-        hyper = dict(tab["hyper"])
-        hyper["init_value"] = float(tab["envs"][env]["oiql_init"])  # unused by OQL
+        # only what OQL reads besides the alpha schedule (that is in `schedules`), so that an
+        # unrelated change (say BQL's mask) reruns nothing here
+        oql_keys = sorted(RELEVANT["oql"] - {"alpha_init", "alpha_exponent"})
+        hyper = {k: tab["hyper"][k] for k in oql_keys}
         t = th["oql_trace"]
         return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),
                 "hyper": hyper, "schedules": schedules(config), "seed": int(th["seed"]),
@@ -290,7 +293,7 @@ def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
     out = {"updates": [], "cells": [], "identity": []}
     for sch in spec["schedules"]:
         h = dict(spec["hyper"], alpha_init=sch["alpha_init"], alpha_exponent=sch["alpha_exponent"])
-        hyper = TabularHyper(algo="oql", **h)
+        hyper = TabularHyper.from_relevant("oql", **h)
         res = oql_trace(model, hyper, spec["seed"], spec["steps"], spec["orders"],
                         spec["snapshot_every"])
         for key, df in res.items():
@@ -407,7 +410,8 @@ def bonus_visits_table(updates: pd.DataFrame, cells: pd.DataFrame, spread_floor:
                if len(visited) > 2 and visited.u_model.nunique() > 1 else np.nan)
         max_rel = float(rel[ok].max()) if ok.any() else np.nan
         rows.append(dict(zip(keys, key)) | {
-            "updates": len(g), "checked": int(ok.sum()), "max_n_checked": int(g.n[ok].max()) if ok.any() else 0,
+            "updates": len(g), "checked": int(ok.sum()),
+            "max_n_checked": int(g.n[ok].max()) if ok.any() else 0,
             "max_rel_error_m2_product": max_rel,
             "verdict": ("holds" if max_rel <= rel_tol else "fails") if ok.any() else "vacuous",
             "min_u_sample": float(g.u_sample.min()), "min_u_model": float(c.u_model.min()),
@@ -448,7 +452,8 @@ def bonus_by_visits(cells: pd.DataFrame) -> pd.DataFrame:
         rows.append({"env": env, "schedule": sch, "bin": int(b), "n_low": lo,
                      "n_high": 0 if b == 0 else 2 * lo - 1, "n_mid": float(g.n.mean()),
                      "cells": len(g), "u_median": float(g.u_model.median()),
-                     "u_q25": float(g.u_model.quantile(0.25)), "u_q75": float(g.u_model.quantile(0.75)),
+                     "u_q25": float(g.u_model.quantile(0.25)),
+                     "u_q75": float(g.u_model.quantile(0.75)),
                      "u_mean": float(g.u_model.mean()), "q_e_median": float(g.q_e.median())})
     return pd.DataFrame(rows)
 
@@ -482,7 +487,9 @@ def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: floa
 
 
 def eta_grid(spec_etas: dict) -> np.ndarray:
-    return np.logspace(math.log10(spec_etas["min"]), math.log10(spec_etas["max"]), int(spec_etas["num"]))
+    """The log grid ``{min, max, num}`` of eta values."""
+    return np.logspace(math.log10(spec_etas["min"]), math.log10(spec_etas["max"]),
+                       int(spec_etas["num"]))
 
 
 def taylor_fit_table(data: pd.DataFrame, eta_fit_max: float) -> pd.DataFrame:
@@ -506,7 +513,8 @@ def taylor_fit_table(data: pd.DataFrame, eta_fit_max: float) -> pd.DataFrame:
         c1s = np.asarray(c1s)
         rows.append({"gamma": gamma, "ensembles": len(c1s), "etas_in_fit": int(g.eta.nunique()),
                      "eta_fit_max": eta_fit_max,
-                     "c1_mean": float(c1s.mean()), "c1_min": float(c1s.min()), "c1_max": float(c1s.max()),
+                     "c1_mean": float(c1s.mean()), "c1_min": float(c1s.min()),
+                     "c1_max": float(c1s.max()),
                      "c1_predicted": 0.5, "c1_paper": 1.0 / gamma,
                      "paper_coef_mean": float(gamma * c1s.mean()), "paper_coef_claimed": 1.0,
                      "max_abs_err_c1": float(np.abs(c1s - 0.5).max()),
@@ -550,18 +558,26 @@ def optimistic_value_iteration(model: TabularMDP, q0: np.ndarray, eta: float, to
                                max_iter: int):
     """Iterate the optimistic operator from ``q0`` (M, S, A).
 
-    Returns (Q, iterations, max successive-difference ratio) -- the last bounded by gamma
-    for a gamma-contraction.
+    Returns (Q, iterations, max successive-difference ratio, violations): for a
+    gamma-contraction every ratio ``||Q_{k+1} - Q_k|| / ||Q_k - Q_{k-1}||`` is <= gamma;
+    ``violations`` counts the ratios above gamma by more than float64 rounding of the
+    differences (:data:`ROUNDING_SLACK` eps ||Q|| / ||Q_k - Q_{k-1}||).
     """
     r_bar = expected_reward(model)
-    q, prev_diff, worst = q0, None, 0.0
+    eps = np.finfo(float).eps
+    q, prev_diff, worst, violations = q0, None, 0.0, 0
     for it in range(1, max_iter + 1):
         q_new = optimistic_bellman(q, model, eta, r_bar)
         diff = np.abs(q_new - q).max()
-        if prev_diff is not None and prev_diff > 1e3 * tol:
-            worst = max(worst, diff / prev_diff)
+        if prev_diff is not None and prev_diff > 0:
+            ratio = diff / prev_diff
+            slack = ROUNDING_SLACK * eps * (np.abs(q_new).max() + np.abs(q).max()) / prev_diff
+            if ratio - model.gamma > slack:
+                violations += 1
+            if slack < 1e-6:                   # report ratios whose rounding is negligible
+                worst = max(worst, ratio)
         if diff <= tol:
-            return q_new, it, worst
+            return q_new, it, worst, violations
         q, prev_diff = q_new, diff
     raise RuntimeError(f"optimistic value iteration did not reach tol={tol} in {max_iter} iterations")
 
@@ -591,7 +607,8 @@ def contraction_table(models: dict, n_members: int, etas, families, n_pairs: int
         shape = (n_members, model.n_states, model.n_actions)
         for eta_i, eta in enumerate(etas):
             for fam_i, fam in enumerate(families):
-                rng = np.random.default_rng(np.random.SeedSequence([int(seed), 4, env_i, eta_i, fam_i]))
+                rng = np.random.default_rng(
+                    np.random.SeedSequence([int(seed), 4, env_i, eta_i, fam_i]))
                 ratios, slack = np.empty(n_pairs), np.empty(n_pairs)
                 for p in range(n_pairs):
                     q1, q2 = random_pair(fam, shape, value_std, perturbation_std, rng)
@@ -628,7 +645,7 @@ def fixed_point_table(models: dict, n_members: int, etas, value_std: float, tol:
                 base = rng.normal(0.0, value_std, size=shape[1:])
                 for kind, q0 in (("identical", np.broadcast_to(base, shape).copy()),
                                  ("random", rng.normal(0.0, value_std, size=shape))):
-                    q, it, worst = optimistic_value_iteration(model, q0, eta, tol, max_iter)
+                    q, it, worst, viol = optimistic_value_iteration(model, q0, eta, tol, max_iter)
                     t0 = optimistic_bellman(q0, model, eta)
                     diff = float(np.abs(q - q_star[None]).max())
                     rows.append({
@@ -639,7 +656,7 @@ def fixed_point_table(models: dict, n_members: int, etas, value_std: float, tol:
                                                                           model.gamma)).max())
                                                 if kind == "identical" else np.nan),
                         "spread_after_one_step": float(np.ptp(t0, axis=0).max()),
-                        "max_successive_ratio": worst,
+                        "max_successive_ratio": worst, "ratio_violations": viol,
                         "member_spread": float(np.ptp(q, axis=0).max()),
                         "max_abs_diff_to_vi": diff, "bound": bound, "holds": diff <= bound})
     return pd.DataFrame(rows)
@@ -666,7 +683,7 @@ def obe_operator_table(contraction: pd.DataFrame, fixed: pd.DataFrame, identity:
     bound, holds``."""
     rows = []
     for r in contraction.itertuples():
-        rows.append({"check": "contraction ratio ||TQ-TQ'||/||Q-Q'||", "env": r.env, "eta": r.eta,
+        rows.append({"check": "contraction ratio (sup norm) of T", "env": r.env, "eta": r.eta,
                      "setting": f"pairs: {r.family}", "n": r.pairs, "measured": r.max_ratio,
                      "bound": r.gamma, "holds": r.holds,
                      "detail": f"mean {r.mean_ratio:.4f}, min {r.min_ratio:.4f}"})
@@ -683,13 +700,25 @@ def obe_operator_table(contraction: pd.DataFrame, fixed: pd.DataFrame, identity:
                 ("OVI fixed point = VI Q* (random init)", "max_abs_diff_to_vi", g[g.init == "random"],
                  g.bound.iloc[0])):
             val = float(sub[col].max())
+            ok = (int(sub.ratio_violations.sum()) == 0 if col == "max_successive_ratio"
+                  else val <= bound)
+            detail = f"OVI iterations {int(sub.iterations.min())}-{int(sub.iterations.max())}"
+            if col == "max_successive_ratio":
+                detail += (f"; {int(sub.ratio_violations.sum())} ratios above gamma beyond "
+                           "float64 rounding")
             rows.append({"check": check, "env": env, "eta": eta, "setting": f"{len(sub)} inits",
-                         "n": len(sub), "measured": val, "bound": bound, "holds": bool(val <= bound),
-                         "detail": f"OVI iterations {int(sub.iterations.min())}-{int(sub.iterations.max())}"})
+                         "n": len(sub), "measured": val, "bound": bound, "holds": bool(ok),
+                         "detail": detail})
     for r in identity.itertuples():
         val = max(r.max_abs_error_updated_cells, r.max_abs_error_full_tables)
         rows.append({"check": "identity Q~ + Q_E = Q (eqs. 9-11 vs Def. 1)", "env": r.env,
                      "eta": r.eta, "setting": f"eq. 11 {r.reading}, alpha {r.schedule}",
                      "n": r.transitions, "measured": val, "bound": identity_tol,
-                     "holds": bool(val <= identity_tol), "detail": "max over updated cells and full tables"})
-    return pd.DataFrame(rows)
+                     "holds": bool(val <= identity_tol),
+                     "detail": "max over updated cells and full tables"
+                     + ("" if r.reading == "max_inside" else "; typeset reading: expected to fail")})
+    df = pd.DataFrame(rows)
+    # every check is a claim expected to hold, except the typeset readings of eq. 11 (erratum)
+    df.insert(df.columns.get_loc("holds") + 1, "as_expected",
+              df.holds | df.setting.str.contains("typeset"))
+    return df

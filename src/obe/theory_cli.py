@@ -38,11 +38,15 @@ def _fmt(x, spec: str = ".3g") -> str:
     return str(x)
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
 def markdown(df: pd.DataFrame, columns: dict, caption: str) -> str:
     """``columns``: {column: (header, format)}; a caption in italics below."""
-    head = "| " + " | ".join(h for h, _ in columns.values()) + " |"
+    head = "| " + " | ".join(_cell(h) for h, _ in columns.values()) + " |"
     sep = "|" + "---|" * len(columns)
-    body = ["| " + " | ".join(_fmt(getattr(r, c), f) for c, (_, f) in columns.items()) + " |"
+    body = ["| " + " | ".join(_cell(_fmt(getattr(r, c), f)) for c, (_, f) in columns.items()) + " |"
             for r in df.itertuples(index=False)]
     return "\n".join([head, sep, *body]) + f"\n\n*{caption}*\n"
 
@@ -190,7 +194,8 @@ def cmd_obe_operator(args) -> None:
     df = theory.obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
     cols = {"check": ("check", ""), "env": ("env", ""), "eta": ("eta", "g"),
             "setting": ("setting", ""), "n": ("n", ""), "measured": ("measured", ".6g"),
-            "bound": ("bound", ".3g"), "holds": ("holds", ""), "detail": ("detail", "")}
+            "bound": ("bound", ".3g"), "holds": ("holds", ""),
+            "as_expected": ("as expected", ""), "detail": ("detail", "")}
     caption = (
         "Optimistic Bellman operator on the known tabular models: T(Q)_i(s,a) = R(s,a) + "
         "(1/eta) log mean_m exp(eta gamma V'_m(s,a)), V'_m(s,a) = sum_s' P(s'|s,a) max_a' "

@@ -37,16 +37,15 @@ def figure_moment_scaling(points: pd.DataFrame, path) -> None:
             e = g[g.env == env]
             ax.scatter(e.predicted_factor, e.measured_factor, s=5, alpha=0.5, lw=0,
                        color=_env_color(env), label=ENV_TITLE.get(env, env))
-        lo = max(min(g.predicted_factor.min(), 1.0) if len(g) else 1e-3, 1e-12)
-        ax.plot([lo, 1], [lo, 1], color="k", lw=0.8, ls="--", label="eq. 12: $(1-\\alpha)^n$")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        ax.plot([0, 1], [0, 1], color="k", lw=0.8, ls="--", label="eq. 12: $(1-\\alpha)^n$")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
         ax.set_title(f"$n = {n}$ ({len(g)} updates, $\\alpha<1$)")
         ax.set_xlabel("predicted factor $(1-\\alpha_t)^n$")
         ax.set_ylabel("measured $\\mathcal{M}_{n,t+1} / \\mathcal{M}_{n,t}$")
     axes[0].legend(frameon=False, fontsize=6, loc="upper left")
     # alpha = 1 updates (the config schedule's first visits): collapse to rounding
-    coll = pts[pts.informative & (pts.alpha >= 1.0)]
+    coll = pts[pts.informative & (pts.alpha >= 1.0) & (pts.n == orders[0])]
     if len(coll):
         resid = coll.measured_factor.abs().max()
         axes[0].text(0.98, 0.02, f"$\\alpha=1$ updates ({len(coll)}):\nmeasured factor "
@@ -57,7 +56,7 @@ def figure_moment_scaling(points: pd.DataFrame, path) -> None:
         e = chk[chk.n == n].std_error.to_numpy()
         e = np.log10(np.maximum(e, 1e-18))
         ax.hist(e, bins=40, histtype="step", label=f"$n={n}$", lw=1.1)
-    ax.set_xlabel("$\\log_{10}$ error / predicted spread$^n$")
+    ax.set_xlabel("$\\log_{10}$ |error| / predicted spread$^n$ (exact 0 at $-18$)")
     ax.set_ylabel("updates")
     ax.set_title("deviation from eq. 12 (rounding)")
     ax.legend(frameon=False, fontsize=7)
@@ -88,11 +87,13 @@ def figure_bonus_vs_visits(m2_points: pd.DataFrame, bins: pd.DataFrame, path) ->
         ax.set_yscale("log")
         ax.set_xscale("log")
         ax.set_ylim(LOG_FLOOR / 3, 10)
+        ax.axhspan(LOG_FLOOR / 3, 1e-29, color="0.9", lw=0, zorder=0)
+        ax.text(1.1, 3e-29, "float64 rounding (exact 0 on the floor)", fontsize=6, color="0.4")
         ax.set_title(f"$\\alpha_n = {a_init:g}\\,n^{{-{a_exp:g}}}$ ({sch})", fontsize=9)
         ax.set_xlabel("visits $N$ of the cell")
         ax.set_ylabel("$\\mathcal{M}_2$ after $N$ visits / $\\mathcal{M}_2$ at $t=0$")
         if j == 0:
-            ax.legend(frameon=False, fontsize=6, loc="lower left")
+            ax.legend(frameon=True, fontsize=6, loc="upper right")
         ax = axes[1, j]
         b = bins[bins.schedule == sch]
         for env in b.env.unique():
@@ -103,6 +104,7 @@ def figure_bonus_vs_visits(m2_points: pd.DataFrame, bins: pd.DataFrame, path) ->
             ax.fill_between(x, e.u_q25, e.u_q75, color=_env_color(env), alpha=0.2, lw=0)
         ax.set_xscale("log")
         ax.set_yscale("symlog", linthresh=1e-4)
+        ax.set_ylim(0, 5)
         ax.set_xlabel("visits $n(s,a)$ + 1 (log$_2$ bins)")
         ax.set_ylabel("bonus $U(s,a)$ (eq. 7), median, IQR")
         if j == 0:
@@ -119,7 +121,8 @@ def figure_bonus_taylor(data: pd.DataFrame, fit: pd.DataFrame, path) -> None:
     g_max = data.gamma.max()
     e0 = data[(data.gamma == g_max) & (data.ensemble == 0)].sort_values("eta")
     a1.plot(e0.eta, e0.u, "k-", lw=1.6, label="$U$ (eq. 7), exact")
-    a1.plot(e0.eta, e0.paper_pred, ls="--", color="C3", label="eq. 8 as printed: $\\eta\\gamma\\mathcal{M}_2$")
+    a1.plot(e0.eta, e0.paper_pred, ls="--", color="C3",
+            label="eq. 8 as printed: $\\eta\\gamma\\mathcal{M}_2$")
     a1.plot(e0.eta, e0.first_order, ls="--", color="C0", label="$\\eta\\gamma^2\\mathcal{M}_2/2$")
     a1.plot(e0.eta, np.where(e0.second_order > 0, e0.second_order, np.nan), ls=":", color="C2",
             label="$+\\,\\eta^2\\gamma^3\\mathcal{M}_3/6$")
@@ -143,8 +146,9 @@ def figure_bonus_taylor(data: pd.DataFrame, fit: pd.DataFrame, path) -> None:
     a2.set_xlabel("$\\eta$")
     a2.set_ylabel("$U / (\\eta\\gamma^2\\mathcal{M}_2)$")
     c1 = ", ".join(f"{r.c1_mean:.5f}" for r in fit.itertuples())
-    a2.set_title(f"fitted leading coefficient: {c1}", fontsize=8)
-    a2.legend(frameon=False, fontsize=6)
+    a2.set_title(f"fitted $c_1$ ($\\eta\\leq${fit.eta_fit_max.iloc[0]:g}, by $\\gamma$): {c1}",
+                 fontsize=8)
+    a2.legend(frameon=True, fontsize=6, loc="center left")
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)

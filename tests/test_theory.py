@@ -1,0 +1,260 @@
+"""The theory checks of Sec. II (obe.theory): eq. 12, the eqs. 9-11 identity, U >= 0, the eq. 8
+coefficient, the contraction and the fixed point of the optimistic Bellman operator."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from obe import theory
+from obe.algorithms.tabular import TabularHyper, reference_run
+from obe.environments.tabular import TabularMDP, chain, frozen_lake
+from obe.operators import bonus, central_moment
+
+ROOT = Path(__file__).resolve().parents[1]
+ORDERS = (2, 3, 4)
+
+
+def hyper(alpha_init=0.5, alpha_exponent=0.3, eta=10.0, M=10):
+    return TabularHyper(algo="oql", n_members=M, eta=eta, init_mean=0.0, init_std=2.0,
+                        init_value=0.0, alpha_init=alpha_init, alpha_exponent=alpha_exponent,
+                        epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0)
+
+
+def random_mdp(seed=0, S=6, A=3, K=3, gamma=0.9, terminal=(5,)):
+    """A tiny random MDP with stochastic transitions and a terminal state."""
+    rng = np.random.default_rng(seed)
+    ns = rng.integers(0, S, size=(S, A, K))
+    prob = rng.dirichlet(np.ones(K), size=(S, A))
+    rew = rng.normal(0, 1, size=(S, A, K))
+    term = np.zeros(S, bool)
+    term[list(terminal)] = True
+    start = np.full(S, 1.0 / S)
+    return TabularMDP("random", ns, prob, rew, term, start, 20, gamma, float(rew.max()))
+
+
+@pytest.fixture(scope="module")
+def traces():
+    """Short OQL traces on two envs for an alpha < 1 schedule and the alpha_1 = 1 schedule."""
+    out = {}
+    for env, model in (("chain", chain(10, gamma=0.9)), ("frozenlake", frozen_lake(gamma=0.99))):
+        for name, (a0, p) in {"half": (0.5, 0.3), "config": (1.0, 0.3)}.items():
+            res = theory.oql_trace(model, hyper(a0, p), seed=1, n_steps=600, orders=ORDERS,
+                                   snapshot_every=200)
+            for df in res.values():
+                df.insert(0, "eta", 10.0)
+                df.insert(0, "alpha_exponent", p)
+                df.insert(0, "alpha_init", a0)
+                df.insert(0, "schedule", name)
+                df.insert(0, "env", env)
+            out[(env, name)] = res
+    return {k: pd.concat([r[k] for r in out.values()], ignore_index=True)
+            for k in ("updates", "cells", "identity")}
+
+
+# --------------------------------------------------------------------------- eq. 12
+@pytest.mark.parametrize("n", ORDERS)
+def test_shared_target_scales_central_moments_exactly(n):
+    rng = np.random.default_rng(n)
+    for _ in range(50):
+        q = rng.normal(0, 2, size=10)                  # (M,) members of one cell
+        y, alpha = rng.normal(0, 5), rng.uniform(0.01, 0.99)
+        after = q + alpha * (y - q)                    # Definition 1: one target for all members
+        np.testing.assert_allclose(central_moment(after, n),
+                                   (1 - alpha) ** n * central_moment(q, n), rtol=1e-9, atol=1e-14)
+
+
+def test_trace_follows_reference_run():
+    model, h = chain(10, gamma=0.9), hyper(0.5, 0.3)
+    res = theory.oql_trace(model, h, seed=7, n_steps=400, orders=ORDERS)
+    q_ref, q_e_ref, _, _ = reference_run(h, model, 7, 400)
+    last = res["cells"][res["cells"].step == 400].sort_values(["s", "a"])
+    np.testing.assert_array_equal(last.q_e.to_numpy(), q_e_ref.ravel())
+    np.testing.assert_array_equal(last.m2.to_numpy(), central_moment(q_ref, 2, axis=0).ravel())
+
+
+def test_moment_scaling_law_holds_for_alpha_below_one(traces):
+    tab = theory.moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
+    half = tab[tab.schedule == "half"]
+    assert set(half.n) == set(ORDERS) and len(half) == 2 * 2 * len(ORDERS)
+    assert (half.checked > 20).all()
+    assert (half.verdict == "holds").all()
+    assert (half.max_standardized_error < 1e-8).all()
+    assert (half.max_rel_error < 1e-6).all()
+    assert (half[half.n != 3].max_rel_error < 1e-8).all()
+
+
+def test_config_schedule_collapses_members_on_first_visit(traces):
+    tab = theory.moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
+    cfg = tab[tab.schedule == "config"]
+    assert (cfg.checked == 0).all()
+    assert (cfg.max_collapse_residual < 1e-25).all()
+    assert cfg.verdict.str.startswith("trivial").all()
+
+
+def test_second_moment_follows_the_product_law(traces):
+    tab = theory.bonus_visits_table(traces["updates"], traces["cells"], 1e-6, 1e-8)
+    half = tab[tab.schedule == "half"]
+    assert (half.verdict == "holds").all() and (half.max_n_checked >= 10).all()
+    # the bonus shrinks with visits (rank correlation over visited cells)
+    assert (tab.spearman_u_vs_n.dropna() <= 0).all()
+    assert (tab[tab.env == "frozenlake"].spearman_u_vs_n < 0).all()
+
+
+def test_predicted_moment_ratio():
+    np.testing.assert_allclose(theory.predicted_moment_ratio([0, 1, 2, 3], 0.5, 0.0, 2),
+                               [1, 0.25, 0.0625, 0.015625])
+    assert theory.predicted_moment_ratio([1, 5], 1.0, 0.3, 2)[0] == 0.0
+
+
+# --------------------------------------------------------------------------- eqs. 9-11
+def test_identity_split_equals_definition1(traces):
+    tab = theory.identity_table(traces["updates"], traces["identity"])
+    ours = tab[tab.reading == "max_inside"]
+    assert (ours.max_abs_error_updated_cells < 1e-10).all()
+    assert (ours.max_abs_error_full_tables < 1e-10).all()
+    # eq. 11 as typeset (Q_E outside the max over a') does not keep the identity
+    assert (tab[tab.reading != "max_inside"].max_abs_error_full_tables > 1e-3).all()
+
+
+# --------------------------------------------------------------------------- U >= 0
+def test_bonus_is_nonnegative(traces):
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 3, size=(500, 10))
+    for eta in (1e-6, 1e-2, 1.0, 10.0, 1e4):
+        assert (bonus(x, eta, axis=1) >= 0).all()
+    assert (traces["updates"].u_sample >= 0).all()
+    assert (traces["cells"].u_model >= 0).all()
+
+
+# --------------------------------------------------------------------------- eq. 8
+def test_eq8_leading_coefficient_is_one_half_not_one():
+    gammas = (0.5, 0.9, 0.99)
+    data = theory.bonus_taylor(10, gammas, np.logspace(-4, -2, 9), 40, 2.0, seed=0)
+    fit = theory.taylor_fit_table(data, 1e-2)
+    assert np.allclose(fit.c1_mean, 0.5, atol=1e-4)
+    assert (fit.max_abs_err_c1 < 1e-3).all()
+    # eq. 8 as printed, U = eta gamma M_2, would be c1 = 1/gamma; in its units we get gamma/2
+    assert (np.abs(fit.c1_mean - 1 / fit.gamma) > 0.4).all()
+    np.testing.assert_allclose(fit.paper_coef_mean, fit.gamma / 2, atol=1e-4)
+    # the next term: eta^2 gamma^3 M_3 / 6
+    assert (fit.max_abs_err_c2 < 0.05).all()
+
+
+# --------------------------------------------------------------------------- OBE operator
+@pytest.fixture(scope="module")
+def small_models():
+    return {"chain": chain(8, gamma=0.9), "random": random_mdp(0), "random2": random_mdp(1, S=8)}
+
+
+def test_contraction_ratio_at_most_gamma(small_models):
+    tab = theory.contraction_table(small_models, 5, [0.1, 10.0, 1000.0], list(theory.FAMILIES),
+                                   30, 2.0, 1e-3, seed=0)
+    assert tab.holds.all()
+    assert (tab.max_ratio <= tab.gamma + 1e-9).all()
+    # the bound is attained: a common shift Q' = Q + c moves T by exactly gamma c (no terminal)
+    shift = tab[(tab.env == "chain") & (tab.family == "shift")]
+    np.testing.assert_allclose(shift.max_ratio, 0.9, atol=1e-9)
+
+
+def test_obe_fixed_point_with_identical_members_is_value_iteration(small_models):
+    tab = theory.fixed_point_table(small_models, 4, [0.1, 10.0], 2.0, 1e-11, 5000, 1, seed=0)
+    assert tab.holds.all()
+    ident = tab[tab.init == "identical"]
+    assert (ident.one_step_vs_bellman < 1e-12).all()
+    assert (tab.spread_after_one_step == 0).all()      # T(Q) is the same for every member
+    assert (tab.max_abs_diff_to_vi < 1e-8).all()
+    assert (tab.ratio_violations == 0).all()
+
+
+def test_optimistic_operator_limits():
+    model = random_mdp(2)
+    rng = np.random.default_rng(0)
+    q = rng.normal(0, 1, size=(6, model.n_states, model.n_actions))
+    v = theory.expected_next_values(q, model)
+    r_bar = theory.expected_reward(model)
+    lo = theory.optimistic_bellman(q, model, 1e-8)[0]
+    hi = theory.optimistic_bellman(q, model, 1e8)[0]
+    np.testing.assert_allclose(lo, r_bar + model.gamma * v.mean(0), atol=1e-6)   # eta -> 0: mean
+    np.testing.assert_allclose(hi, r_bar + model.gamma * v.max(0), atol=1e-6)    # eta -> inf: max
+
+
+# --------------------------------------------------------------------------- config and CLI
+def merged_config():
+    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    if "theory" not in config:
+        config.update(yaml.safe_load((ROOT / "config/theory_fragment.yaml").read_text()))
+    return config
+
+
+def test_fragment_validates_against_merged_schema(tmp_path):
+    from obe.config import ConfigError, validate
+
+    schema = yaml.safe_load((ROOT / "config/schema.yaml").read_text())
+    if "theory" not in schema["properties"]:
+        schema["properties"].update(yaml.safe_load(
+            (ROOT / "config/theory_schema_fragment.yaml").read_text()))
+        schema["required"].append("theory")
+    path = tmp_path / "schema.yaml"
+    path.write_text(yaml.safe_dump(schema))
+    config = merged_config()
+    validate(config, "merged", schema_path=path)
+    bad = json.loads(json.dumps(config))
+    bad["theory"]["oql_trace"]["stepz"] = 1
+    with pytest.raises(ConfigError, match="stepz"):
+        validate(bad, "bad", schema_path=path)
+
+
+def test_specs_are_plain_json():
+    config = merged_config()
+    for env in config["tabular"]["envs"]:
+        spec = theory.theory_spec(config, "oql_trace", env)
+        assert json.loads(json.dumps(spec)) == spec
+        assert [s["name"] for s in spec["schedules"]][0] == "config"
+        assert set(spec["hyper"]) == {"n_members", "eta", "init_mean", "init_std"}
+    for check in ("bonus_taylor", "obe_operator"):
+        spec = theory.theory_spec(config, check)
+        assert json.loads(json.dumps(spec)) == spec
+    assert config["tabular"]["hyper"]["eta"] in theory.theory_spec(config, "obe_operator")["etas"]
+    with pytest.raises(ValueError, match="unknown theory check"):
+        theory.theory_spec(config, "nope")
+
+
+def test_cli_writes_tables_and_figures(tmp_path):
+    from obe import theory_cli
+
+    config = merged_config()
+    spec = theory.theory_spec(config, "oql_trace", "chain")
+    spec.update(steps=300, snapshot_every=100, model={"n_states": 10, "gamma": 0.9})
+    t = tmp_path
+    theory_cli.main(["trace", "--spec", json.dumps(spec), "--updates", f"{t}/u.csv.gz",
+                     "--cells", f"{t}/c.csv.gz", "--identity", f"{t}/i.csv.gz"])
+    floors = ["--orders", "2", "3", "4", "--spread-floor", "1e-6", "--standardized-floor", "1e-3"]
+    theory_cli.main(["moment-table", "--updates", f"{t}/u.csv.gz", *floors, "--rel-tol", "1e-8",
+                     "--csv", f"{t}/m.csv", "--md", f"{t}/m.md"])
+    theory_cli.main(["moment-figure", "--updates", f"{t}/u.csv.gz", *floors, "--out", f"{t}/m.png"])
+    theory_cli.main(["visits-table", "--updates", f"{t}/u.csv.gz", "--cells", f"{t}/c.csv.gz",
+                     "--spread-floor", "1e-6", "--rel-tol", "1e-8", "--csv", f"{t}/v.csv",
+                     "--md", f"{t}/v.md"])
+    tspec = theory.theory_spec(config, "bonus_taylor")
+    tspec.update(n_ensembles=5, etas={"min": 1e-3, "max": 10.0, "num": 9})
+    theory_cli.main(["taylor", "--spec", json.dumps(tspec), "--data", f"{t}/t.csv.gz"])
+    theory_cli.main(["taylor-table", "--data", f"{t}/t.csv.gz", "--eta-fit-max", "1e-2",
+                     "--csv", f"{t}/t.csv", "--md", f"{t}/t.md"])
+    ospec = theory.theory_spec(config, "obe_operator")
+    ospec.update(envs={"chain": {"n_states": 6, "gamma": 0.8}}, n_pairs=3, n_random_inits=1,
+                 etas=[10.0])
+    theory_cli.main(["obe-operator", "--spec", json.dumps(ospec), "--updates", f"{t}/u.csv.gz",
+                     "--identity", f"{t}/i.csv.gz", "--csv", f"{t}/o.csv", "--md", f"{t}/o.md"])
+    moments = pd.read_csv(t / "m.csv")
+    assert set(moments.n) == {2, 3, 4} and set(moments.schedule) >= {"config"}
+    op = pd.read_csv(t / "o.csv")
+    assert op.as_expected.all()
+    assert "identity Q~ + Q_E = Q (eqs. 9-11 vs Def. 1)" in set(op.check)
+    for name in ("m.md", "v.md", "t.md", "o.md"):
+        text = (t / name).read_text()
+        header = text.splitlines()[0]
+        assert text.splitlines()[1].count("|") == header.count("|") - header.count("\\|")
+    assert (t / "m.png").stat().st_size > 1000
