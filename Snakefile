@@ -55,6 +55,16 @@ FIGURES = (
 include: "workflow/rules/theory.smk"
 
 
+# Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
+# saves a queue wait per figure.
+localrules:
+    figures,
+    fig1_entropic_map,
+    fig3_returns,
+    fig3_time_to_max,
+    report,
+
+
 rule figures:
     """Every figure and table of the paper, and the reproduction report."""
     input:
@@ -94,6 +104,8 @@ rule aggregate_tabular:
         scores=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
     params:
         ci=STATS["ci"],
+    benchmark:
+        f"{R}/benchmarks/aggregate_tabular/{{env}}.tsv"
     shell:
         "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
         "--ci {params.ci}"
@@ -104,6 +116,8 @@ rule fig1_entropic_map:
     """Fig. 1: function estimates and their entropic-map combination for several eta."""
     output:
         f"{F}/fig1_entropic_map.{{ext}}",
+    benchmark:
+        f"{R}/benchmarks/fig1_entropic_map/{{ext}}.tsv"
     shell:
         "{PY} plot entropic_map --out {output}"
 
@@ -114,6 +128,8 @@ rule fig3_returns:
         f"{R}/summary/tabular/{{env}}_curves.csv.gz",
     output:
         f"{F}/fig3_returns_{{env}}.{{ext}}",
+    benchmark:
+        f"{R}/benchmarks/fig3_returns/{{env}}_{{ext}}.tsv"
     shell:
         "{PY} plot returns --env {wildcards.env} --curves {input} --out {output}"
 
@@ -124,6 +140,8 @@ rule fig3_time_to_max:
         f"{R}/summary/tabular/{{env}}_scores.csv.gz",
     output:
         f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
+    benchmark:
+        f"{R}/benchmarks/fig3_time_to_max/{{env}}_{{ext}}.tsv"
     shell:
         "{PY} plot time_to_max --env {wildcards.env} --scores {input} --out {output}"
 
@@ -139,6 +157,8 @@ rule table_tabular_summary:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
         seed=STATS["bootstrap_seed"],
+    benchmark:
+        f"{R}/benchmarks/table_tabular_summary.tsv"
     shell:
         "{PY} table --half tabular --scores {input} --ci {params.ci} --reps {params.reps} "
         "--seed {params.seed} --csv {output.csv} --md {output.md}"

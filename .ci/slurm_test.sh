@@ -21,6 +21,7 @@ SLURM_ROOT=results/smoke_slurm          # output roots: never the developer's re
 LOCAL_ROOT=results/smoke_local
 LOGDIR=results/slurm_ci                 # snakemake outputs of each phase, for CI artifacts
 SMOKE=(figures --configfile config/smoke.yaml)
+POLL=${POLL:-10}   # first status check (s); ~ one job's length here (snakemake start + task)
 T0=$(date +%s)
 
 # ------------------------------------------------------------------ skip or run
@@ -46,7 +47,7 @@ phase_end() { local dt=$(( $(date +%s) - PT0 )); TIMINGS+=("$PHASE ${dt}s"); ech
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 STARTED_PIDS=()          # "name:pid" of every daemon this script started
-CREATED_POLICY=0 SLURM_CONF_BACKUP="" ADDED_HOSTS_LINE=""
+CREATED_POLICY=0 SLURM_CONF_BACKUP="" WROTE_SLURM_CONF=0 ADDED_HOSTS_LINE=""
 cleanup() {
   local rc=$?
   set +e
@@ -54,6 +55,7 @@ cleanup() {
     echo; echo "=== cleanup: stopping daemons started here"
     if printf '%s\n' "${STARTED_PIDS[@]}" | grep -q '^slurmctld:'; then
       scancel --user="$(id -un)" 2>/dev/null      # a timed-out run may leave jobs behind
+      for _ in $(seq 20); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
     fi
     local entry name pid i
     for ((i=${#STARTED_PIDS[@]}-1; i>=0; i--)); do   # reverse start order: slurmd first
@@ -64,9 +66,17 @@ cleanup() {
       if kill -0 "$pid" 2>/dev/null; then kill -9 "$pid"; echo "  $name (pid $pid) SIGKILLed";
       else echo "  $name (pid $pid) stopped"; fi
     done
+    # A cancelled job's snakemake can outlive its job step (it ignores SIGTERM); these
+    # carry this script's output root on their command line.
+    for pid in $(pgrep -f -- "output_root=($SLURM_ROOT|$LOCAL_ROOT)( |\$)" || true); do
+      kill -9 "$pid" 2>/dev/null && echo "  leftover job process $pid SIGKILLed"
+    done
   fi
   [ "$CREATED_POLICY" = 1 ] && rm -f /usr/sbin/policy-rc.d
-  [ -n "$SLURM_CONF_BACKUP" ] && mv -f "$SLURM_CONF_BACKUP" /etc/slurm/slurm.conf
+  # Put slurm.conf back as it was. Left behind without a controller, it makes every
+  # `scontrol` wait ~9 s, and the plugin runs `scontrol show config` when snakemake starts.
+  if [ -n "$SLURM_CONF_BACKUP" ]; then mv -f "$SLURM_CONF_BACKUP" /etc/slurm/slurm.conf
+  elif [ "$WROTE_SLURM_CONF" = 1 ]; then rm -f /etc/slurm/slurm.conf; fi
   [ -n "$ADDED_HOSTS_LINE" ] && sed -i "\|^$ADDED_HOSTS_LINE\$|d" /etc/hosts
   echo; echo "=== timings"
   for t in "${TIMINGS[@]}"; do echo "  $t"; done
@@ -78,6 +88,19 @@ trap cleanup EXIT
 
 pid_alive() { [ -s "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
+# `--config` entries that move every output path of the smoke config (output_root and each
+# top-level path under it: figures_dir, report_dir, ...) to the root $1.
+root_config() {
+  python - "$1" <<'EOF'
+import sys, yaml
+cfg = yaml.safe_load(open("config/smoke.yaml"))
+old, new = cfg["output_root"], sys.argv[1]
+for key, val in cfg.items():
+    if isinstance(val, str) and (val == old or val.startswith(old + "/")):
+        print(f"{key}={new}{val[len(old):]}")
+EOF
+}
+
 # Run snakemake under a hard limit: SIGTERM does not stop a snakemake waiting on SLURM, so
 # `timeout -k` follows with SIGKILL. Output goes to the console and to $LOGDIR/<name>.log.
 smk() {
@@ -86,8 +109,23 @@ smk() {
   timeout -k 30 "$SMK_TIMEOUT" snakemake "$@" 2>&1 | tee "$LOGDIR/$name.log"
   local rc=${PIPESTATUS[0]}
   set -e
-  [ "$rc" = 124 ] || [ "$rc" = 137 ] && fail "snakemake ($name) hit the ${SMK_TIMEOUT}s limit"
+  if [ "$rc" = 124 ] || [ "$rc" = 137 ]; then
+    drop_stale_locks
+    fail "snakemake ($name) hit the ${SMK_TIMEOUT}s limit"
+  fi
   return "$rc"
+}
+
+# A SIGKILLed snakemake leaves its locks in .snakemake/locks; drop those whose outputs all lie
+# in this script's output roots (never another run's), so the next run is not refused.
+drop_stale_locks() {
+  local out
+  for out in .snakemake/locks/*.output.lock; do
+    [ -e "$out" ] || continue
+    grep -qv -e "^$SLURM_ROOT/" -e "^$LOCAL_ROOT/" "$out" && continue
+    echo "removing stale lock ${out%.output.lock}.{input,output}.lock"
+    rm -f "$out" "${out%.output.lock}.input.lock"
+  done
 }
 
 # ------------------------------------------------------------------ 1. packages
@@ -137,6 +175,7 @@ install -d /var/spool/slurmd
 if [ -e /etc/slurm/slurm.conf ] && ! grep -q '^# written by obe-artifact .ci/slurm_test.sh' /etc/slurm/slurm.conf; then
   SLURM_CONF_BACKUP=/etc/slurm/slurm.conf.obe-ci-backup; cp -a /etc/slurm/slurm.conf "$SLURM_CONF_BACKUP"
 fi
+WROTE_SLURM_CONF=1
 # No accounting (fast): status via squeue, which needs MinJobAge >= 3 x the first status
 # check interval and longer than the longest poll (180 s); 600 is safe.
 cat > /etc/slurm/slurm.conf <<EOF
@@ -189,12 +228,15 @@ mkdir -p "$LOGDIR"
 # ------------------------------------------------------------------ 4. smoke DAG on SLURM
 phase_start slurm_run
 rm -rf "$SLURM_ROOT"
-# CI-only overrides: this cluster has no accounting (squeue, not sacct), and a 5 s first
-# status check instead of the profile's 30 s keeps CI short.
+mapfile -t SLURM_CFG < <(root_config "$SLURM_ROOT")
+mapfile -t LOCAL_CFG < <(root_config "$LOCAL_ROOT")
+echo "output overrides: ${SLURM_CFG[*]}"
+# CI-only overrides: this cluster has no accounting (squeue, not sacct), and a short first
+# status check instead of the profile's 30 s keeps CI short (each DAG level waits for one).
 SLURM_ARGS=(--profile profiles/slurm --slurm-status-command squeue
-            --slurm-init-seconds-before-status-checks 5)
-smk slurm_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" \
-  --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures || fail "SLURM smoke run failed"
+            --slurm-init-seconds-before-status-checks "$POLL")
+smk slurm_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --config "${SLURM_CFG[@]}" \
+  || fail "SLURM smoke run failed"
 n_sub=$(grep -c 'has been submitted with SLURM jobid' "$LOGDIR/slurm_run.log" || true)
 echo "SLURM jobs submitted: $n_sub"
 [ "$n_sub" -gt 0 ] || fail "no job went through SLURM"
@@ -203,8 +245,7 @@ phase_end
 # ------------------------------------------------------------------ 5. every target produced
 phase_start check_targets
 # --summary lists every output of the DAG with its status; all must exist and be up to date.
-snakemake "${SMOKE[@]}" --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures \
-  --summary 2>/dev/null > "$LOGDIR/slurm_summary.tsv"
+snakemake "${SMOKE[@]}" --config "${SLURM_CFG[@]}" --summary 2>/dev/null > "$LOGDIR/slurm_summary.tsv"
 python - "$LOGDIR/slurm_summary.tsv" <<'EOF'
 import csv, os, sys
 rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
@@ -220,8 +261,8 @@ phase_end
 # ------------------------------------------------------------------ 6. same DAG locally
 phase_start local_run
 rm -rf "$LOCAL_ROOT"
-smk local_run "${SMOKE[@]}" --profile profiles/local \
-  --config output_root=$LOCAL_ROOT figures_dir=$LOCAL_ROOT/figures || fail "local smoke run failed"
+smk local_run "${SMOKE[@]}" --profile profiles/local --config "${LOCAL_CFG[@]}" \
+  || fail "local smoke run failed"
 phase_end
 
 # ------------------------------------------------------------------ 7. byte-identical tables
@@ -240,17 +281,20 @@ phase_end
 # ------------------------------------------------------------------ 8. a failing job
 phase_start failing_job
 # A realistic failure: one run table is damaged on the shared file system after training
-# (a node dying mid-copy, a full disk). Its newer mtime makes the env's aggregate job rerun
-# on SLURM, where reading the table fails. snakemake must exit non-zero and name the rule.
+# (a bad copy, a disk fault). Its newer mtime makes the env's aggregate job rerun on SLURM,
+# where reading the table fails. snakemake must exit non-zero, having seen the SLURM job
+# fail, and name the rule.
 bad_table=$SLURM_ROOT/$(head -1 "$LOGDIR/slurm_tables.txt")
 echo "damaging $bad_table"
 head -c 100 "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" > "$bad_table"
-if smk failing_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" \
-     --config output_root=$SLURM_ROOT figures_dir=$SLURM_ROOT/figures; then
+# --retries 0: the profile's one retry would only repeat the same failure (~30 s more).
+if smk failing_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --retries 0 --config "${SLURM_CFG[@]}"; then
   fail "snakemake exited 0 although a SLURM job failed"
 fi
 grep -q 'Error in rule aggregate_tabular' "$LOGDIR/failing_run.log" \
   || fail "snakemake output does not name the failing rule aggregate_tabular"
+grep -Eq "SLURM-job '[0-9]+' failed" "$LOGDIR/failing_run.log" \
+  || fail "the failure was not reported from SLURM's job state"
 grep -E "SLURM-job '[0-9]+' failed|Error in rule" "$LOGDIR/failing_run.log" | sort -u
 echo "failing SLURM job: snakemake exited non-zero and named rule aggregate_tabular"
 cp "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" "$bad_table"   # repair (tables are identical)

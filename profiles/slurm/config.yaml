@@ -6,8 +6,9 @@
 # Every key is a Snakemake command-line option without its leading dashes. A flag given on the
 # command line replaces the whole key here (e.g. `--default-resources ...` replaces ALL default
 # resources below, not just one of them), so edit this file rather than overriding piecemeal.
-# Site-specific lines are marked EDIT. .ci/slurm_test.sh runs this profile on a real one-node
-# SLURM (its only overrides: `--slurm-status-command squeue` and a 5 s first status check).
+# Site-specific lines are marked EDIT. .ci/slurm_test.sh runs this profile unchanged on a real
+# one-node SLURM without accounting; its only overrides are `--slurm-status-command squeue`,
+# `--slurm-init-seconds-before-status-checks 10` and the output paths (`--config`).
 
 # Submit every job with `sbatch` (the plugin wraps each job in one SLURM job with one task).
 executor: slurm
@@ -47,6 +48,8 @@ set-threads:
 #   aggregate_tabular  2.3 s, 150 MB (one env, 4 algos x 64 seeds; /usr/bin/time, no benchmark:)
 #   fig1/fig3_*        2.5-3.2 s, 180-192 MB (/usr/bin/time)
 #   table_*            24 s, 241 MB with 2000 bootstrap resamples over 64 seeds (/usr/bin/time)
+#   theory_*, report   no entry: < 5 s, < 160 MB on the smoke config (results/smoke*/benchmarks/
+#                      theory); the defaults above cover them
 # Memory is ~180 MB of interpreter + numba/pandas plus < 1 MB per seed, so the limits below
 # hold for blocks of ~1000 seeds; runtimes are the scheduler's granularity, not the need
 # (short limits get backfilled sooner; most sites round up to minutes anyway).
@@ -89,15 +92,15 @@ set-resources:
 # Aim for jobs of >= 5-10 minutes (scheduler overhead per job is seconds to minutes) and for
 # no more jobs than the `jobs:` limit above; then raise `runtime` to ~3x the expected time.
 # With ~0.1 s per seed at 200k steps the tabular half is cheap: 1000 seeds fit in one block
-# (12 jobs of ~2 min). Where blocks must stay small (e.g. memory of a deep half), Snakemake
-# can bundle several jobs into one SLURM job instead (each group job runs them in sequence
-# or in parallel within its allocation):
-# groups: [train_tabular=train]
-# group-components: [train=8]
+# (12 jobs of ~2 min).
+# Snakemake `groups:`/`group-components:` are deliberately not used for this: a group job
+# asks for the SUM of its members' CPUs and memory (tried: 12 one-CPU training jobs became
+# one `sbatch --cpus-per-task=12 --mem 12000`, which a smaller node never starts, so it pends
+# forever), and each member still pays a Snakemake start-up; a bigger seed block is cheaper.
 
 # Wait this long after a submission before the first status check, then poll again every
 # N s (+10 s per poll that sees nothing finish, capped at 180 s). Jobs here last seconds to
-# minutes; 30 s keeps the status queries cheap for the controller. CI uses 5.
+# minutes; 30 s keeps the status queries cheap for the controller. CI uses 10.
 slurm-init-seconds-before-status-checks: 30
 
 # How the plugin learns that a job ended. `sacct` (the accounting database) is the right

@@ -1,0 +1,124 @@
+"""The committed Snakemake profiles (profiles/slurm, profiles/local) and the SLURM CI test.
+
+Fast checks: the profiles parse, every key is an option Snakemake (or the SLURM executor
+plugin) knows, the training rule has cluster resources, every rule named exists. The real
+test (.ci/slurm_test.sh: a single-node SLURM, the smoke DAG through it, byte-identical tables)
+runs only with OBE_SLURM_TEST=1, as root on Debian/Ubuntu; it takes several minutes.
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SLURM_PROFILE = REPO / "profiles" / "slurm" / "config.yaml"
+LOCAL_PROFILE = REPO / "profiles" / "local" / "config.yaml"
+SLURM_TEST = REPO / ".ci" / "slurm_test.sh"
+CLUSTER_RESOURCES = {"mem_mb", "runtime", "cpus_per_task"}
+
+
+def _load(path: Path) -> dict:
+    profile = yaml.safe_load(path.read_text())
+    assert isinstance(profile, dict) and profile, f"{path}: not a YAML mapping"
+    return profile
+
+
+def _snakemake_options() -> set[str]:
+    from snakemake.cli import get_argument_parser
+
+    return {opt for action in get_argument_parser()._actions for opt in action.option_strings}
+
+
+def _slurm_plugin_options() -> set[str]:
+    plugin = pytest.importorskip("snakemake_executor_plugin_slurm",
+                                 reason="snakemake-executor-plugin-slurm not installed "
+                                        "(pip install -e '.[slurm]')")
+    return {"--slurm-" + f.name.replace("_", "-") for f in fields(plugin.ExecutorSettings)}
+
+
+def _rule_names() -> set[str]:
+    files = [REPO / "Snakefile", *sorted((REPO / "workflow").rglob("*.smk"))]
+    return {m for f in files for m in re.findall(r"^rule (\w+):", f.read_text(), re.M)}
+
+
+@pytest.fixture(scope="module")
+def slurm() -> dict:
+    return _load(SLURM_PROFILE)
+
+
+@pytest.fixture(scope="module")
+def known_options() -> set[str]:
+    return _snakemake_options()
+
+
+def test_slurm_profile_core_keys_are_snakemake_options(slurm, known_options):
+    unknown = [k for k in slurm if not k.startswith("slurm-") and f"--{k}" not in known_options]
+    assert not unknown, f"{SLURM_PROFILE}: not Snakemake options: {unknown}"
+
+
+def test_slurm_profile_plugin_keys_are_plugin_options(slurm):
+    known = _slurm_plugin_options()
+    unknown = [k for k in slurm if k.startswith("slurm-") and f"--{k}" not in known]
+    assert not unknown, f"{SLURM_PROFILE}: not options of the SLURM plugin: {unknown}"
+
+
+def test_slurm_profile_executor_and_status_settings(slurm):
+    assert slurm["executor"] == "slurm"
+    assert isinstance(slurm["jobs"], int) and slurm["jobs"] >= 1
+    assert slurm["slurm-status-command"] in ("sacct", "squeue")
+    init = slurm["slurm-init-seconds-before-status-checks"]
+    assert isinstance(init, int) and 1 <= init <= 60  # squeue needs MinJobAge >= 3 x this
+
+
+def test_slurm_profile_default_resources(slurm):
+    default = slurm["default-resources"]
+    missing = ({"slurm_partition"} | CLUSTER_RESOURCES) - set(default)
+    assert not missing, f"default-resources lacks {sorted(missing)}"
+
+
+def test_slurm_profile_training_rule_resources(slurm):
+    train = slurm["set-resources"]["train_tabular"]
+    assert CLUSTER_RESOURCES <= set(train), f"train_tabular lacks {CLUSTER_RESOURCES - set(train)}"
+    assert all(isinstance(train[r], int) and train[r] > 0 for r in CLUSTER_RESOURCES)
+    # The job gets the CPUs that the rule's command pins numba/torch/BLAS to.
+    assert train["cpus_per_task"] == slurm["set-threads"]["train_tabular"]
+
+
+def test_slurm_profile_names_only_existing_rules(slurm):
+    rules = _rule_names()
+    assert "train_tabular" in rules
+    named = set(slurm["set-resources"]) | set(slurm.get("set-threads", {}))
+    assert named <= rules, f"{SLURM_PROFILE} names rules the workflow lacks: {named - rules}"
+
+
+def test_local_profile(known_options):
+    local = _load(LOCAL_PROFILE)
+    assert local["executor"] == "local"
+    assert isinstance(local["cores"], int) and local["cores"] >= 1
+    unknown = [k for k in local if f"--{k}" not in known_options]
+    assert not unknown, f"{LOCAL_PROFILE}: not Snakemake options: {unknown}"
+
+
+def test_slurm_test_script_is_executable_bash():
+    assert SLURM_TEST.is_file(), f"{SLURM_TEST} missing"
+    assert os.access(SLURM_TEST, os.X_OK), f"{SLURM_TEST} is not executable"
+    subprocess.run(["bash", "-n", str(SLURM_TEST)], check=True)
+
+
+@pytest.mark.skipif(os.environ.get("OBE_SLURM_TEST") != "1",
+                    reason="real SLURM test: set OBE_SLURM_TEST=1 (root, apt; several minutes)")
+def test_smoke_dag_on_real_slurm():
+    """Install and start a one-node SLURM, run the smoke DAG through profiles/slurm."""
+    proc = subprocess.run(["bash", str(SLURM_TEST)], cwd=REPO, capture_output=True, text=True,
+                          timeout=2400)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-6000:]
+    if "SKIP:" in out:
+        pytest.skip(next(line for line in out.splitlines() if "SKIP:" in line))
+    assert "PASS: SLURM integration test" in out, out[-6000:]
