@@ -53,6 +53,7 @@ FIGURES = (
 
 
 include: "workflow/rules/theory.smk"
+include: "workflow/rules/deep.smk"
 
 
 # Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
@@ -62,6 +63,9 @@ localrules:
     fig1_entropic_map,
     fig3_returns,
     fig3_time_to_max,
+    fig3_returns_deep,
+    fig3_time_to_max_deep,
+    fig3,
     report,
 
 
@@ -70,6 +74,8 @@ rule figures:
     input:
         FIGURES,
         THEORY_FIGURES,
+        DEEP_FIGURES,
+        both(f"{F}/fig3.{{ext}}"),
         f"{P}/report.md",
         f"{P}/report.html",
 
@@ -172,7 +178,11 @@ rule report:
         tabular_md=f"{F}/table_tabular_summary.md",
         config="config/config.yaml",
         deviations="paper/deviations.md",
-        figures=[p for p in FIGURES + THEORY_FIGURES if p.endswith(".png")],
+        figures=[p for p in FIGURES + DEEP_FIGURES + both(f"{F}/fig3.{{ext}}") + THEORY_FIGURES
+                 if p.endswith(".png")],
+        deep_csv=f"{F}/table_deep_summary.csv",
+        deep_md=f"{F}/table_deep_summary.md",
+        grid_md=[f"{F}/table_grid_search.md"] if USE_GRID else [],
         theory=[f"{F}/{n}.csv" for n in ("table_moment_scaling", "table_bonus_visits",
                                           "table_bonus_taylor", "table_obe_operator")],
         benchmarks=expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
@@ -184,4 +194,5 @@ rule report:
         "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
         "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures} "
-        "--theory {input.theory}"
+        "--theory {input.theory} --deep-csv {input.deep_csv} --deep-md {input.deep_md} "
+        + ("--grid-md {input.grid_md}" if USE_GRID else "")

@@ -94,3 +94,77 @@ theory:
     n_random_inits: 2        # [ours] initial ensembles per (env, eta), identical and random each
     identity_tol: 1.0e-10    # [ours] pass mark of the exact identities (Q~ + Q_E = Q; BE with
                              #        identical members): measured ~1e-14
+
+# Deep half (Sec. III): DQN, BDQN, ODQN on Taxi and Acrobot. A job's hyper dict is
+# common + envs[env] + algos[algo] + (hidden, bootstrap) from the grid or the pin, + n_steps
+# of its phase. Every key is checked strictly by obe.train_deep.validate_hyper.
+deep:
+  common:
+    n_members: 10          # [authors] n_approximators 10 (M; for ODQN: Q_E + 9 unbiased members)
+    mask_prob: 0.6666666666666666  # [authors] p_mask 2/3 when bootstrapping (dqn/dqn.py default;
+                           #        their gym runs used p_mask 1 = no bootstrap: the grid's "off")
+    batch_size: 100        # [authors] batch_size 100
+    initial_replay: 100    # [authors] initial_replay_size 100, filled with uniform-random actions
+                           #        (their BootPolicy with epsilon 1 during the fill)
+    replay_capacity: 5000  # [authors] max_replay_size 5000
+    target_update: 100     # [authors] target_update_frequency 100 (= C of Algorithm 1: eta is
+                           #        updated at every target update, Sec. II.B.c)
+    lr: 1.0e-4             # [authors] Adam, learning_rate 1e-4
+    adam_eps: 1.0e-8       # [authors] tf.train.AdamOptimizer default epsilon (betas 0.9, 0.999)
+    gamma: 0.99            # [authors] Gym(name, horizon, .99); Taxi: generate_taxi gamma .99
+    eval_every: 1000       # [authors] evaluation_frequency 1000 steps (plus one at step 0)
+    eps_start: 1.0         # [ours] DQN only: linear epsilon 1 -> 0.05 over the first 10% of the
+    eps_end: 0.05          #        budget (the stable-baselines3 DQN default schedule); the paper
+    eps_decay_fraction: 0.1  #      gives none and the lab's ensemble runs act greedily
+    chi: 0.25              # [paper] "for ODQN, we use chi = 0.25"
+    iota_max: 1.0          # [paper] "iota_max = 1"
+    eta_init: 1.0          # [ours] paper silent; eq. 15 adapts eta by x2 or /10.5 every C steps,
+                           #        so the start value is forgotten within a few target periods
+    eta_min: 1.0e-6        # [ours] clip of eta: keeps eta*gamma*Q representable in float32;
+    eta_max: 1.0e+6        #        at 1e-6 the bonus is ~0, at 1e6 the log-mean-exp is the max
+    qe_init_scale: 0.01    # [paper] Q_E's output layer "initialized to small values"; [ours] 0.01 x
+                           #        the Glorot draw (bias 0), so Q_E ~ 0 but still has a gradient
+  envs:
+    taxi:
+      # the tabular Taxi model (config tabular.envs.taxi.model: success 0.9, horizon 200)
+      conv_channels: 8     # [ours] the paper: "a shared convolutional layer with multiple heads as
+      conv_stride: 2       #        in [25]": one 3x3 conv (8 filters, stride 2, pad 1) on the
+                           #        4x6x7 state image -> 3x4x8 = 96 features, then per head
+                           #        Linear(96, hidden) + ReLU + Linear(hidden, 4). Sized for CPU
+                           #        cost: the heads' first layer is >80% of the compute
+    acrobot:
+      eval_episodes: 10    # [ours] vote-greedy evaluation episodes per seed at each evaluation,
+                           #        run to termination or the limit (the lab code ran 1000 greedy
+                           #        steps, i.e. 2-10 partly truncated episodes)
+      max_episode_steps: 500  # [gym] Acrobot-v1 time limit (the lab code: horizon 500)
+  algos:
+    dqn: {n_members: 1}    # DQN is the one-member case
+    bdqn: {}
+    odqn: {}
+  # Cost note [ours], measured on this machine (1 core per job, CPU seconds per 1000 environment
+  # steps of a 100-seed block, whole loop incl. evaluation; a 20-seed block costs ~1/4-1/5):
+  #   acrobot  hidden 16/32/64: dqn 4.3/4.9/6.0   bdqn 12.9/21.4/37.7   odqn 16.4/26.0/36.4
+  #   taxi     hidden 16/32/64: dqn 10.4/11.8/14.7 bdqn 32/62/103      odqn 36/57/105
+  # Grid (both envs, 18 jobs) ~111 s + finals at hidden 32 (6 jobs) ~183 s per 1000 steps:
+  # 20k steps ~ 5900 CPU s ~ 50 min on 2 cores; the authors' 50k steps ~ 2 h 05 min.
+  grid:                    # [paper] "a small grid search over the number of neurons of the network,
+                           #        and whether to use bootstrapping or not ... maximizing the mean
+                           #        return averaged over the whole learning curve, using 20 seeds"
+    seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
+    n_steps: 20000         # [ours] 40% of the authors' 50k, for ~50 min on 2 cores (cost note)
+    algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
+    hidden:
+      taxi: [16, 32, 64]   # [ours] head hidden units
+      acrobot: [16, 32, 64]  # [ours] hidden units of each member's single hidden layer
+    bootstrap: [true, false]  # [paper] bootstrapping on / off (dqn: off only)
+    score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
+  final:
+    seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
+    block_size: 100        # [ours] seeds per training job; results do not depend on it
+    n_steps: 20000         # [ours] as the grid, so the selection criterion sees the same curves
+    use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
+                           #        false: the pin below is used and the grid is skipped
+    pin:
+      taxi: {hidden: 32, bootstrap: true}
+      acrobot: {hidden: 32, bootstrap: true}
+  device: cpu              # [ours] "cuda" to time the same runs on a GPU

@@ -4,7 +4,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: obe-artifact workflow configuration
 type: object
 additionalProperties: false
-required: [output_root, figures_dir, report_dir, tabular, stats, theory]
+required: [output_root, figures_dir, report_dir, tabular, stats, theory, deep]
 $defs:
   seeds:
     type: object
@@ -174,3 +174,107 @@ properties:
           max_iter: {type: integer, minimum: 1}
           n_random_inits: {type: integer, minimum: 1}
           identity_tol: {type: number, exclusiveMinimum: 0}
+  deep:
+    type: object
+    additionalProperties: false
+    required: [common, envs, algos, grid, final, device]
+    properties:
+      common:
+        type: object
+        additionalProperties: false
+        required: [n_members, mask_prob, batch_size, initial_replay, replay_capacity,
+                   target_update, lr, adam_eps, gamma, eval_every, eps_start, eps_end,
+                   eps_decay_fraction, chi, iota_max, eta_init, eta_min, eta_max, qe_init_scale]
+        properties:
+          n_members: {type: integer, minimum: 2}
+          mask_prob: {type: number, exclusiveMinimum: 0, maximum: 1}
+          batch_size: {$ref: "#/$defs/positive_int"}
+          initial_replay: {$ref: "#/$defs/positive_int"}
+          replay_capacity: {$ref: "#/$defs/positive_int"}
+          target_update: {$ref: "#/$defs/positive_int"}
+          lr: {type: number, exclusiveMinimum: 0}
+          adam_eps: {type: number, exclusiveMinimum: 0}
+          gamma: {$ref: "#/$defs/gamma"}
+          eval_every: {$ref: "#/$defs/positive_int"}
+          eps_start: {type: number, minimum: 0, maximum: 1}
+          eps_end: {type: number, minimum: 0, maximum: 1}
+          eps_decay_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
+          chi: {type: number, minimum: 0, maximum: 1}
+          iota_max: {type: number, exclusiveMinimum: 0}
+          eta_init: {type: number, exclusiveMinimum: 0}
+          eta_min: {type: number, exclusiveMinimum: 0}
+          eta_max: {type: number, exclusiveMinimum: 0}
+          qe_init_scale: {type: number, minimum: 0}
+      envs:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          taxi:
+            type: object
+            additionalProperties: false
+            required: [conv_channels, conv_stride]
+            properties:
+              conv_channels: {$ref: "#/$defs/positive_int"}
+              conv_stride: {enum: [1, 2]}
+          acrobot:
+            type: object
+            additionalProperties: false
+            required: [eval_episodes, max_episode_steps]
+            properties:
+              eval_episodes: {$ref: "#/$defs/positive_int"}
+              max_episode_steps: {$ref: "#/$defs/positive_int"}
+      algos:
+        type: object
+        additionalProperties: false
+        required: [dqn, bdqn, odqn]
+        properties:
+          dqn: {type: object, additionalProperties: false, properties: {n_members: {const: 1}}}
+          bdqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2}}}
+          odqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2}}}
+      grid:
+        type: object
+        additionalProperties: false
+        required: [seeds, n_steps, algorithms, hidden, bootstrap, score]
+        properties:
+          seeds: {$ref: "#/$defs/seeds"}
+          n_steps: {$ref: "#/$defs/positive_int"}
+          algorithms:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: [bdqn, dqn]}
+          hidden:
+            type: object
+            additionalProperties: false
+            properties:
+              taxi: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/$defs/positive_int"}}
+              acrobot: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/$defs/positive_int"}}
+          bootstrap:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: boolean}
+          score: {enum: [mean_eval_return]}
+      final:
+        type: object
+        additionalProperties: false
+        required: [seeds, block_size, n_steps, use_grid, pin]
+        properties:
+          seeds: {$ref: "#/$defs/seeds"}
+          block_size: {$ref: "#/$defs/positive_int"}
+          n_steps: {$ref: "#/$defs/positive_int"}
+          use_grid: {type: boolean}
+          pin:
+            type: object
+            additionalProperties: false
+            properties:
+              taxi: &pin
+                type: object
+                additionalProperties: false
+                required: [hidden, bootstrap]
+                properties:
+                  hidden: {$ref: "#/$defs/positive_int"}
+                  bootstrap: {type: boolean}
+              acrobot: *pin
+      device: {type: string, minLength: 1}

@@ -45,6 +45,12 @@ def test_smoke_dag_end_to_end(smoke_root):
             for ext in ("pdf", "png"):
                 assert (root / "figures" / f"fig3_{kind}_{env}.{ext}").stat().st_size > 0
     assert (root / "figures" / "fig1_entropic_map.pdf").exists()
+    for name in ("fig3.pdf", "fig3_returns_taxi_deep.pdf", "fig3_returns_acrobot.pdf",
+                 "fig3_time_to_max_acrobot.png", "table_grid_search.md", "table_deep_summary.md",
+                 "table_moment_scaling.md", "moment_scaling.pdf", "bonus_taylor.pdf"):
+        assert (root / "figures" / name).stat().st_size > 0, name
+    # the grid's choice file is an input of every final deep run
+    assert (root / "grid" / "taxi_choice.json").exists()
     table = (root / "figures" / "table_tabular_summary.md").read_text()
     assert "OQL" in table and "stratified bootstrap" in table
     report = (root / "paper" / "report.md").read_text()

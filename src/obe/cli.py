@@ -30,12 +30,19 @@ def cmd_train(args) -> None:
 
         df = train_tabular(spec, progress=True)
     elif spec.get("kind") == "deep":
-        import torch
-
-        torch.set_num_threads(args.threads)
         from .train_deep import train_deep_block
 
-        df = train_deep_block(spec, progress=True, threads=args.threads)
+        hyper = spec["hyper"]
+        if args.choice:
+            from .grid import merge_choice
+
+            with open(args.choice) as fh:
+                hyper = merge_choice(hyper, json.load(fh), spec["algo"])
+            spec = dict(spec, hyper=hyper)  # the table records the setting that ran
+        df = train_deep_block(spec["env"], spec["algo"], hyper, spec["seeds"], progress=True,
+                              threads=args.threads, device=spec["device"])
+        cfg = json.loads(df.config.iloc[0])
+        df["config"] = results.canonical_json({**cfg, "spec": spec})
     else:
         raise SystemExit(f"train: spec has unknown kind {spec.get('kind')!r}")
     results.write_table(df, args.out)
@@ -47,8 +54,35 @@ def cmd_aggregate(args) -> None:
     from . import aggregate, results
 
     runs = results.read_tables(args.runs)
+    if args.env_label:
+        runs["env"] = args.env_label
     results.write_table(aggregate.curves(runs, args.ci), args.curves)
     results.write_table(aggregate.per_seed_scores(runs), args.scores)
+
+
+def cmd_grid(args) -> None:
+    from . import grid, results
+
+    scores = grid.score_grid(results.read_tables(args.runs), args.ci)
+    if not grid.is_finite_scores(scores):
+        raise SystemExit(f"grid: non-finite scores\n{scores}")
+    results.write_table(scores, args.scores)
+    results.atomic_write_text(args.choice, results.canonical_json(grid.choose(scores)) + "\n")
+
+
+def cmd_grid_table(args) -> None:
+    import pandas as pd
+
+    from . import grid, results
+
+    scores = pd.concat([pd.read_csv(p) for p in args.scores], ignore_index=True)
+    choices = {}
+    for s_path, c_path in zip(args.scores, args.choices):
+        env = pd.read_csv(s_path).env.iloc[0]
+        with open(c_path) as fh:
+            choices[env] = json.load(fh)
+    results.write_table(scores, args.csv)
+    results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci))
 
 
 def cmd_table(args) -> None:
@@ -90,7 +124,8 @@ def cmd_report(args) -> None:
                  extra_sections=[tuple(s.split("=", 1)) for s in args.section],
                  figure_paths=args.figures,
                  theory=dict(zip(("moments", "visits", "taylor", "operator"), args.theory))
-                 if args.theory else None)
+                 if args.theory else None,
+                 deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md)
 
 
 def main(argv=None) -> None:
@@ -100,7 +135,8 @@ def main(argv=None) -> None:
     t = sub.add_parser("train", help="run one training job (a run spec) and write its table")
     t.add_argument("--spec", required=True, help="run spec as JSON (see obe.config)")
     t.add_argument("--out", required=True, help="output .csv.gz")
-    t.add_argument("--threads", type=int, default=1)
+    t.add_argument("--threads", type=int, required=True)
+    t.add_argument("--choice", help="deep final runs: the grid rule's choice file (JSON)")
     t.set_defaults(func=cmd_train)
 
     a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")
@@ -108,7 +144,23 @@ def main(argv=None) -> None:
     a.add_argument("--curves", required=True)
     a.add_argument("--scores", required=True)
     a.add_argument("--ci", type=float, required=True)
+    a.add_argument("--env-label", help="name of the env in the summaries (e.g. taxi_deep)")
     a.set_defaults(func=cmd_aggregate)
+
+    g = sub.add_parser("grid", help="grid-search tables -> scores, choice file, grid table")
+    g.add_argument("--runs", nargs="+", required=True)
+    g.add_argument("--ci", type=float, required=True)
+    g.add_argument("--scores", required=True, help="output .csv.gz of per-point scores")
+    g.add_argument("--choice", required=True, help="output JSON {algo: {hidden, bootstrap}}")
+    g.set_defaults(func=cmd_grid)
+
+    gt = sub.add_parser("grid-table", help="per-env grid scores + choices -> grid table")
+    gt.add_argument("--scores", nargs="+", required=True)
+    gt.add_argument("--choices", nargs="+", required=True)
+    gt.add_argument("--ci", type=float, required=True)
+    gt.add_argument("--csv", required=True)
+    gt.add_argument("--md", required=True)
+    gt.set_defaults(func=cmd_grid_table)
 
     tb = sub.add_parser("table", help="per-seed scores -> summary table (.csv + .md)")
     tb.add_argument("--scores", nargs="+", required=True)
@@ -141,6 +193,9 @@ def main(argv=None) -> None:
     rp.add_argument("--section", action="append", default=[], help="TITLE=markdown file")
     rp.add_argument("--theory", nargs=4, metavar=("MOMENTS", "VISITS", "TAYLOR", "OPERATOR"),
                     help="theory tables (.csv): moment scaling, bonus vs visits, eq. 8, operator")
+    rp.add_argument("--deep-csv")
+    rp.add_argument("--deep-md")
+    rp.add_argument("--grid-md")
     rp.set_defaults(func=cmd_report)
 
     args = p.parse_args(argv)

@@ -84,3 +84,69 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
         "seeds": all_blocks[block], "steps": e["steps"], "eval_every": e["eval_every"],
     }
+
+
+# --------------------------------------------------------------------------- deep half
+DEEP_ENV_LABEL = {"taxi": "taxi_deep", "acrobot": "acrobot"}  # figure/summary names
+
+
+def deep_envs(config: dict) -> list[str]:
+    return list(config["deep"]["envs"])
+
+
+def grid_points(config: dict, env: str) -> list[dict]:
+    """Every (algo, hidden, bootstrap) of the grid search on ``env``; DQN has no bootstrap."""
+    g = config["deep"]["grid"]
+    points = []
+    for algo in g["algorithms"]:
+        for hidden in g["hidden"][env]:
+            for boot in (g["bootstrap"] if algo != "dqn" else [False]):
+                points.append({"algo": algo, "hidden": int(hidden), "bootstrap": bool(boot)})
+    return points
+
+
+def boot_tag(bootstrap: bool) -> str:
+    return "boot" if bootstrap else "noboot"
+
+
+def _deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
+    d = config["deep"]
+    if env not in d["envs"]:
+        raise ConfigError(f"unknown deep environment {env!r}; configured: {sorted(d['envs'])}")
+    if algo not in d["algos"]:
+        raise ConfigError(f"unknown deep algorithm {algo!r}; configured: {sorted(d['algos'])}")
+    return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
+
+
+def deep_grid_spec(config: dict, env: str, algo: str, hidden: int, bootstrap: bool) -> dict:
+    """One grid-search job: all grid seeds of one (env, algo, hidden, bootstrap)."""
+    g = config["deep"]["grid"]
+    point = {"algo": algo, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
+    if point not in grid_points(config, env):
+        raise ConfigError(f"{point} is not a point of the grid for {env}")
+    hyper = dict(_deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
+                 bootstrap=bool(bootstrap))
+    return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+            "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
+
+
+def deep_final_blocks(config: dict) -> list[int]:
+    f = config["deep"]["final"]
+    return list(range(len(blocks(seed_list(f["seeds"]), f["block_size"]))))
+
+
+def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
+    """One final-run job. With ``use_grid`` the (hidden, bootstrap) are *not* in the spec: the
+    job reads them from the grid rule's choice file (its input), so the DAG carries
+    "pick on the grid seeds, run on the final seeds"."""
+    f = config["deep"]["final"]
+    all_blocks = blocks(seed_list(f["seeds"]), f["block_size"])
+    if not 0 <= block < len(all_blocks):
+        raise ConfigError(f"deep seed block {block} out of range 0..{len(all_blocks) - 1}")
+    hyper = _deep_hyper(config, env, algo, f["n_steps"])
+    if not f["use_grid"]:
+        if env not in f["pin"]:
+            raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
+        hyper.update(f["pin"][env])
+    return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+            "seeds": all_blocks[block], "device": config["deep"]["device"]}

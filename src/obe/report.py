@@ -83,6 +83,31 @@ def tabular_claims(summary: pd.DataFrame) -> list[dict]:
     return claims
 
 
+def deep_claims(summary: pd.DataFrame) -> list[dict]:
+    """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table."""
+    claims = []
+    envs = set(summary.env)
+    if "taxi_deep" in envs:
+        o, b = _row(summary, "taxi_deep", "odqn"), _row(summary, "taxi_deep", "bdqn")
+        claims.append({
+            "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
+                     "CIs not overlapping)",
+            "measured": f"AUC ODQN {o.auc:.3f} [{o.auc_ci_low:.3f}, {o.auc_ci_high:.3f}] vs BDQN "
+                        f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
+                        f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]",
+            "verdict": _verdict([o.auc_ci_low > b.auc_ci_high])})
+    if "acrobot" in envs:
+        o, b = _row(summary, "acrobot", "odqn"), _row(summary, "acrobot", "bdqn")
+        overlap = o.auc_ci_low <= b.auc_ci_high and b.auc_ci_low <= o.auc_ci_high
+        claims.append({
+            "claim": "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
+                     "(AUC confidence intervals overlap)",
+            "measured": f"AUC ODQN {o.auc:.2f} [{o.auc_ci_low:.2f}, {o.auc_ci_high:.2f}] vs BDQN "
+                        f"{b.auc:.2f} [{b.auc_ci_low:.2f}, {b.auc_ci_high:.2f}]",
+            "verdict": _verdict([overlap])})
+    return claims
+
+
 def theory_claims(moments: pd.DataFrame, visits: pd.DataFrame, taylor: pd.DataFrame,
                   operator: pd.DataFrame) -> list[dict]:
     """Analytic claims of Sec. II, checked on the theory tables (thresholds live in config)."""
@@ -184,7 +209,8 @@ def resources_table(bench_files) -> str:
 
 
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
-          bench_files, extra_sections=(), figure_paths=(), theory=None) -> None:
+          bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
+          deep_md=None, grid_md=None) -> None:
     summary = pd.read_csv(tabular_csv)
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     parts = [
@@ -198,6 +224,11 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     for p in figure_paths:
         if str(p).endswith(".png"):
             parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
+    if deep_csv:
+        parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(pd.read_csv(deep_csv))),
+                  "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
+        if grid_md:
+            parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]
     if theory:
         t = {k: pd.read_csv(v) for k, v in theory.items()}
         parts += ["\n## Claims, theory (Sec. II)\n",

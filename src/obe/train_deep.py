@@ -40,17 +40,19 @@ import torch
 from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, UniformStream,
                               finite_horizon_return, make_agent, seed_streams, taxi_images,
                               vote_actions, vote_policy)
-from .environments.acrobot import MAX_EPISODE_STEPS, N_ACTIONS, OBS_DIM, BatchedAcrobot
+from .environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
 from .environments.tabular import TabularMDP, taxi
 from .results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
 
 __all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
-           "train_deep_block"]
+           "train_deep_block", "run_deep_block", "keep_freed_memory"]
 
 ENVS = ("taxi", "acrobot")
 
 #: Acrobot's maximum one-step reward: 0, paid on the step that reaches the goal.
 ACROBOT_MAX_REWARD = 0.0
+#: A reward counts as the maximum if within this of it (as the tabular learners).
+MAX_REWARD_TOL = 1e-9
 
 #: Environment-specific keys of a deep hyper dict, beside the DeepHyper fields.
 ENV_KEYS = {
@@ -94,6 +96,27 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if env_name == "taxi" and extra["conv_stride"] not in (1, 2):
         raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
     return DeepHyper(**core), extra
+
+
+def keep_freed_memory() -> bool:
+    """Ask glibc to keep freed memory instead of unmapping it (performance only).
+
+    The population's activations are tens of MB; by default glibc serves such
+    blocks with ``mmap`` and returns them on ``free``, so every training step
+    page-faults them in again (measured here: ~2x on the forward pass). Raising
+    ``M_MMAP_THRESHOLD`` and ``M_TRIM_THRESHOLD`` keeps them in the heap.
+    Results are unaffected. Returns whether both settings were accepted.
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:  # not glibc
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    ok_mmap = libc.mallopt(m_mmap_threshold, 1 << 30) == 1
+    ok_trim = libc.mallopt(m_trim_threshold, (1 << 31) - 1) == 1
+    return ok_mmap and ok_trim
 
 
 # =============================================================================== taxi env
@@ -177,6 +200,13 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     ``threads`` is passed to ``torch.set_num_threads`` (results are reproducible
     at a fixed thread count); ``device`` is ``"cpu"`` or a CUDA device.
     """
+    return run_deep_block(env_name, algo, hyper, seeds, progress, threads=threads,
+                          device=device)[0]
+
+
+def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
+                   progress: bool = False, *, threads: int = 1, device: str = "cpu"):
+    """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
     if not seeds:
@@ -188,6 +218,7 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
                          "bdqn/odqn more (set n_members per algorithm in the config)")
     torch.set_num_threads(int(threads))
+    keep_freed_memory()
     dev = torch.device(device)
     streams = [seed_streams(s) for s in seeds]
     P = len(seeds)
@@ -238,13 +269,13 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         done = terminated | truncated
         agent.observe(obs, action, reward, next_obs, terminated, done)
         ep_return += reward
-        hit = (first_max < 0) & (reward >= max_reward)
+        hit = (first_max < 0) & (reward >= max_reward - MAX_REWARD_TOL)
         first_max[hit] = t + 1
         ret_sum += np.where(done, ep_return, 0.0)
         ret_n += done
         ep_return[done] = 0.0
         obs = obs_after
-        if (t + 1) % hp.eval_every == 0 or t + 1 == hp.n_steps:
+        if (t + 1) % hp.eval_every == 0:
             with np.errstate(invalid="ignore", divide="ignore"):
                 record(TRAIN_RETURN, t + 1, np.where(ret_n > 0, ret_sum / ret_n, np.nan))
             ret_sum[:], ret_n[:] = 0.0, 0.0
@@ -258,5 +289,6 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     record(STEPS_TO_MAX, hp.n_steps, np.where(reached, first_max, hp.n_steps))
     record(MAX_REACHED, hp.n_steps, reached.astype(np.float64))
     config = {"env": env_name, "algo": algo, "hyper": dataclasses.asdict(hp), **extra}
-    return make_table(env_name, algo, config,
-                      {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col})
+    rows = {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col}
+    return make_table(env_name, algo, config, rows), agent
+

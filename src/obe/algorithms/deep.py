@@ -11,8 +11,17 @@ step updates everything. Seeds never interact:
 * each seed owns its random streams (:func:`seed_streams`): network init,
   replay sampling, bootstrap masks, exploration, environment, evaluation. A
   stream is consumed in fixed-size per-seed chunks, so seed k draws the same
-  numbers whether it runs alone or in a block (``tests/test_deep.py`` checks
-  bit-identity of whole runs).
+  numbers whether it runs alone or in a block.
+
+Bit-identity alone vs in a block (float32, CPU, fixed thread count) is tested
+on whole runs (tables and final weights). What it took: every layer is a
+``bmm`` whose per-seed matrices have the same shape for any block size (MKL
+computes them independently; measured invariant); biases are folded into the
+matmuls (:func:`_weights_with_bias`) because a broadcast bias's gradient is a
+reduction whose summation order depends on the block size; and Adam is our
+:class:`PopulationAdam` because torch's fused/foreach CPU Adam rounds the SIMD
+tail of a tensor differently from its body. Elementwise transcendental ops
+(``expm1``, ``log1p``, ``exp``) were measured position-invariant.
 
 Algorithms (section II.B of the paper)
 --------------------------------------
@@ -56,6 +65,7 @@ __all__ = [
     "taxi_images",
     "ReferenceMLP",
     "ReferenceConvHeads",
+    "PopulationAdam",
     "PopulationReplay",
     "bootstrap_target",
     "optimistic_qe_target",
@@ -84,7 +94,7 @@ NOISE_CHUNK = 100
 # =============================================================================== config
 @dataclass(frozen=True)
 class DeepHyper:
-    """Validated deep hyper-parameters (see ``config/deep_defaults.yaml`` for sources)."""
+    """Validated deep hyper-parameters (sources: the ``deep:`` block of ``config/config.yaml``)."""
 
     n_steps: int            #: environment steps per seed (training budget)
     n_members: int          #: ensemble size M (dqn: must be 1)
@@ -118,7 +128,7 @@ class DeepHyper:
             "replay_capacity": self.replay_capacity >= self.initial_replay,
             "target_update": self.target_update >= 1, "lr": self.lr > 0,
             "adam_eps": self.adam_eps > 0, "gamma": 0.0 <= self.gamma < 1.0,
-            "eval_every": self.eval_every >= 1,
+            "eval_every": self.eval_every >= 1 and self.n_steps % self.eval_every == 0,
             "eps_start": 0.0 <= self.eps_start <= 1.0, "eps_end": 0.0 <= self.eps_end <= 1.0,
             "eps_decay_fraction": 0.0 < self.eps_decay_fraction <= 1.0,
             "chi": 0.0 <= self.chi <= 1.0, "iota_max": self.iota_max > 0,
@@ -161,22 +171,48 @@ class UniformStream:
         return out
 
 
-def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int, fan_out: int) -> np.ndarray:
+def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
+            fan_out: int) -> np.ndarray:
     """Glorot-uniform (the authors' ``tf.glorot_uniform_initializer``), float32."""
     limit = math.sqrt(6.0 / (fan_in + fan_out))
     return rng.uniform(-limit, limit, size=shape).astype(np.float32)
 
 
 # =============================================================================== networks
+def _append_ones(x: torch.Tensor, dim: int) -> torch.Tensor:
+    """``x`` with a constant-1 slice appended along ``dim`` (the bias input)."""
+    shape = list(x.shape)
+    shape[dim] = 1
+    return torch.cat([x, torch.ones(shape, dtype=x.dtype, device=x.device)], dim=dim)
+
+
+def _weights_with_bias(w: np.ndarray) -> np.ndarray:
+    """(..., out, in) weights -> (..., out, in + 1) with a zero bias column appended.
+
+    Layers whose input has a constant-1 row store ``[W | b]`` as one parameter, so
+    the bias gradient comes out of the per-seed ``bmm``. A separately broadcast
+    bias gets its gradient from a reduction over the batch whose summation order
+    torch picks from the whole tensor's shape -- which includes the number of
+    seeds -- and that broke bit-identity between a seed alone and in a block
+    (found by ``test_seed_results_identical_alone_or_in_a_block``).
+    """
+    return np.concatenate([w, np.zeros(w.shape[:-1] + (1,), w.dtype)], axis=-1)
+
+
 class MLPEnsemble:
     """Acrobot: M independent one-hidden-layer MLPs per seed (paper: "each component of
     the ensemble corresponds to a one-layer neural network").
 
-    Parameters (P seeds, M members, D inputs, H hidden, A actions)::
+    Parameters (P seeds, M members, D inputs, H hidden, A actions), weights in
+    ``nn.Linear``'s (out, in) convention::
 
-        w1 (P, M, D, H)  b1 (P, M, H)  w2 (P, M, H, A)  b2 (P, M, A)
+        l1 (P, M, H, D+1) = [W1 | b1]   w2 (P, M, A, H)   b2 (P, M, A)
 
-    Each layer is one ``baddbmm`` over the P*M member networks.
+    Layout: activations are kept transposed, ``h^T`` (P, M*H, N), so layer 1
+    is one ``bmm`` per seed over all its members at once (against the input
+    with a constant-1 row, see :func:`_weights_with_bias`) and layer 2 one
+    ``baddbmm`` per member without any copy; the ReLU is applied in place.
+    (Measured here: ~3x faster than the (N, H) layout at P = 100, M = 10.)
     """
 
     def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int):
@@ -186,28 +222,26 @@ class MLPEnsemble:
                     device: torch.device) -> dict[str, torch.Tensor]:
         """Glorot weights, zero biases; member 0's output weights times ``qe_scale`` (ODQN)."""
         D, A, M, H = self.D, self.A, self.M, self.H
-        w1, w2 = [], []
+        l1, w2 = [], []
         for rng in rngs:
-            w1.append(_glorot(rng, (M, D, H), D, H))
-            w2_k = _glorot(rng, (M, H, A), H, A)
+            l1.append(_weights_with_bias(_glorot(rng, (M, H, D), D, H)))
+            w2_k = _glorot(rng, (M, A, H), H, A)
             if qe_scale is not None:
                 w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
             w2.append(w2_k)
         P = len(rngs)
-        p = {"w1": np.stack(w1), "b1": np.zeros((P, M, H), np.float32),
-             "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
+        p = {"l1": np.stack(l1), "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
     def forward(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
-        """``obs`` (P, N, D) float32 -> Q (P, M, N, A)."""
+        """``obs`` (P, N, D) float32 -> Q (P, M, N, A) (a transposed view)."""
         P, N, D = obs.shape
         M, H, A = self.M, self.H, self.A
-        x = obs.unsqueeze(1).expand(P, M, N, D).reshape(P * M, N, D)  # (P*M, N, D)
-        h = torch.relu(torch.baddbmm(params["b1"].reshape(P * M, 1, H), x,
-                                     params["w1"].reshape(P * M, D, H)))  # (P*M, N, H)
-        q = torch.baddbmm(params["b2"].reshape(P * M, 1, A), h,
-                          params["w2"].reshape(P * M, H, A))  # (P*M, N, A)
-        return q.view(P, M, N, A)
+        x_aug = _append_ones(obs, dim=2)  # (P, N, D+1)
+        h_t = torch.bmm(params["l1"].view(P, M * H, D + 1), x_aug.transpose(1, 2)).relu_()
+        q_t = torch.baddbmm(params["b2"].reshape(P * M, A, 1), params["w2"].reshape(P * M, A, H),
+                            h_t.view(P * M, H, N))  # (P*M, A, N); h_t (P, M*H, N)
+        return q_t.view(P, M, A, N).transpose(2, 3)
 
 
 def taxi_images(model: TabularMDP) -> np.ndarray:
@@ -247,63 +281,93 @@ class ConvHeads:
     Torso: one 3x3 convolution (``channels`` filters, zero padding 1, stride
     ``stride``) + ReLU on the state image (:func:`taxi_images`), flattened to
     F = L * channels features (L output positions). Head m: Linear(F, H) +
-    ReLU + Linear(H, A). The convolution is an im2col product: the patches of
-    all states are a fixed table (S, L, K), K = 4 * 9, so a mini-batch of state
-    indices gathers its patches and the layer is one ``bmm`` per seed.
+    ReLU + Linear(H, A).
 
-    Parameters::
+    The convolution is computed exactly but cheaply through linearity. Every
+    state image is a fixed combination of J basis images, ``img(s) = sum_j
+    phi[s, j] basis_j``: basis 0 is the part common to all states (walls, goal),
+    the others are the unit images of the pixels that vary between states (the
+    taxi's 33 cells, the 3 passenger cells), so J = 37 and ``phi`` (S, J) is a
+    fixed 0/1 table. Hence ``conv(img(s)) = phi[s] @ U`` with ``U = conv(basis)``
+    (J, F) computed once per forward from the weights (the bias rides on basis
+    0, whose coefficient is always 1). A batch gathers J numbers per state
+    instead of an im2col patch matrix (L x 37 numbers): measured ~20% of a
+    Taxi training step. :class:`ReferenceConvHeads` uses ``nn.Conv2d`` on the
+    images, and the tests check both agree.
 
-        wc (P, K, C)  bc (P, C)  w1 (P, F, M, H)  b1 (P, M, H)  w2 (P, M, H, A)  b2 (P, M, A)
+    Parameters, weights in (out, in) convention, biases as a last input column
+    (see :func:`_weights_with_bias`)::
 
-    Feature order: position-major, channel-minor (``conv(N, C, h, w)`` permuted
-    to ``(N, h, w, C)`` and flattened), as in :class:`ReferenceConvHeads`.
+        conv (P, C, K+1) = [Wc | bc]     l1 (P, M, H, F+1) = [W1 | b1]
+        w2 (P, M, A, H)                  b2 (P, M, A)
+
+    K = 4 * 9. Feature order: position-major, channel-minor (``conv(N, C, h, w)``
+    permuted to ``(N, h, w, C)`` and flattened), as in :class:`ReferenceConvHeads`.
+    Head activations are kept transposed as in :class:`MLPEnsemble`.
     """
 
     def __init__(self, images: np.ndarray, n_actions: int, n_members: int, hidden: int,
                  channels: int, stride: int, device: torch.device):
-        img = torch.from_numpy(np.ascontiguousarray(images, np.float32))  # (S, Cin, R, Cc)
+        img = np.ascontiguousarray(images, np.float32)  # (S, Cin, R, Cc)
         self.S, self.Cin, self.R, self.Cc = img.shape
         self.stride, self.C = int(stride), int(channels)
-        patches = F.unfold(img, kernel_size=3, padding=1, stride=self.stride)  # (S, K, L)
+        flat = img.reshape(self.S, -1)  # (S, Q) pixels
+        varying = np.flatnonzero((flat != flat[0]).any(axis=0))  # pixels that differ somewhere
+        static = flat[0].copy()
+        static[varying] = 0.0
+        basis = np.zeros((1 + len(varying), flat.shape[1]), np.float32)  # (J, Q)
+        basis[0] = static
+        basis[np.arange(1, len(basis)), varying] = 1.0
+        phi = np.concatenate([np.ones((self.S, 1), np.float32), flat[:, varying]], axis=1)  # (S, J)
+        if not np.array_equal(phi @ basis, flat):
+            raise ValueError("ConvHeads: state images are not sums of the basis images")
+        basis_img = torch.from_numpy(basis.reshape(-1, self.Cin, self.R, self.Cc))
+        patches = F.unfold(basis_img, kernel_size=3, padding=1, stride=self.stride)  # (J, K, L)
         self.K, self.L = patches.shape[1], patches.shape[2]
-        self.patches = patches.transpose(1, 2).contiguous().to(device)  # (S, L, K)
-        self.images = img.to(device)
+        self.J = basis.shape[0]
+        bias_input = torch.zeros(self.J, self.L, 1)
+        bias_input[0] = 1.0  # the constant-1 bias input, once per state (phi[:, 0] = 1)
+        basis_patches = torch.cat([patches.transpose(1, 2), bias_input], dim=2)  # (J, L, K+1)
+        self.basis_patches = basis_patches.reshape(self.J * self.L, self.K + 1).to(device)
+        self.phi = torch.from_numpy(phi).to(device)  # (S, J)
         self.A, self.M, self.H = n_actions, n_members, hidden
         self.F = self.L * self.C
 
     def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
                     device: torch.device) -> dict[str, torch.Tensor]:
         K, C, Fd, M, H, A = self.K, self.C, self.F, self.M, self.H, self.A
-        wc, w1, w2 = [], [], []
+        conv, l1, w2 = [], [], []
         for rng in rngs:
-            wc.append(_glorot(rng, (K, C), K, 9 * C))  # TF conv fans: 9*Cin, 9*C
-            w1.append(_glorot(rng, (Fd, M, H), Fd, H))
-            w2_k = _glorot(rng, (M, H, A), H, A)
+            conv.append(_weights_with_bias(_glorot(rng, (C, K), K, 9 * C)))  # TF fans 9Cin, 9C
+            l1.append(_weights_with_bias(_glorot(rng, (M, H, Fd), Fd, H)))
+            w2_k = _glorot(rng, (M, A, H), H, A)
             if qe_scale is not None:
                 w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
             w2.append(w2_k)
         P = len(rngs)
-        p = {"wc": np.stack(wc), "bc": np.zeros((P, C), np.float32),
-             "w1": np.stack(w1), "b1": np.zeros((P, M, H), np.float32),
-             "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
+        p = {"conv": np.stack(conv), "l1": np.stack(l1), "w2": np.stack(w2),
+             "b2": np.zeros((P, M, A), np.float32)}
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
     def forward(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
-        """``states`` (P, N) int64 state indices -> Q (P, M, N, A)."""
+        """``states`` (P, N) int64 state indices -> Q (P, M, N, A) (a transposed view)."""
         P, N = states.shape
-        L, K, C, Fd, M, H = self.L, self.K, self.C, self.F, self.M, self.H
-        x = self.patches[states].view(P, N * L, K)  # (P, N*L, K)
-        feat = torch.relu(torch.baddbmm(params["bc"].unsqueeze(1), x, params["wc"]))  # (P, N*L, C)
-        feat = feat.view(P, N, Fd)  # (P, N, F)
-        h = torch.relu(torch.baddbmm(params["b1"].reshape(P, 1, M * H), feat,
-                                     params["w1"].reshape(P, Fd, M * H)))  # (P, N, M*H)
-        h = h.view(P, N, M, H).transpose(1, 2)  # (P, M, N, H)
-        return torch.matmul(h, params["w2"]) + params["b2"].unsqueeze(2)  # (P, M, N, A)
+        L, K, Fd, M, H, A = self.L, self.K, self.F, self.M, self.H, self.A
+        J = self.J
+        basis = self.basis_patches.expand(P, J * L, K + 1)  # (P, J*L, K+1), shared
+        u = torch.bmm(basis, params["conv"].transpose(1, 2)).view(P, J, Fd)  # (P, J, F) conv(basis)
+        coef = torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, J)  # (P, N, J)
+        feat = torch.bmm(coef, u).relu_()  # (P, N, F) = relu(conv(img(s)))
+        feat_aug = _append_ones(feat.view(P, N, Fd).transpose(1, 2), dim=1)  # (P, F+1, N)
+        h_t = torch.bmm(params["l1"].view(P, M * H, Fd + 1), feat_aug).relu_()  # (P, M*H, N)
+        q_t = torch.baddbmm(params["b2"].reshape(P * M, A, 1), params["w2"].reshape(P * M, A, H),
+                            h_t.view(P * M, H, N))  # (P*M, A, N)
+        return q_t.view(P, M, A, N).transpose(2, 3)
 
     def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
         """Q of every state: (P, M, S, A)."""
-        P = params["wc"].shape[0]
-        states = torch.arange(self.S, device=self.patches.device).expand(P, self.S)
+        P = params["conv"].shape[0]
+        states = torch.arange(self.S, device=self.phi.device).expand(P, self.S)
         return self.forward(params, states)
 
 
@@ -319,9 +383,9 @@ class ReferenceMLP(nn.Module):
     @torch.no_grad()
     def load_population(self, params: dict[str, torch.Tensor], k: int) -> "ReferenceMLP":
         for m, net in enumerate(self.members):
-            net[0].weight.copy_(params["w1"][k, m].T)
-            net[0].bias.copy_(params["b1"][k, m])
-            net[2].weight.copy_(params["w2"][k, m].T)
+            net[0].weight.copy_(params["l1"][k, m, :, :-1])
+            net[0].bias.copy_(params["l1"][k, m, :, -1])
+            net[2].weight.copy_(params["w2"][k, m])
             net[2].bias.copy_(params["b2"][k, m])
         return self
 
@@ -341,18 +405,19 @@ class ReferenceConvHeads(nn.Module):
         self.conv = nn.Conv2d(cin, channels, 3, stride=stride, padding=1)
         ho, wo = (rows - 1) // stride + 1, (cols - 1) // stride + 1
         self.heads = nn.ModuleList(
-            nn.Sequential(nn.Linear(ho * wo * channels, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
+            nn.Sequential(nn.Linear(ho * wo * channels, hidden), nn.ReLU(),
+                          nn.Linear(hidden, n_actions))
             for _ in range(n_members))
 
     @torch.no_grad()
     def load_population(self, params: dict[str, torch.Tensor], k: int) -> "ReferenceConvHeads":
         c = self.conv.weight.shape[0]
-        self.conv.weight.copy_(params["wc"][k].T.reshape(c, *self.conv.weight.shape[1:]))
-        self.conv.bias.copy_(params["bc"][k])
+        self.conv.weight.copy_(params["conv"][k, :, :-1].reshape(c, *self.conv.weight.shape[1:]))
+        self.conv.bias.copy_(params["conv"][k, :, -1])
         for m, head in enumerate(self.heads):
-            head[0].weight.copy_(params["w1"][k, :, m].T)
-            head[0].bias.copy_(params["b1"][k, m])
-            head[2].weight.copy_(params["w2"][k, m].T)
+            head[0].weight.copy_(params["l1"][k, m, :, :-1])
+            head[0].bias.copy_(params["l1"][k, m, :, -1])
+            head[2].weight.copy_(params["w2"][k, m])
             head[2].bias.copy_(params["b2"][k, m])
         return self
 
@@ -361,6 +426,54 @@ class ReferenceConvHeads(nn.Module):
         z = torch.relu(self.conv(self.images[states]))  # (N, C, h, w)
         feat = z.permute(0, 2, 3, 1).flatten(1)  # (N, h*w*C), position-major
         return torch.stack([head(feat) for head in self.heads])
+
+
+# =============================================================================== optimiser
+#: Added to Adam's second moment before the square root (see PopulationAdam.step).
+SQRT_FLOOR = 1e-30
+
+
+class PopulationAdam:
+    """Adam (Kingma & Ba 2015; torch.optim.Adam's update order) built from IEEE-exact ops.
+
+    Adam is elementwise, so one step over the stacked population parameters
+    updates each seed from its own gradients only. We do not use
+    ``torch.optim.Adam`` because its fused and foreach CPU kernels process the
+    SIMD body of a tensor with fused multiply-adds and the tail without, so an
+    element's rounding depends on its offset in the tensor -- i.e. on where the
+    seed sits in the block (measured: 1 in 20 random 3x33 tensors differs
+    after 30 fused steps). Here every operation is a single ``mul``, ``add``,
+    ``div`` or ``sqrt``, each correctly rounded in both paths.
+    """
+
+    def __init__(self, params: list[torch.Tensor], lr: float, eps: float,
+                 betas: tuple[float, float] = (0.9, 0.999)):
+        self.params, self.lr, self.eps = list(params), float(lr), float(eps)
+        self.beta1, self.beta2 = (float(b) for b in betas)
+        self.exp_avg = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+        self._buf = [torch.empty_like(p) for p in self.params]  # scratch, no allocation per step
+        self.t = 0
+
+    def zero_grad(self) -> None:
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        self.t += 1
+        b1, b2 = self.beta1, self.beta2
+        step_size = self.lr / (1.0 - b1 ** self.t)
+        bias_correction2_sqrt = math.sqrt(1.0 - b2 ** self.t)
+        for p, m, v, buf in zip(self.params, self.exp_avg, self.exp_avg_sq, self._buf):
+            g = p.grad
+            m.mul_(b1).add_(torch.mul(g, 1.0 - b1, out=buf))  # m = b1 m + (1 - b1) g
+            v.mul_(b2).add_(torch.mul(g, g, out=buf).mul_(1.0 - b2))  # v = b2 v + (1 - b2) g^2
+            # + SQRT_FLOOR: torch's CPU sqrt is ~10x slower on exact zeros (parameters that
+            # never got a gradient); 1e-30 moves sqrt(v) by < 1e-15, far below eps
+            denom = torch.add(v, SQRT_FLOOR, out=buf).sqrt_().div_(bias_correction2_sqrt)
+            denom.add_(self.eps)
+            p.sub_(torch.div(m, denom, out=buf).mul_(step_size))  # p -= step * m / denom
 
 
 # =============================================================================== replay
@@ -375,38 +488,45 @@ class Batch(NamedTuple):
 
 class PopulationReplay:
     """One FIFO replay memory per seed, filled in lockstep (all seeds add one transition
-    per step, so the write position and the size are shared; the samples are not)."""
+    per step, so the write position and the size are shared; the samples are not).
 
-    def __init__(self, n_seeds: int, capacity: int, obs_shape: tuple[int, ...], obs_dtype,
-                 n_members: int, device: torch.device):
-        P, cap = n_seeds, capacity
-        self.capacity, self.size, self.pos = cap, 0, 0
-        self.obs = torch.zeros((P, cap, *obs_shape), dtype=obs_dtype, device=device)
-        self.next_obs = torch.zeros_like(self.obs)
-        self.action = torch.zeros((P, cap), dtype=torch.int64, device=device)
-        self.reward = torch.zeros((P, cap), dtype=torch.float32, device=device)
-        self.terminated = torch.zeros((P, cap), dtype=torch.bool, device=device)
-        self.mask = torch.zeros((P, n_members, cap), dtype=torch.float32, device=device)
+    A transition is one float32 row ``[obs (D), next_obs (D), action, reward,
+    terminated, mask (M)]`` so that sampling is a single gather; Taxi's state
+    indices (< 2^24) and the actions are exact in float32.
+    """
+
+    def __init__(self, n_seeds: int, capacity: int, obs_dim: int, obs_dtype, n_members: int,
+                 device: torch.device):
+        self.capacity, self.size, self.pos = capacity, 0, 0
+        self.D, self.M, self.obs_dtype = obs_dim, n_members, obs_dtype
+        self.width = 2 * obs_dim + 3 + n_members
+        self.data = torch.zeros((n_seeds, capacity, self.width), dtype=torch.float32, device=device)
 
     def add(self, obs, action, reward, next_obs, terminated, mask) -> None:
-        i = self.pos
-        self.obs[:, i] = obs
-        self.next_obs[:, i] = next_obs
-        self.action[:, i] = action
-        self.reward[:, i] = reward
-        self.terminated[:, i] = terminated
-        self.mask[:, :, i] = mask
-        self.pos = (i + 1) % self.capacity
+        """Arrays with a leading (P,) axis; ``obs``, ``next_obs``: (P, D), or (P,) state indices."""
+        P, D = self.data.shape[0], self.D
+        row = np.empty((P, self.width), np.float32)
+        row[:, :D] = np.asarray(obs).reshape(P, D)
+        row[:, D:2 * D] = np.asarray(next_obs).reshape(P, D)
+        row[:, 2 * D] = action
+        row[:, 2 * D + 1] = reward
+        row[:, 2 * D + 2] = terminated
+        row[:, 2 * D + 3:] = mask
+        self.data[:, self.pos] = torch.from_numpy(row)
+        self.pos = (self.pos + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, u: np.ndarray) -> Batch:
         """``u`` (P, B) uniforms -> the batch at indices ``floor(u * size)`` (with replacement)."""
         idx = torch.from_numpy(np.minimum((u * self.size).astype(np.int64), self.size - 1))
-        idx = idx.to(self.action.device)  # (P, B)
-        rows = torch.arange(idx.shape[0], device=idx.device).unsqueeze(1)  # (P, 1)
-        mask = torch.gather(self.mask, 2, idx.unsqueeze(1).expand(-1, self.mask.shape[1], -1))
-        return Batch(self.obs[rows, idx], self.action[rows, idx], self.reward[rows, idx],
-                     self.next_obs[rows, idx], self.terminated[rows, idx], mask)
+        idx = idx.to(self.data.device)  # (P, B)
+        rows = torch.gather(self.data, 1, idx.unsqueeze(-1).expand(-1, -1, self.width))  # (P, B, W)
+        D = self.D
+        obs, next_obs = rows[..., :D], rows[..., D:2 * D]
+        if self.obs_dtype != torch.float32:  # state indices: (P, B)
+            obs, next_obs = obs[..., 0].to(self.obs_dtype), next_obs[..., 0].to(self.obs_dtype)
+        return Batch(obs, rows[..., 2 * D].long(), rows[..., 2 * D + 1], next_obs,
+                     rows[..., 2 * D + 2] > 0.5, rows[..., 2 * D + 3:].transpose(1, 2))
 
 
 # =============================================================================== targets
@@ -458,7 +578,8 @@ def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: to
     return target, live * kl
 
 
-def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float, eta_max: float) -> torch.Tensor:
+def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float,
+               eta_max: float) -> torch.Tensor:
     """Eq. 15: ``eta <- eta / (0.5 + 10 rho)``, clipped to [eta_min, eta_max].
 
     rho = 0 doubles eta, rho = 0.05 keeps it, rho = 1 divides it by 10.5. The
@@ -468,23 +589,31 @@ def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float, eta_max: fl
 
 
 # =============================================================================== evaluation
+#: Vote totals within this of the best count as tied (as the tabular greedy_policy).
+VOTE_TIE_TOL = 1e-9
+
+
 def vote_counts(q: torch.Tensor) -> torch.Tensor:
-    """Majority-vote counts: ``q`` (P, M, N, A) -> (P, N, A) members greedy for each action."""
-    greedy = q.argmax(dim=-1)  # (P, M, N)
-    return F.one_hot(greedy, q.shape[-1]).sum(dim=1)  # (P, N, A)
+    """Majority-vote totals (P, N, A) of ``q`` (P, M, N, A): each member gives one vote,
+    split equally among its maximising actions (as ``obe.algorithms.tabular.greedy_policy``)."""
+    best = (q == q.amax(dim=-1, keepdim=True)).to(torch.float64)  # (P, M, N, A)
+    return (best / best.sum(dim=-1, keepdim=True)).sum(dim=1)  # (P, N, A)
+
+
+def _top_actions(q: torch.Tensor) -> torch.Tensor:
+    votes = vote_counts(q)
+    return votes >= votes.amax(dim=-1, keepdim=True) - VOTE_TIE_TOL  # (P, N, A) bool
 
 
 def vote_policy(q: torch.Tensor) -> torch.Tensor:
     """Stochastic vote policy (P, N, A): uniform over the actions with the most votes."""
-    counts = vote_counts(q)
-    top = (counts == counts.amax(dim=-1, keepdim=True)).to(torch.float64)
+    top = _top_actions(q).to(torch.float64)
     return top / top.sum(dim=-1, keepdim=True)
 
 
 def vote_actions(q: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
     """Sample the vote policy: ``u`` (P, N) uniforms pick among the top-voted actions."""
-    counts = vote_counts(q)
-    top = counts == counts.amax(dim=-1, keepdim=True)  # (P, N, A)
+    top = _top_actions(q)  # (P, N, A)
     n_top = top.sum(dim=-1)  # (P, N)
     pick = torch.minimum((u * n_top).long(), n_top - 1)  # (P, N) index among the top actions
     rank = torch.cumsum(top.long(), dim=-1) - 1  # (P, N, A)
@@ -493,7 +622,8 @@ def vote_actions(q: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
 
 def finite_horizon_return(model: TabularMDP, policy: np.ndarray) -> np.ndarray:
     """Exact expected undiscounted return of ``policy`` (P, S, A) over ``model.horizon``
-    steps from ``model.start``: V_0 = 0, V_t = sum_a pi sum_k p [r + (1 - terminal(s')) V_{t-1}(s')].
+    steps from ``model.start``:
+    V_0 = 0, V_t = sum_a pi sum_k p [r + (1 - terminal(s')) V_{t-1}(s')].
     Returns (P,). Same definition as the tabular learners' eval_return.
     """
     pi = np.asarray(policy, np.float64)
@@ -532,9 +662,11 @@ class PopulationAgent:
         for p in self.params.values():
             p.requires_grad_(True)
         self.target = {k: v.detach().clone() for k, v in self.params.items()}
-        self.opt = torch.optim.Adam(list(self.params.values()), lr=hyper.lr, eps=hyper.adam_eps)
-        self.replay = PopulationReplay(self.P, hyper.replay_capacity, obs_shape, obs_dtype,
-                                       self.M, device)
+        self.target_table = None
+        self._refresh_target_table()
+        self.opt = PopulationAdam(list(self.params.values()), lr=hyper.lr, eps=hyper.adam_eps)
+        self.replay = PopulationReplay(self.P, hyper.replay_capacity, int(np.prod(obs_shape)),
+                                       obs_dtype, self.M, device)
         self.replay_noise = UniformStream([s["replay"] for s in streams], hyper.batch_size)
         self.mask_noise = UniformStream([s["mask"] for s in streams], self.M)
         # explore: [epsilon coin, random action, member draw, psi coin] each step
@@ -554,8 +686,24 @@ class PopulationAgent:
         return self.net.forward(params, obs)
 
     def _target_q_next(self, batch: Batch) -> torch.Tensor:
-        """Target-network Q at s' (P, M, B, A)."""
-        return self.net.forward(self.target, batch.next_obs)
+        """Target-network Q at s' (P, M, B, A).
+
+        With finitely many states (Taxi) the target network's Q of every state
+        is tabulated at each target update (:meth:`_refresh_target_table`) and
+        looked up; otherwise it is evaluated on the batch.
+        """
+        if self.target_table is None:
+            return self.net.forward(self.target, batch.next_obs)
+        P, B = batch.next_obs.shape
+        idx = batch.next_obs.unsqueeze(-1).expand(P, B, self.target_table.shape[-1])
+        q = torch.gather(self.target_table, 1, idx)  # (P, B, M*A)
+        return q.view(P, B, self.M, -1).permute(0, 2, 1, 3)  # (P, M, B, A)
+
+    @torch.no_grad()
+    def _refresh_target_table(self) -> None:
+        if hasattr(self.net, "forward_all"):
+            q = self.net.forward_all(self.target)  # (P, M, S, A)
+            self.target_table = q.permute(0, 2, 1, 3).reshape(self.P, q.shape[2], -1)  # (P, S, M*A)
 
     # -------------------------------------------------------------- acting
     def start_episodes(self, u_member: np.ndarray, u_psi: np.ndarray) -> None:
@@ -577,7 +725,8 @@ class PopulationAgent:
         self.new_episode[:] = False
         if self.t < self.hp.initial_replay:
             return np.minimum((u[:, 1] * self.net.A).astype(np.int64), self.net.A - 1)
-        q = self.q_values(self.params, self._obs_tensor(obs).unsqueeze(1))[:, :, 0]  # (P, M, A)
+        q = self.q_values(self.params, self._obs_tensor(obs).unsqueeze(1))  # (P, M, 1, A)
+        q = q[:, :, 0].contiguous()  # (P, M, A)
         return self.behaviour_action(q, u).cpu().numpy()
 
     # -------------------------------------------------------------- learning
@@ -590,10 +739,7 @@ class PopulationAgent:
             mask = np.ones_like(u, dtype=np.float32)
         if self.has_qe:
             mask[:, 0] = 1.0  # Q_E sees every sample (eq. 13 has no mask)
-        self.replay.add(self._obs_tensor(obs), torch.from_numpy(np.asarray(action)),
-                        torch.from_numpy(np.asarray(reward, np.float32)),
-                        self._obs_tensor(next_obs), torch.from_numpy(np.asarray(terminated)),
-                        torch.from_numpy(mask))
+        self.replay.add(obs, action, reward, next_obs, terminated, mask)
         self.new_episode |= np.asarray(episode_end, bool)
         self.t += 1
         if self.replay.size >= self.hp.initial_replay:
@@ -612,7 +758,7 @@ class PopulationAgent:
         idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)  # (P, M, B, 1)
         q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
         loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()  # sum over seeds and members
-        self.opt.zero_grad(set_to_none=True)
+        self.opt.zero_grad()
         loss.backward()
         self.opt.step()
         self.n_updates += 1
@@ -624,12 +770,13 @@ class PopulationAgent:
         with torch.no_grad():
             for k, v in self.params.items():
                 self.target[k].copy_(v)
+        self._refresh_target_table()
 
     # -------------------------------------------------------------- evaluation
     @torch.no_grad()
     def eval_q(self, obs: torch.Tensor) -> torch.Tensor:
         """Q of the voting members: (P, N, ...) -> (P, M_eval, N, A)."""
-        return self.q_values(self.params, obs)[:, self.eval_members]
+        return self.q_values(self.params, obs)[:, self.eval_members].contiguous()
 
 
 class BDQN(PopulationAgent):

@@ -152,6 +152,8 @@ class BatchedAcrobot:
         self.max_episode_steps = int(max_episode_steps)
         self.state = np.zeros((self.n, 4))  # (P, 4) float64
         self.elapsed = np.zeros(self.n, dtype=np.int64)  # (P,) steps in the current episode
+        # gymnasium keeps a fresh reset state in float32 (its obs is float32 maths)
+        self._fresh = np.zeros(self.n, dtype=bool)
         for k in range(self.n):
             self._reset_one(k)
 
@@ -159,11 +161,15 @@ class BatchedAcrobot:
         # gymnasium: self.np_random.uniform(low, high, size=(4,)).astype(np.float32)
         self.state[k] = self.rngs[k].uniform(RESET_LOW, RESET_HIGH, size=(4,)).astype(np.float32)
         self.elapsed[k] = 0
+        self._fresh[k] = True
 
     @property
     def obs(self) -> np.ndarray:
         """(P, 6) float32 current observations."""
-        return observe(self.state)
+        obs = observe(self.state)
+        if self._fresh.any():
+            obs[self._fresh] = observe(self.state[self._fresh].astype(np.float32))
+        return obs
 
     def step(self, action: np.ndarray) -> AcrobotStep:
         """Advance every seed by one step; seeds whose episode ended are reset."""
@@ -171,6 +177,7 @@ class BatchedAcrobot:
         if action.shape != (self.n,) or action.min() < 0 or action.max() >= N_ACTIONS:
             raise ValueError(f"actions must be {self.n} integers in [0, {N_ACTIONS})")
         self.state = step_state(self.state, action)
+        self._fresh[:] = False
         self.elapsed += 1
         terminated = terminal(self.state)
         reward = np.where(terminated, 0.0, -1.0)
@@ -178,4 +185,4 @@ class BatchedAcrobot:
         next_obs = observe(self.state)
         for k in np.flatnonzero(terminated | truncated):
             self._reset_one(int(k))
-        return AcrobotStep(next_obs, reward, terminated, truncated, observe(self.state))
+        return AcrobotStep(next_obs, reward, terminated, truncated, self.obs)

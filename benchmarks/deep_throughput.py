@@ -1,0 +1,141 @@
+"""Training throughput of the deep learners: seed-steps per second.
+
+Prints one JSON object per line:
+{"algo", "env", "seeds", "impl": "batched"|"reference"|"sb3", "seed_steps_per_s", ...}
+
+* "batched": :func:`obe.train_deep.train_deep_block` on a block of ``--seeds``
+  seeds, the whole loop (acting, environment, replay, learning, and the
+  evaluation at step 0 and every ``eval_every`` steps), with the hyper-parameters
+  of ``config/config.yaml`` (``final`` hidden units) except the budget
+  ``--steps``. Extra keys: ``hidden``, ``s_per_1000_steps`` (wall seconds per
+  1000 steps of the whole block), ``device``.
+* "reference": the same networks as one plain ``nn.Module`` (+ ``torch.optim.Adam``)
+  per seed, looped over the seeds: per step one action forward, one target
+  forward and one forward/backward/Adam step on a batch of synthetic data
+  (no environment, no replay: a lower bound on its cost).
+* "sb3": stable-baselines3's DQN on Acrobot-v1 (MlpPolicy [64, 64], train_freq=1,
+  batch 32, one gradient step per step, 1 thread), if it is installed
+  (``pip install stable-baselines3==2.9.2``; optional).
+
+Run: ``python benchmarks/deep_throughput.py`` (``--help`` for options).
+"""
+import argparse
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
+from obe.environments.tabular import taxi
+from obe.train_deep import keep_freed_memory, train_deep_block
+
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "deep_defaults.yaml"
+
+
+def deep_hyper(cfg: dict, env: str, algo: str, steps: int) -> dict:
+    h = {**cfg["common"], **cfg["envs"][env], **cfg["algos"][algo]}
+    h["hidden"] = cfg["final"]["pin"][env]["hidden"]
+    h["bootstrap"] = cfg["final"]["pin"][env]["bootstrap"]
+    h["n_steps"] = steps
+    return h
+
+
+def bench_batched(cfg, env, algo, seeds, steps, device):
+    h = deep_hyper(cfg, env, algo, steps)
+    t0 = time.perf_counter()
+    train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device)
+    dt = time.perf_counter() - t0
+    return {"algo": algo, "env": env, "seeds": seeds, "impl": "batched",
+            "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"],
+            "s_per_1000_steps": round(dt / steps * 1000, 2), "device": device}
+
+
+def bench_reference(cfg, env, algo, seeds, steps):
+    h = deep_hyper(cfg, env, algo, steps)
+    M = h["n_members"]
+    B = h["batch_size"]
+    data = np.random.default_rng(0)
+    if env == "acrobot":
+        nets = [ReferenceMLP(6, 3, M, h["hidden"]) for _ in range(seeds)]
+        obs = torch.from_numpy(data.normal(size=(B, 6)).astype(np.float32))
+        obs1 = obs[:1]
+        n_actions = 3
+    else:
+        images = taxi_images(taxi())
+        nets = [ReferenceConvHeads(images, 4, M, h["hidden"], h["conv_channels"], h["conv_stride"])
+                for _ in range(seeds)]
+        obs = torch.from_numpy(data.integers(0, images.shape[0], B))
+        obs1 = obs[:1]
+        n_actions = 4
+    targets = [copy.deepcopy(n) for n in nets]
+    opts = [torch.optim.Adam(n.parameters(), lr=h["lr"], eps=h["adam_eps"]) for n in nets]
+    act = torch.from_numpy(data.integers(0, n_actions, B))
+    r = torch.zeros(B)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for net, tgt, opt in zip(nets, targets, opts):
+            with torch.no_grad():
+                net(obs1).argmax(-1)  # acting
+                y = r + h["gamma"] * tgt(obs).amax(-1)  # (M, B)
+            q = net(obs)  # (M, B, A)
+            q_sa = torch.gather(q, 2, act.view(1, B, 1).expand(M, -1, 1)).squeeze(-1)
+            loss = ((y - q_sa) ** 2).mean(-1).sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    dt = time.perf_counter() - t0
+    return {"algo": algo, "env": env, "seeds": seeds, "impl": "reference",
+            "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"]}
+
+
+def bench_sb3(steps):
+    try:
+        from stable_baselines3 import DQN as SB3DQN
+    except ImportError:
+        print("stable-baselines3 not installed: no sb3 line", file=sys.stderr)
+        return None
+    model = SB3DQN("MlpPolicy", "Acrobot-v1", train_freq=1, gradient_steps=1, batch_size=32,
+                   learning_starts=100, seed=0, device="cpu", verbose=0)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    dt = time.perf_counter() - t0
+    return {"algo": "dqn", "env": "acrobot", "seeds": 1, "impl": "sb3",
+            "seed_steps_per_s": round(steps / dt)}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--seeds", type=int, default=100)
+    p.add_argument("--steps", type=int, default=2000, help="batched budget (eval every 1000)")
+    p.add_argument("--reference-steps", type=int, default=10)
+    p.add_argument("--sb3-steps", type=int, default=5000)
+    p.add_argument("--envs", nargs="+", default=["acrobot", "taxi"])
+    p.add_argument("--algos", nargs="+", default=["dqn", "bdqn", "odqn"])
+    p.add_argument("--impls", nargs="+", default=["batched", "reference", "sb3"])
+    p.add_argument("--device", default="cpu")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    keep_freed_memory()
+    cfg = yaml.safe_load(CONFIG.read_text())["deep"]
+    lines = []
+    if "sb3" in args.impls:
+        lines.append(bench_sb3(args.sb3_steps))
+        if lines[-1]:
+            print(json.dumps(lines[-1]), flush=True)
+    for env in args.envs:
+        for algo in args.algos:
+            if "batched" in args.impls:
+                print(json.dumps(bench_batched(cfg, env, algo, args.seeds, args.steps,
+                                               args.device)), flush=True)
+            if "reference" in args.impls:
+                print(json.dumps(bench_reference(cfg, env, algo, args.seeds,
+                                                 args.reference_steps)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,54 @@
+"""The deep grid search: scoring, the deterministic choice, and its hand-over to final runs."""
+import json
+
+import pandas as pd
+import pytest
+
+from obe.config import REPO, deep_final_spec, deep_grid_spec, grid_points, load_config
+from obe.grid import choose, merge_choice, score_grid
+
+
+def _runs(points):
+    rows = []
+    for (algo, hidden, boot), curve in points.items():
+        cfg = json.dumps({"hyper": {"hidden": hidden, "bootstrap": boot}})
+        for seed in (0, 1):
+            for step, v in enumerate(curve):
+                rows.append(dict(env="taxi", algo=algo, seed=seed, step=step, metric="eval_return",
+                                 value=v + 0.1 * seed, config=cfg))
+    return pd.DataFrame(rows)
+
+
+def test_score_is_mean_over_whole_curve_and_choice_is_best():
+    runs = _runs({("bdqn", 16, False): [0, 0, 3], ("bdqn", 32, True): [1, 1, 1],
+                  ("dqn", 16, False): [0, 2, 2], ("dqn", 32, False): [0, 0, 0]})
+    scores = score_grid(runs, 0.95).set_index(["algo", "hidden", "bootstrap"])
+    assert scores.loc[("bdqn", 16, False), "score"] == pytest.approx(1.05)
+    assert scores.loc[("bdqn", 32, True), "score"] == pytest.approx(1.05)
+    choice = choose(score_grid(runs, 0.95))
+    # tie on the score -> smaller network; ODQN takes BDQN's setting
+    assert choice["bdqn"] == {"hidden": 16, "bootstrap": False} == choice["odqn"]
+    assert choice["dqn"] == {"hidden": 16, "bootstrap": False}
+
+
+def test_final_spec_reads_setting_from_choice_only():
+    cfg = load_config(REPO / "config" / "smoke.yaml")
+    spec = deep_final_spec(cfg, "taxi", "odqn", 0)
+    assert "hidden" not in spec["hyper"] and "bootstrap" not in spec["hyper"]
+    merged = merge_choice(spec["hyper"], {"odqn": {"hidden": 64, "bootstrap": True}}, "odqn")
+    assert merged["hidden"] == 64 and merged["bootstrap"] is True
+    with pytest.raises(ValueError, match="no setting for 'odqn'"):
+        merge_choice(spec["hyper"], {"bdqn": {"hidden": 1, "bootstrap": True}}, "odqn")
+
+
+def test_grid_points_and_pin():
+    cfg = load_config(REPO / "config" / "config.yaml")
+    pts = grid_points(cfg, "acrobot")
+    assert {"algo": "dqn", "hidden": 16, "bootstrap": True} not in pts  # DQN: no bootstrap
+    assert len(pts) == 3 * 2 + 3
+    spec = deep_grid_spec(cfg, "acrobot", "bdqn", 32, True)
+    assert len(spec["seeds"]) == 20 and spec["hyper"]["n_steps"] == cfg["deep"]["grid"]["n_steps"]
+    assert set(spec["seeds"]).isdisjoint(range(cfg["deep"]["final"]["seeds"]["count"]))
+    cfg["deep"]["final"]["use_grid"] = False
+    pinned = deep_final_spec(cfg, "acrobot", "bdqn", 0)
+    assert pinned["hyper"]["hidden"] == cfg["deep"]["final"]["pin"]["acrobot"]["hidden"]

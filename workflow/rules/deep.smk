@@ -1,0 +1,184 @@
+# Deep half (Sec. III): grid search on the grid seeds -> choice file -> final runs on the final
+# seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
+# Included from the Snakefile; uses its globals R, F, STATS, PY, both(), canonical_json.
+from obe.config import (DEEP_ENV_LABEL, boot_tag, deep_envs, deep_final_blocks,  # noqa: E402
+                        deep_final_spec, deep_grid_spec, grid_points)
+
+DEEP = config["deep"]
+DEEP_ENVS = deep_envs(config)
+DEEP_ALGOS = list(DEEP["algos"])
+DEEP_BLOCKS = deep_final_blocks(config)
+DEEP_LABELS = [DEEP_ENV_LABEL[e] for e in DEEP_ENVS]
+LABEL_TO_ENV = {DEEP_ENV_LABEL[e]: e for e in DEEP_ENVS}
+USE_GRID = DEEP["final"]["use_grid"]
+
+
+def grid_runs(env):
+    return [f"{R}/grid/{env}/{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.csv.gz"
+            for p in grid_points(config, env)]
+
+
+DEEP_FIGURES = (
+    [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
+    + [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_time_to_max_{lab}.{{ext}}")]
+    + [f"{F}/table_deep_summary.md", f"{F}/table_deep_summary.csv"]
+    + ([f"{F}/table_grid_search.md", f"{F}/table_grid_search.csv"] if USE_GRID else [])
+)
+
+
+rule train_deep_grid:
+    """One grid point (algo, hidden units, bootstrapping) of one deep env, all grid seeds."""
+    output:
+        f"{R}/grid/{{denv}}/{{dalgo}}_h{{hidden}}_{{boot}}.csv.gz",
+    wildcard_constraints:
+        denv="|".join(DEEP_ENVS),
+        dalgo="|".join(DEEP_ALGOS),
+        hidden=r"\d+",
+        boot="boot|noboot",
+    params:
+        spec=lambda w: canonical_json(deep_grid_spec(config, w.denv, w.dalgo, int(w.hidden),
+                                                     w.boot == "boot")),
+    log:
+        f"{R}/logs/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=120,
+    shell:
+        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+
+
+rule grid_select:
+    """The paper's protocol: score every grid point on the grid seeds, pick BDQN's and DQN's
+    best setting; ODQN takes BDQN's."""
+    input:
+        lambda w: grid_runs(w.denv),
+    output:
+        scores=f"{R}/grid/{{denv}}_scores.csv.gz",
+        choice=f"{R}/grid/{{denv}}_choice.json",
+    wildcard_constraints:
+        denv="|".join(DEEP_ENVS),
+    params:
+        ci=STATS["ci"],
+    shell:
+        "{PY} grid --runs {input} --ci {params.ci} --scores {output.scores} "
+        "--choice {output.choice}"
+
+
+rule table_grid_search:
+    """The grid-search table (every point, its score and CI, and the chosen setting)."""
+    input:
+        scores=expand(f"{R}/grid/{{denv}}_scores.csv.gz", denv=DEEP_ENVS),
+        choices=expand(f"{R}/grid/{{denv}}_choice.json", denv=DEEP_ENVS),
+    output:
+        md=f"{F}/table_grid_search.md",
+        csv=f"{F}/table_grid_search.csv",
+    params:
+        ci=STATS["ci"],
+    shell:
+        "{PY} grid-table --scores {input.scores} --choices {input.choices} --ci {params.ci} "
+        "--csv {output.csv} --md {output.md}"
+
+
+rule train_deep:
+    """One deep (env, algo) over one block of the final seeds, with the grid's chosen setting
+    (or the config's pin when deep.final.use_grid is false)."""
+    input:
+        choice=(lambda w: f"{R}/grid/{w.denv}_choice.json") if USE_GRID else [],
+    output:
+        f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
+    wildcard_constraints:
+        denv="|".join(DEEP_ENVS),
+        dalgo="|".join(DEEP_ALGOS),
+    params:
+        spec=lambda w: canonical_json(deep_final_spec(config, w.denv, w.dalgo, int(w.block))),
+        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
+    log:
+        f"{R}/logs/train_deep/{{denv}}_{{dalgo}}_block{{block}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=240,
+    shell:
+        "{PY} train --spec '{params.spec}' {params.choice} --out {output} --threads {threads} "
+        "> {log} 2>&1"
+
+
+rule aggregate_deep:
+    """All final blocks of one deep env -> learning curves + per-seed scores."""
+    input:
+        lambda w: expand(f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{{dalgo}}/block{{block}}.csv.gz",
+                         dalgo=DEEP_ALGOS, block=DEEP_BLOCKS),
+    output:
+        curves=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
+        scores=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
+    wildcard_constraints:
+        dlabel="|".join(DEEP_LABELS),
+    params:
+        ci=STATS["ci"],
+    benchmark:
+        f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv"
+    shell:
+        "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
+        "--ci {params.ci} --env-label {wildcards.dlabel}"
+
+
+rule fig3_returns_deep:
+    """Fig. 3, top row (deep): average return with 95% CI over the final seeds."""
+    input:
+        f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
+    output:
+        f"{F}/fig3_returns_{{dlabel}}.{{ext}}",
+    wildcard_constraints:
+        dlabel="|".join(DEEP_LABELS),
+    shell:
+        "{PY} plot returns --env {wildcards.dlabel} --curves {input} --out {output}"
+
+
+rule fig3_time_to_max_deep:
+    """Fig. 3, bottom row (deep): steps before the maximum reward was first observed."""
+    input:
+        f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
+    output:
+        f"{F}/fig3_time_to_max_{{dlabel}}.{{ext}}",
+    wildcard_constraints:
+        dlabel="|".join(DEEP_LABELS),
+    shell:
+        "{PY} plot time_to_max --env {wildcards.dlabel} --scores {input} --out {output}"
+
+
+rule table_deep_summary:
+    """Summary table of the deep half (same statistics as the tabular one)."""
+    input:
+        expand(f"{R}/summary/deep/{{dlabel}}_scores.csv.gz", dlabel=DEEP_LABELS),
+    output:
+        md=f"{F}/table_deep_summary.md",
+        csv=f"{F}/table_deep_summary.csv",
+    params:
+        ci=STATS["ci"],
+        reps=STATS["bootstrap_resamples"],
+        seed=STATS["bootstrap_seed"],
+    shell:
+        "{PY} table --half deep --scores {input} --ci {params.ci} --reps {params.reps} "
+        "--seed {params.seed} --csv {output.csv} --md {output.md}"
+
+
+rule fig3:
+    """The whole Fig. 3 as one 2 x 5 panel figure: tabular and deep returns (top), steps to the
+    maximum reward (bottom)."""
+    input:
+        curves=[f"{R}/summary/tabular/{e}_curves.csv.gz" for e in TAB_ENVS]
+        + [f"{R}/summary/deep/{lab}_curves.csv.gz" for lab in DEEP_LABELS],
+        scores=[f"{R}/summary/tabular/{e}_scores.csv.gz" for e in TAB_ENVS]
+        + [f"{R}/summary/deep/{lab}_scores.csv.gz" for lab in DEEP_LABELS],
+    output:
+        f"{F}/fig3.{{ext}}",
+    params:
+        envs=TAB_ENVS + DEEP_LABELS,
+    shell:
+        "{PY} plot fig3 --envs {params.envs} --curves {input.curves} --scores {input.scores} "
+        "--out {output}"
