@@ -34,7 +34,7 @@ from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
 from obe.environments.tabular import taxi
 from obe.train_deep import keep_freed_memory, train_deep_block
 
-CONFIG = Path(__file__).resolve().parents[1] / "config" / "deep_defaults.yaml"
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
 def deep_hyper(cfg: dict, env: str, algo: str, steps: int) -> dict:

@@ -141,17 +141,21 @@ deep:
     dqn: {n_members: 1}    # DQN is the one-member case
     bdqn: {}
     odqn: {}
-  # Cost note [ours], measured on this machine (1 core per job, CPU seconds per 1000 environment
-  # steps of a 100-seed block, whole loop incl. evaluation; a 20-seed block costs ~1/4-1/5):
-  #   acrobot  hidden 16/32/64: dqn 4.3/4.9/6.0   bdqn 12.9/21.4/37.7   odqn 16.4/26.0/36.4
-  #   taxi     hidden 16/32/64: dqn 10.4/11.8/14.7 bdqn 32/62/103      odqn 36/57/105
-  # Grid (both envs, 18 jobs) ~111 s + finals at hidden 32 (6 jobs) ~183 s per 1000 steps:
-  # 20k steps ~ 5900 CPU s ~ 50 min on 2 cores; the authors' 50k steps ~ 2 h 05 min.
+  # Cost note [ours], measured on this machine (2-core CI-class VM, 1 thread per job) with
+  # `python benchmarks/deep_throughput.py --steps 1000` (100-seed block, whole loop incl. two
+  # evaluations, hidden 32): CPU seconds per 1000 environment steps
+  #   acrobot: dqn 7.0  bdqn 38.5  odqn 38.4      taxi: dqn 17.4  bdqn 104.9  odqn 106.9
+  # (stable-baselines3 DQN on Acrobot-v1 in the same run: 462 steps/s, i.e. 2.2 s per 1000).
+  # Grid (18 jobs of 20 seeds, hidden 16/32/64) ~230 s + finals (100 seeds, hidden 32) ~313 s
+  # per 1000 steps: ~45 min on 2 cores at 10k steps, ~90 min at 20k, ~3 h 45 min at the
+  # authors' 50k. The budget below is the cost-driven compromise; raise both n_steps for
+  # longer curves (nothing else changes).
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
-    n_steps: 20000         # [ours] 40% of the authors' 50k, for ~50 min on 2 cores (cost note)
+    n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for ~45 min on 2 cores
+                           #        (cost note); the curves are still rising at 10k
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     hidden:
       taxi: [16, 32, 64]   # [ours] head hidden units
@@ -160,8 +164,9 @@ deep:
     score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
   final:
     seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
-    block_size: 100        # [ours] seeds per training job; results do not depend on it
-    n_steps: 20000         # [ours] as the grid, so the selection criterion sees the same curves
+    block_size: 50         # [ours] seeds per training job (2 blocks per run keep both cores busy
+                           #        to the end); results do not depend on it (tested)
+    n_steps: 10000         # [ours] as the grid, so the selection criterion sees the same curves
     use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
                            #        false: the pin below is used and the grid is skipped
     pin:

@@ -147,7 +147,7 @@ deep:
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 2}  # [ours] disjoint from the final seeds
-    n_steps: 400           # [ours] 40% of the authors' 50k, for ~50 min on 2 cores (cost note)
+    n_steps: 400           # [smoke] tiny budget: exercises every rule, proves nothing
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     hidden:
       taxi: [16]   # [ours] head hidden units
