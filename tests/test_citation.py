@@ -84,7 +84,7 @@ def test_schema_rejects_broken_files(breakage):
 
 
 def test_bibtex_agrees_with_cff():
-    text = (ROOT / "docs/bibtex.md").read_text()
+    text = (ROOT / "README.md").read_text()
     entries = re.findall(r"```bibtex\n(.*?)```", text, flags=re.S)
     assert len(entries) == 2
     paper, artifact = entries

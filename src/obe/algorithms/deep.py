@@ -560,8 +560,10 @@ def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: to
     under sums of M-1 terms; with ``/M`` the first term is biased by
     ``-(1/eta) log(M/(M-1))`` and the second scaled by (M-1)/M, so Q_E would
     not vanish even for identical members. We use the mean over the M-1
-    members, which makes ``target_E = U`` (eq. 7, >= 0) exactly. A terminal s'
-    has no future: target 0.
+    members, so that ``target_E = U(V') + gamma mean_k [V'_k - max_a' Q~_k^T(s', a')]``:
+    the eq.-7 bonus of the optimistic values (>= 0) plus the discounted
+    exploration value Q_E carries at s'; it is 0 when the members agree and
+    Q_E^T = 0. A terminal s' has no future: target 0.
 
     Returns ``(target_E (P, B), kl (P, B))`` where ``kl = KL(b || u)`` of the
     beliefs ``b_k ∝ exp(eta gamma V'_k)`` (eq. 3, left side of eq. 14).
