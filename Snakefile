@@ -52,6 +52,18 @@ FIGURES = (
 )
 
 
+# Every benchmark file the report's claims -> commands -> resources table reads.
+TAB_BENCHMARKS = (
+    expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
+           env=TAB_ENVS, algo=TAB_ALGOS, block=TAB_BLOCKS)
+    + expand(f"{R}/benchmarks/aggregate_tabular/{{env}}.tsv", env=TAB_ENVS)
+    + [f"{R}/benchmarks/table_tabular_summary.tsv"]
+    + expand(f"{R}/benchmarks/{{fig}}/{{env}}_{{ext}}.tsv",
+             fig=["fig3_returns", "fig3_time_to_max"],
+             env=TAB_ENVS, ext=["pdf", "png"])
+    + expand(f"{R}/benchmarks/fig1_entropic_map/{{ext}}.tsv", ext=["pdf", "png"])
+)
+
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
 
@@ -185,8 +197,7 @@ rule report:
         grid_md=[f"{F}/table_grid_search.md"] if USE_GRID else [],
         theory=[f"{F}/{n}.csv" for n in ("table_moment_scaling", "table_bonus_visits",
                                           "table_bonus_taylor", "table_obe_operator")],
-        benchmarks=expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
-                          env=TAB_ENVS, algo=TAB_ALGOS, block=TAB_BLOCKS),
+        benchmarks=TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS,
     output:
         md=f"{P}/report.md",
         html=f"{P}/report.html",

@@ -2,7 +2,7 @@
 # Prove profiles/slurm on a real single-node SLURM cluster (Debian packages, no systemd).
 #
 #   sudo bash .ci/slurm_test.sh             # or: CI=1 bash .ci/slurm_test.sh (as root)
-#   VENV=/path/to/venv  SMK_TIMEOUT=600     # optional: venv to use, limit per snakemake run (s)
+#   VENV=/path/to/venv  SMK_TIMEOUT=1200    # optional: venv to use, limit per snakemake run (s)
 #
 # Phases: install slurmctld/slurmd/slurm-client/munge (no accounting: the run uses
 # `--slurm-status-command squeue`), start munged/slurmctld/slurmd without systemd, install
@@ -16,7 +16,7 @@ set -euo pipefail
 
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
-SMK_TIMEOUT=${SMK_TIMEOUT:-600}
+SMK_TIMEOUT=${SMK_TIMEOUT:-1200}
 SLURM_ROOT=results/smoke_slurm          # output roots: never the developer's results/smoke
 LOCAL_ROOT=results/smoke_local
 LOGDIR=results/slurm_ci                 # snakemake outputs of each phase, for CI artifacts
@@ -267,8 +267,8 @@ phase_end
 
 # ------------------------------------------------------------------ 7. byte-identical tables
 phase_start compare
-(cd "$SLURM_ROOT" && find runs -name '*.csv.gz' | sort) > "$LOGDIR/slurm_tables.txt"
-(cd "$LOCAL_ROOT" && find runs -name '*.csv.gz' | sort) > "$LOGDIR/local_tables.txt"
+(cd "$SLURM_ROOT" && find runs grid -mindepth 2 -name '*.csv.gz' | sort) > "$LOGDIR/slurm_tables.txt"
+(cd "$LOCAL_ROOT" && find runs grid -mindepth 2 -name '*.csv.gz' | sort) > "$LOGDIR/local_tables.txt"
 diff "$LOGDIR/slurm_tables.txt" "$LOGDIR/local_tables.txt" || fail "different sets of training tables"
 n_tab=$(wc -l < "$LOGDIR/slurm_tables.txt")
 [ "$n_tab" -gt 0 ] || fail "no training tables"
@@ -284,7 +284,7 @@ phase_start failing_job
 # (a bad copy, a disk fault). Its newer mtime makes the env's aggregate job rerun on SLURM,
 # where reading the table fails. snakemake must exit non-zero, having seen the SLURM job
 # fail, and name the rule.
-bad_table=$SLURM_ROOT/$(head -1 "$LOGDIR/slurm_tables.txt")
+bad_table=$SLURM_ROOT/$(grep -m1 '^runs/tabular/' "$LOGDIR/slurm_tables.txt")  # -> aggregate_tabular
 echo "damaging $bad_table"
 head -c 100 "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" > "$bad_table"
 # --retries 0: the profile's one retry would only repeat the same failure (~30 s more).

@@ -40,7 +40,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 def deep_hyper(cfg: dict, env: str, algo: str, steps: int) -> dict:
     h = {**cfg["common"], **cfg["envs"][env], **cfg["algos"][algo]}
     h["hidden"] = cfg["final"]["pin"][env]["hidden"]
-    h["bootstrap"] = cfg["final"]["pin"][env]["bootstrap"]
+    h["bootstrap"] = cfg["final"]["pin"][env]["bootstrap"] and algo != "dqn"  # as the grid
     h["n_steps"] = steps
     return h
 

@@ -146,16 +146,17 @@ deep:
   # evaluations, hidden 32): CPU seconds per 1000 environment steps
   #   acrobot: dqn 7.0  bdqn 38.5  odqn 38.4      taxi: dqn 17.4  bdqn 104.9  odqn 106.9
   # (stable-baselines3 DQN on Acrobot-v1 in the same run: 462 steps/s, i.e. 2.2 s per 1000).
-  # Grid (18 jobs of 20 seeds, hidden 16/32/64) ~230 s + finals (100 seeds, hidden 32) ~313 s
-  # per 1000 steps: ~45 min on 2 cores at 10k steps, ~90 min at 20k, ~3 h 45 min at the
-  # authors' 50k. The budget below is the cost-driven compromise; raise both n_steps for
-  # longer curves (nothing else changes).
+  # Estimate before the run (hidden 32 finals): ~45 min on 2 cores at 10k steps. Measured at
+  # 10k steps (results/benchmarks/, partly sharing the cores with a CI run): grid 18 jobs,
+  # 4372 job-s; finals with the grid's choice, hidden 64, 12 jobs, 5218 job-s; whole
+  # `snakemake --cores 2 figures` 82.6 min wall. The authors' 50k would take ~6-7 h. The
+  # budget below is the cost-driven compromise; raise both n_steps for longer curves.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
-    n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for ~45 min on 2 cores
-                           #        (cost note); the curves are still rising at 10k
+    n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for cost (cost note:
+                           #        ~80 min on 2 cores); curves still rising, Taxi not learned
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     hidden:
       taxi: [16, 32, 64]   # [ours] head hidden units

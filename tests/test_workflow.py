@@ -55,6 +55,7 @@ def test_smoke_dag_end_to_end(smoke_root):
     assert "OQL" in table and "stratified bootstrap" in table
     report = (root / "paper" / "report.md").read_text()
     assert "Deviations and errata" in report and "| claim (paper) |" in report
+    assert "| **everything** | `figures` |" in report  # claims -> commands -> resources
     assert (root / "paper" / "report.html").exists()
     # a second dry run has nothing to do: params are pure
     out = smk("-n", "figures", *over).stdout + smk("-n", "figures", *over).stderr

@@ -48,6 +48,11 @@ set-threads:
 #   aggregate_tabular  2.3 s, 150 MB (one env, 4 algos x 64 seeds; /usr/bin/time, no benchmark:)
 #   fig1/fig3_*        2.5-3.2 s, 180-192 MB (/usr/bin/time)
 #   table_*            24 s, 241 MB with 2000 bootstrap resamples over 64 seeds (/usr/bin/time)
+#   train_deep_grid    results/benchmarks/train_deep_grid/*.tsv: 40-1122 s, <= 425 MB for 20
+#                      seeds x 10k steps (taxi bdqn hidden 64 slowest; 2 jobs sharing 2 cores)
+#   train_deep         results/benchmarks/train_deep/*.tsv: 62-980 s, <= 621 MB for a block of
+#                      50 seeds x 10k steps (taxi odqn hidden 64 slowest)
+#                      Both scale linearly with deep.*.n_steps (50k steps: ~5x the runtime)
 #   theory_*, report   no entry: < 5 s, < 160 MB on the smoke config (results/smoke*/benchmarks/
 #                      theory); the defaults above cover them
 # Memory is ~180 MB of interpreter + numba/pandas plus < 1 MB per seed, so the limits below
@@ -77,6 +82,14 @@ set-resources:
   table_tabular_summary:
     mem_mb: 2000       # stratified bootstrap (rliable) over all seeds and algorithms
     runtime: 30        # 24 s at 64 seeds; the bootstrap grows linearly with the seed count
+    cpus_per_task: 1
+  train_deep_grid:
+    mem_mb: 2000       # ~3x the 425 MB peak (torch + one 20-seed population)
+    runtime: 90        # minutes; the slowest grid job took ~19 min at 10k steps on a shared core
+    cpus_per_task: 1
+  train_deep:
+    mem_mb: 2000       # ~3x the 621 MB peak of a 50-seed block; ~+8 MB per extra seed
+    runtime: 90        # minutes; a 50-seed Taxi ODQN block took ~16 min at 10k steps
     cpus_per_task: 1
 
 # Seed blocks: one training job = one (env, algo, block of `tabular.block_size` seeds), and

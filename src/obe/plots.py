@@ -16,7 +16,9 @@ from .results import atomic_write_bytes  # noqa: E402
 LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL (ours)",
          "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN (ours)"}
 ORDER = ["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"]
-PALETTE = dict(zip(ORDER, sns.color_palette("colorblind", 7)))
+_COLORS = dict(zip(["ql", "oiql", "bql", "oql"], sns.color_palette("colorblind", 4)))
+#: Each deep algorithm takes the colour of its tabular counterpart (DQN~QL, BDQN~BQL, ODQN~OQL).
+PALETTE = {**_COLORS, "dqn": _COLORS["ql"], "bdqn": _COLORS["bql"], "odqn": _COLORS["oql"]}
 ENV_TITLE = {"chain": "50-Chain", "taxi": "Taxi", "frozenlake": "Frozen Lake 8x8",
              "taxi_deep": "Taxi (deep)", "acrobot": "Acrobot"}
 
@@ -68,10 +70,12 @@ def time_to_max_panel(ax, scores: pd.DataFrame, env: str) -> None:
     ax.axhline(budget, color="0.5", ls=":", lw=0.8)
     ax.set_title(f"{ENV_TITLE.get(env, env)}: steps to max reward")
     ax.set_ylabel("steps before max reward")
+    ax.set_ylim(bottom=0, top=budget * 1.04)
     ax.ticklabel_format(axis="y", style="sci", scilimits=(0, 3))
     handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(handles[:1], labels[:1], frameon=False, fontsize=6, loc="lower right")
+    if handles:  # below the axis, clear of the boxes
+        ax.legend(handles[:1], labels[:1], frameon=False, fontsize=6, loc="upper center",
+                  bbox_to_anchor=(0.5, -0.1))
 
 
 def figure_returns(curves: pd.DataFrame, env: str, path) -> None:

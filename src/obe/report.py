@@ -83,19 +83,31 @@ def tabular_claims(summary: pd.DataFrame) -> list[dict]:
     return claims
 
 
+#: Deep Taxi counts as learned when some algorithm's mean final return reaches the return of
+#: delivering one passenger (1); below it, the ODQN-vs-BDQN verdict is marked inconclusive.
+TAXI_LEARNED = 1.0
+
+
 def deep_claims(summary: pd.DataFrame) -> list[dict]:
     """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table."""
     claims = []
     envs = set(summary.env)
     if "taxi_deep" in envs:
         o, b = _row(summary, "taxi_deep", "odqn"), _row(summary, "taxi_deep", "bdqn")
+        best = summary[summary.env == "taxi_deep"].final_return.max()
+        measured = (f"AUC ODQN {o.auc:.3f} [{o.auc_ci_low:.3f}, {o.auc_ci_high:.3f}] vs BDQN "
+                    f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
+                    f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]")
+        verdict = _verdict([o.auc_ci_low > b.auc_ci_high])
+        if best < TAXI_LEARNED:
+            measured += (f"; best final return of any deep algorithm {best:.3f} < "
+                         f"{TAXI_LEARNED:g} (one passenger delivered): none learned Taxi within "
+                         "the step budget, so the comparison is not informative")
+            verdict += " (inconclusive: budget)"
         claims.append({
             "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
                      "CIs not overlapping)",
-            "measured": f"AUC ODQN {o.auc:.3f} [{o.auc_ci_low:.3f}, {o.auc_ci_high:.3f}] vs BDQN "
-                        f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
-                        f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]",
-            "verdict": _verdict([o.auc_ci_low > b.auc_ci_high])})
+            "measured": measured, "verdict": verdict})
     if "acrobot" in envs:
         o, b = _row(summary, "acrobot", "odqn"), _row(summary, "acrobot", "bdqn")
         overlap = o.auc_ci_low <= b.auc_ci_high and b.auc_ci_low <= o.auc_ci_high
@@ -192,19 +204,56 @@ def hyper_table(config_path: str | Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-def resources_table(bench_files) -> str:
-    """Wall time and peak memory per job from Snakemake benchmark files."""
+#: Claim groups of the report -> the snakemake target that checks them -> the rules whose
+#: ``benchmark:`` files (``results/benchmarks/<rule>/...``) make up its cost.
+CLAIM_TARGETS = (
+    ("Fig. 1 (entropic map)", "figures/fig1_entropic_map.pdf", ("fig1_entropic_map",)),
+    ("Tabular claims (Fig. 3 tabular panels, summary table)", "figures/table_tabular_summary.md",
+     ("train_tabular", "aggregate_tabular", "table_tabular_summary", "fig3_returns",
+      "fig3_time_to_max")),
+    ("Deep claims (grid search, Fig. 3 deep panels, deep summary)",
+     "figures/table_deep_summary.md", ("train_deep_grid", "train_deep", "aggregate_deep")),
+    ("Theory claims (eqs. 8, 12, bonus vs visits, OBE operator, eqs. 9-11)", "theory",
+     ("theory",)),
+)
+
+
+def _bench_rows(bench_files) -> list[tuple[str, str, float, float]]:
+    """(rule, job, wall s, peak RSS MB) of every benchmark file ``.../<rule>/<job>.tsv``."""
     rows = []
     for f in sorted(map(Path, bench_files)):
         b = pd.read_csv(f, sep="\t")
-        rows.append((f.parent.name + "/" + f.stem, float(b.s.iloc[0]), float(b.max_rss.iloc[0])))
+        rule = f.stem if f.parent.name == "benchmarks" else f.parent.name  # top-level: <rule>.tsv
+        rows.append((rule, f.stem, float(b.s.iloc[0]), float(b.max_rss.iloc[0])))
+    return rows
+
+
+def resources_table(bench_files, cores: int = 2) -> str:
+    """Claims -> command -> resources (ACM artifact-evaluation style), from benchmark files.
+
+    Per claim group: the target that checks it, its jobs, the sum of their wall times (each
+    job runs on one core), the longest job, and the wall time it needs on ``cores`` cores at
+    best, ``max(sum / cores, longest)`` (a lower bound: Snakemake may not pack perfectly).
+    """
+    rows = _bench_rows(bench_files)
     if not rows:
         return "_no benchmark files_\n"
-    total = sum(r[1] for r in rows)
-    lines = ["| job | wall s | peak RSS MB |", "|---|---|---|"]
-    lines += [f"| {j} | {s:.1f} | {m:.0f} |" for j, s, m in rows]
-    lines.append(f"| **sum over {len(rows)} jobs (1 core each)** | {total:.1f} | "
-                 f"{max(r[2] for r in rows):.0f} (max) |")
+    lines = [f"| claims | command (`snakemake --cores {cores} ...`) | jobs | CPU s (sum) | "
+             f"longest job s | wall on {cores} cores, s (>=) | peak RSS MB |",
+             "|---|---|---|---|---|---|---|"]
+    for title, target, rules in CLAIM_TARGETS:
+        group = [r for r in rows if r[0] in rules]
+        if not group:
+            continue
+        total, longest = sum(r[2] for r in group), max(r[2] for r in group)
+        lines.append(f"| {title} | `{target}` | {len(group)} | {total:.0f} | {longest:.0f} | "
+                     f"{max(total / cores, longest):.0f} | {max(r[3] for r in group):.0f} |")
+    total = sum(r[2] for r in rows)
+    lines.append(f"| **everything** | `figures` | {len(rows)} | {total:.0f} | "
+                 f"{max(r[2] for r in rows):.0f} | {max(total / cores, max(r[2] for r in rows)):.0f}"
+                 f" | {max(r[3] for r in rows):.0f} |")
+    lines += ["", "Per job:", "", "| rule | job | wall s | peak RSS MB |", "|---|---|---|---|"]
+    lines += [f"| {r} | {j} | {w:.1f} | {m:.0f} |" for r, j, w, m in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -241,7 +290,8 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     for title, path in extra_sections:
         parts += [f"\n## {title}\n", Path(path).read_text(), "\n"]
     parts += ["\n", Path(deviations).read_text(), "\n## Hyper-parameters (from `config/config.yaml`)\n",
-              hyper_table(config_path), "\n## Resources (Snakemake benchmark files)\n",
+              hyper_table(config_path),
+              "\n## Claims, commands and resources (Snakemake benchmark files)\n",
               resources_table(bench_files)]
     md = "\n".join(parts)
     atomic_write_text(out_md, md)

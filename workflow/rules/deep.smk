@@ -26,6 +26,15 @@ DEEP_FIGURES = (
 )
 
 
+DEEP_BENCHMARKS = (
+    [f"{R}/benchmarks/train_deep_grid/{e}_{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.tsv"
+     for e in DEEP_ENVS for p in (grid_points(config, e) if USE_GRID else [])]
+    + expand(f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv",
+             denv=DEEP_ENVS, dalgo=DEEP_ALGOS, block=DEEP_BLOCKS)
+    + expand(f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv", dlabel=DEEP_LABELS)
+)
+
+
 rule train_deep_grid:
     """One grid point (algo, hidden units, bootstrapping) of one deep env, all grid seeds."""
     output:

@@ -28,6 +28,12 @@ THEORY_FIGURES = (
 )
 
 
+THEORY_BENCHMARKS = (
+    expand(f"{R}/benchmarks/theory/trace_{{env}}.tsv", env=TAB_ENVS)
+    + [f"{R}/benchmarks/theory/{n}.tsv" for n in ("moment_table", "taylor", "obe_operator")]
+)
+
+
 rule theory:
     """Every theory check (figures and tables)."""
     input:

@@ -1,0 +1,78 @@
+"""The report's generated tables: claims -> commands -> resources, hyper-parameters, verdicts."""
+from pathlib import Path
+
+import pytest
+
+from obe.report import _verdict, hyper_table, resources_table
+
+
+def _bench(path: Path, seconds: float, rss: float) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("s\th:m:s\tmax_rss\tmax_vms\n"
+                    f"{seconds}\t0:00:01\t{rss}\t100.0\n")
+    return path
+
+
+def test_resources_table_groups_jobs_by_claim(tmp_path):
+    b = tmp_path / "benchmarks"
+    files = [_bench(b / "train_tabular" / "chain_ql_block0.tsv", 10.0, 200.0),
+             _bench(b / "train_tabular" / "taxi_ql_block0.tsv", 30.0, 220.0),
+             _bench(b / "table_tabular_summary.tsv", 4.0, 240.0),  # top-level file: rule = stem
+             _bench(b / "train_deep" / "acrobot_dqn_block0.tsv", 100.0, 900.0),
+             _bench(b / "train_deep" / "acrobot_bdqn_block0.tsv", 50.0, 800.0)]
+    md = resources_table(files, cores=2)
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in md.splitlines()]
+    rows = {c[0]: c for c in cells}
+    tab = rows["Tabular claims (Fig. 3 tabular panels, summary table)"]
+    # jobs 3, CPU 44, longest 30, wall >= max(44 / 2, 30) = 30, peak 240
+    assert tab[2:7] == ["3", "44", "30", "30", "240"]
+    deep = rows["Deep claims (grid search, Fig. 3 deep panels, deep summary)"]
+    assert deep[2:7] == ["2", "150", "100", "100", "900"]
+    everything = rows["**everything**"]
+    assert everything[2:5] == ["5", "194", "100"] and everything[5] == "100"
+    assert "Theory claims" not in md  # no benchmark files, no row
+
+
+def test_resources_table_without_files():
+    assert "no benchmark files" in resources_table([])
+
+
+def test_hyper_table_keeps_source_comments(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("a:\n  b: 3   # [paper] eq. 1\n  c:\n    d: x  # [ours] why\n")
+    md = hyper_table(cfg)
+    assert "| `a/b` | `3` | [paper] eq. 1 |" in md
+    assert "| `a/c/d` | `x` | [ours] why |" in md
+
+
+@pytest.mark.parametrize("flags, verdict", [([True, True], "reproduced"),
+                                            ([True, False], "partly"),
+                                            ([False, False], "not reproduced")])
+def test_verdicts(flags, verdict):
+    assert _verdict(flags) == verdict
+
+
+def _deep_summary(taxi_final):
+    import pandas as pd
+
+    rows = []
+    for env, base in (("taxi_deep", 0.0), ("acrobot", -300.0)):
+        for algo, shift in (("dqn", 0.0), ("bdqn", 1.0), ("odqn", 2.0)):
+            auc = base + shift
+            rows.append(dict(env=env, algo=algo, auc=auc, auc_ci_low=auc - 0.1,
+                             auc_ci_high=auc + 0.1, final_return=taxi_final if env == "taxi_deep"
+                             else auc, p_improve=0.9, p_improve_ci_low=0.8,
+                             p_improve_ci_high=1.0))
+    return pd.DataFrame(rows)
+
+
+def test_deep_taxi_claim_is_inconclusive_when_nothing_learned():
+    from obe.report import deep_claims
+
+    taxi = deep_claims(_deep_summary(taxi_final=0.2))[0]
+    assert taxi["verdict"] == "reproduced (inconclusive: budget)"
+    assert "none learned Taxi" in taxi["measured"]
+    taxi = deep_claims(_deep_summary(taxi_final=5.0))[0]
+    assert taxi["verdict"] == "reproduced" and "none learned" not in taxi["measured"]
+    acrobot = deep_claims(_deep_summary(taxi_final=5.0))[1]
+    assert acrobot["verdict"] == "not reproduced"  # AUC CIs 1 apart: no overlap
