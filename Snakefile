@@ -18,6 +18,9 @@ from obe.results import canonical_json  # noqa: E402
 
 configfile: "config/config.yaml"
 
+# Every rule runs in this environment under `--sdm conda` (same pins as pyproject.toml).
+conda: "envs/obe.yaml"
+
 
 obe_validate(config, "config")  # our messages name the key path, e.g. tabular/seeds/count
 validate(config, "config/schema.yaml")
