@@ -64,16 +64,27 @@ def tabular_blocks(config: dict) -> list[int]:
     return list(range(len(blocks(seed_list(tab["seeds"]), tab["block_size"]))))
 
 
+def _require(what: str, value: str, configured) -> None:
+    """ConfigError naming ``what`` unless ``value`` is one of ``configured``."""
+    if value not in configured:
+        shown = sorted(configured) if isinstance(configured, dict) else list(configured)
+        raise ConfigError(f"unknown {what} {value!r}; configured: {shown}")
+
+
+def _seed_block(seeds: dict, block_size: int, block: int, what: str) -> list[int]:
+    """The seeds of block number ``block`` of ``seeds`` cut into ``block_size`` blocks."""
+    all_blocks = blocks(seed_list(seeds), block_size)
+    if not 0 <= block < len(all_blocks):
+        raise ConfigError(f"{what} {block} out of range 0..{len(all_blocks) - 1}")
+    return all_blocks[block]
+
+
 def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     """The complete, self-contained description of one tabular training job."""
     tab = config["tabular"]
-    if env not in tab["envs"]:
-        raise ConfigError(f"unknown tabular environment {env!r}; configured: {sorted(tab['envs'])}")
-    if algo not in tab["algorithms"]:
-        raise ConfigError(f"unknown tabular algorithm {algo!r}; configured: {tab['algorithms']}")
-    all_blocks = blocks(seed_list(tab["seeds"]), tab["block_size"])
-    if not 0 <= block < len(all_blocks):
-        raise ConfigError(f"seed block {block} out of range 0..{len(all_blocks) - 1}")
+    _require("tabular environment", env, tab["envs"])
+    _require("tabular algorithm", algo, tab["algorithms"])
+    seeds = _seed_block(tab["seeds"], tab["block_size"], block, "seed block")
     e = tab["envs"][env]
     from .algorithms.tabular import RELEVANT
 
@@ -82,7 +93,7 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     hyper = {k: available[k] for k in sorted(RELEVANT[algo])}
     return {
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
-        "seeds": all_blocks[block], "steps": e["steps"], "eval_every": e["eval_every"],
+        "seeds": seeds, "steps": e["steps"], "eval_every": e["eval_every"],
     }
 
 
@@ -111,10 +122,8 @@ def boot_tag(bootstrap: bool) -> str:
 
 def _deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     d = config["deep"]
-    if env not in d["envs"]:
-        raise ConfigError(f"unknown deep environment {env!r}; configured: {sorted(d['envs'])}")
-    if algo not in d["algos"]:
-        raise ConfigError(f"unknown deep algorithm {algo!r}; configured: {sorted(d['algos'])}")
+    _require("deep environment", env, d["envs"])
+    _require("deep algorithm", algo, d["algos"])
     return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
 
 
@@ -140,13 +149,11 @@ def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
     job reads them from the grid rule's choice file (its input), so the DAG carries
     "pick on the grid seeds, run on the final seeds"."""
     f = config["deep"]["final"]
-    all_blocks = blocks(seed_list(f["seeds"]), f["block_size"])
-    if not 0 <= block < len(all_blocks):
-        raise ConfigError(f"deep seed block {block} out of range 0..{len(all_blocks) - 1}")
+    seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")
     hyper = _deep_hyper(config, env, algo, f["n_steps"])
     if not f["use_grid"]:
         if env not in f["pin"]:
             raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
         hyper.update(f["pin"][env])
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
-            "seeds": all_blocks[block], "device": config["deep"]["device"]}
+            "seeds": seeds, "device": config["deep"]["device"]}
