@@ -1,0 +1,48 @@
+"""cProfile of one deep training block: where a population training step spends its time.
+
+Example (the profile quoted in the deep issue's note; ~25 s):
+``python benchmarks/deep_profile.py acrobot bdqn --seeds 100 --steps 600 --hidden 32``
+Prints the wall time per environment step and the 18 most expensive calls (tottime).
+One evaluation at step 0 and one at the end (eval_every = steps).
+"""
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from deep_throughput import CONFIG, deep_hyper  # noqa: E402
+
+from obe.train_deep import train_deep_block  # noqa: E402
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("env", choices=["taxi", "acrobot"])
+    p.add_argument("algo", choices=["dqn", "bdqn", "odqn"])
+    p.add_argument("--seeds", type=int, default=100)
+    p.add_argument("--steps", type=int, default=600)
+    p.add_argument("--hidden", type=int, default=None)
+    args = p.parse_args()
+    cfg = yaml.safe_load(CONFIG.read_text())["deep"]
+    h = deep_hyper(cfg, args.env, args.algo, args.steps)
+    if args.hidden is not None:
+        h["hidden"] = args.hidden
+    h["eval_every"] = args.steps
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    train_deep_block(args.env, args.algo, h, list(range(args.seeds)), threads=1)
+    prof.disable()
+    dt = time.perf_counter() - t0
+    print(f"{args.env} {args.algo} x{args.seeds} hidden {h['hidden']}: {dt:.1f} s, "
+          f"{dt / args.steps * 1000:.1f} ms per step (profiled)")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(18)
+
+
+if __name__ == "__main__":
+    main()
