@@ -12,11 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from deep_throughput import CONFIG, deep_hyper  # noqa: E402
+from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
 
+from obe.config import load_config  # noqa: E402
 from obe.train_deep import train_deep_block  # noqa: E402
 
 
@@ -29,8 +29,8 @@ def main():
     p.add_argument("--hidden", type=int, default=None)
     p.add_argument("--no-bootstrap", action="store_true", help="(DQN never bootstraps)")
     args = p.parse_args()
-    cfg = yaml.safe_load(CONFIG.read_text())["deep"]
-    h = deep_hyper(cfg, args.env, args.algo, args.steps)
+    cfg = load_config(CONFIG)
+    h = pinned_hyper(cfg, args.env, args.algo, args.steps)
     if args.hidden is not None:
         h["hidden"] = args.hidden
     if args.no_bootstrap:

@@ -28,25 +28,24 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
+from obe.config import deep_hyper, load_config
 from obe.environments.tabular import taxi
 from obe.train_deep import keep_freed_memory, train_deep_block
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
-def deep_hyper(cfg: dict, env: str, algo: str, steps: int) -> dict:
-    h = {**cfg["common"], **cfg["envs"][env], **cfg["algos"][algo]}
-    h["hidden"] = cfg["final"]["pin"][env]["hidden"]
-    h["bootstrap"] = cfg["final"]["pin"][env]["bootstrap"] and algo != "dqn"  # as the grid
-    h["n_steps"] = steps
-    return h
+def pinned_hyper(config: dict, env: str, algo: str, steps: int) -> dict:
+    """The final runs' hyper dict with the config's pinned (hidden, bootstrap)."""
+    pin = config["deep"]["final"]["pin"][env]
+    return dict(deep_hyper(config, env, algo, steps), hidden=pin["hidden"],
+                bootstrap=pin["bootstrap"] and algo != "dqn")  # DQN never bootstraps (grid)
 
 
 def bench_batched(cfg, env, algo, seeds, steps, device):
-    h = deep_hyper(cfg, env, algo, steps)
+    h = pinned_hyper(cfg, env, algo, steps)
     t0 = time.perf_counter()
     train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device)
     dt = time.perf_counter() - t0
@@ -56,7 +55,7 @@ def bench_batched(cfg, env, algo, seeds, steps, device):
 
 
 def bench_reference(cfg, env, algo, seeds, steps):
-    h = deep_hyper(cfg, env, algo, steps)
+    h = pinned_hyper(cfg, env, algo, steps)
     M = h["n_members"]
     B = h["batch_size"]
     data = np.random.default_rng(0)
@@ -121,7 +120,7 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(1)
     keep_freed_memory()
-    cfg = yaml.safe_load(CONFIG.read_text())["deep"]
+    cfg = load_config(CONFIG)
     lines = []
     if "sb3" in args.impls:
         lines.append(bench_sb3(args.sb3_steps))

@@ -75,12 +75,12 @@ def cmd_grid_table(args) -> None:
 
     from . import grid, results
 
-    scores = pd.concat([pd.read_csv(p) for p in args.scores], ignore_index=True)
+    per_env = [pd.read_csv(p) for p in args.scores]
+    scores = pd.concat(per_env, ignore_index=True)
     choices = {}
-    for s_path, c_path in zip(args.scores, args.choices):
-        env = pd.read_csv(s_path).env.iloc[0]
+    for env_scores, c_path in zip(per_env, args.choices):
         with open(c_path) as fh:
-            choices[env] = json.load(fh)
+            choices[env_scores.env.iloc[0]] = json.load(fh)
     results.write_table(scores, args.csv)
     results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci))
 

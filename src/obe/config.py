@@ -120,7 +120,10 @@ def boot_tag(bootstrap: bool) -> str:
     return "boot" if bootstrap else "noboot"
 
 
-def _deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
+def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
+    """The deep hyper dict of (env, algo): common, then env, then algo settings, and the
+    budget. Without ``hidden``/``bootstrap``: those come from the grid point, the grid's
+    choice file or the final pin."""
     d = config["deep"]
     _require("deep environment", env, d["envs"])
     _require("deep algorithm", algo, d["algos"])
@@ -133,7 +136,7 @@ def deep_grid_spec(config: dict, env: str, algo: str, hidden: int, bootstrap: bo
     point = {"algo": algo, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
     if point not in grid_points(config, env):
         raise ConfigError(f"{point} is not a point of the grid for {env}")
-    hyper = dict(_deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
+    hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
                  bootstrap=bool(bootstrap))
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
@@ -150,7 +153,7 @@ def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
     "pick on the grid seeds, run on the final seeds"."""
     f = config["deep"]["final"]
     seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")
-    hyper = _deep_hyper(config, env, algo, f["n_steps"])
+    hyper = deep_hyper(config, env, algo, f["n_steps"])
     if not f["use_grid"]:
         if env not in f["pin"]:
             raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")

@@ -238,20 +238,19 @@ def resources_table(bench_files, cores: int = 2) -> str:
     rows = _bench_rows(bench_files)
     if not rows:
         return "_no benchmark files_\n"
+    def row(title, target, group):
+        total, longest = sum(r[2] for r in group), max(r[2] for r in group)
+        return (f"| {title} | `{target}` | {len(group)} | {total:.0f} | {longest:.0f} | "
+                f"{max(total / cores, longest):.0f} | {max(r[3] for r in group):.0f} |")
+
     lines = [f"| claims | command (`snakemake --cores {cores} ...`) | jobs | CPU s (sum) | "
              f"longest job s | wall on {cores} cores, s (>=) | peak RSS MB |",
              "|---|---|---|---|---|---|---|"]
     for title, target, rules in CLAIM_TARGETS:
         group = [r for r in rows if r[0] in rules]
-        if not group:
-            continue
-        total, longest = sum(r[2] for r in group), max(r[2] for r in group)
-        lines.append(f"| {title} | `{target}` | {len(group)} | {total:.0f} | {longest:.0f} | "
-                     f"{max(total / cores, longest):.0f} | {max(r[3] for r in group):.0f} |")
-    total = sum(r[2] for r in rows)
-    lines.append(f"| **everything** | `figures` | {len(rows)} | {total:.0f} | "
-                 f"{max(r[2] for r in rows):.0f} | {max(total / cores, max(r[2] for r in rows)):.0f}"
-                 f" | {max(r[3] for r in rows):.0f} |")
+        if group:
+            lines.append(row(title, target, group))
+    lines.append(row("**everything**", "figures", rows))
     lines += ["", "Per job:", "", "| rule | job | wall s | peak RSS MB |", "|---|---|---|---|"]
     lines += [f"| {r} | {j} | {w:.1f} | {m:.0f} |" for r, j, w, m in rows]
     return "\n".join(lines) + "\n"
