@@ -52,6 +52,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .. import torch_ops
+from . import deep_kernels
 from ..environments.tabular import TabularMDP
 
 __all__ = [
@@ -208,7 +209,13 @@ class MLPEnsemble:
 
         l1 (P, M, H, D+1) = [W1 | b1]   w2 (P, M, A, H)   b2 (P, M, A)
 
-    Layout: activations are kept transposed, ``h^T`` (P, M*H, N), so layer 1
+    Compute: on CPU, forward passes without autograd and the training
+    gradient come from the fused numba kernels of
+    :mod:`obe.algorithms.deep_kernels` (~2x faster per training step at
+    P = 100, M = 10; see that module); :meth:`forward_bmm` is the torch path
+    (CUDA, and autograd when a caller needs it).
+
+    ``forward_bmm`` layout: activations are kept transposed, ``h^T`` (P, M*H, N), so layer 1
     is one ``bmm`` per seed over all its members at once (against the input
     with a constant-1 row, see :func:`_weights_with_bias`) and layer 2 one
     ``baddbmm`` per member without any copy; the ReLU is applied in place.
@@ -233,8 +240,42 @@ class MLPEnsemble:
         p = {"l1": np.stack(l1), "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
+    @staticmethod
+    def uses_kernels(params: dict[str, torch.Tensor]) -> bool:
+        """Whether the fused numba kernels (:mod:`obe.algorithms.deep_kernels`) compute this
+        population: on CPU with the kernels' (inputs, actions) = Acrobot's (6, 3); otherwise
+        the ``bmm`` path (:meth:`forward_bmm`)."""
+        l1, w2 = params["l1"], params["w2"]
+        return (l1.device.type == "cpu" and l1.shape[3] - 1 == deep_kernels.D
+                and w2.shape[2] == deep_kernels.A)
+
     def forward(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
-        """``obs`` (P, N, D) float32 -> Q (P, M, N, A) (a transposed view)."""
+        """``obs`` (P, N, D) float32 -> Q (P, M, N, A).
+
+        Without autograd on CPU: the fused kernel; otherwise :meth:`forward_bmm`
+        (differentiable; the two agree to float32 rounding).
+        """
+        needs_grad = torch.is_grad_enabled() and any(p.requires_grad for p in params.values())
+        if needs_grad or not self.uses_kernels(params):
+            return self.forward_bmm(params, obs)
+        l1, w2, b2 = (params[k].detach().numpy() for k in ("l1", "w2", "b2"))
+        return torch.from_numpy(deep_kernels.mlp_forward(l1, w2, b2, obs.contiguous().numpy()))
+
+    def loss_grad(self, params: dict[str, torch.Tensor], obs: torch.Tensor, action: torch.Tensor,
+                  y: torch.Tensor, mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Gradients of the agents' loss ``sum_p sum_m mean_b mask (y - Q_m(obs_b, action_b))^2``
+        by the fused CPU kernel (no autograd graph). ``obs`` (P, B, D), ``action`` (P, B),
+        ``y`` and ``mask`` (P, M, B). The returned tensors are reused by the next call."""
+        names = ("l1", "w2", "b2")
+        arrays = [params[k].detach().numpy() for k in names]
+        if getattr(self, "_grads", None) is None or self._grads[0].shape != arrays[0].shape:
+            self._grads = tuple(np.empty_like(a) for a in arrays)
+        deep_kernels.mlp_loss_grad(*arrays, obs.contiguous().numpy(), action.numpy(),
+                                   y.contiguous().numpy(), mask.contiguous().numpy(), self._grads)
+        return {k: torch.from_numpy(g) for k, g in zip(names, self._grads)}
+
+    def forward_bmm(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
+        """The torch path: ``obs`` (P, N, D) float32 -> Q (P, M, N, A) (a transposed view)."""
         P, N, D = obs.shape
         M, H, A = self.M, self.H, self.A
         x_aug = _append_ones(obs, dim=2)  # (P, N, D+1)
@@ -443,7 +484,9 @@ class PopulationAdam:
     element's rounding depends on its offset in the tensor -- i.e. on where the
     seed sits in the block (measured: 1 in 20 random 3x33 tensors differs
     after 30 fused steps). Here every operation is a single ``mul``, ``add``,
-    ``div`` or ``sqrt``, each correctly rounded in both paths.
+    ``div`` or ``sqrt``, each correctly rounded in both paths. On CPU the step
+    is one numba pass (:func:`obe.algorithms.deep_kernels.adam_update`, no
+    FMA contraction); elsewhere the torch ops below.
     """
 
     def __init__(self, params: list[torch.Tensor], lr: float, eps: float,
@@ -467,6 +510,13 @@ class PopulationAdam:
         bias_correction2_sqrt = math.sqrt(1.0 - b2 ** self.t)
         for p, m, v, buf in zip(self.params, self.exp_avg, self.exp_avg_sq, self._buf):
             g = p.grad
+            if p.device.type == "cpu":  # the same update in one fused pass
+                deep_kernels.adam_update(
+                    p.detach().view(-1).numpy(), g.contiguous().view(-1).numpy(),
+                    m.view(-1).numpy(), v.view(-1).numpy(), beta1=b1, beta2=b2,
+                    floor=SQRT_FLOOR, bias_correction2_sqrt=bias_correction2_sqrt,
+                    eps=self.eps, step_size=step_size)
+                continue
             m.mul_(b1).add_(torch.mul(g, 1.0 - b1, out=buf))  # m = b1 m + (1 - b1) g
             v.mul_(b2).add_(torch.mul(g, g, out=buf).mul_(1.0 - b2))  # v = b2 v + (1 - b2) g^2
             # + SQRT_FLOOR: torch's CPU sqrt is ~10x slower on exact zeros (parameters that
@@ -756,12 +806,17 @@ class PopulationAgent:
         batch = self.replay.sample(self.replay_noise.next())
         with torch.no_grad():
             y = self.targets(batch, self._target_q_next(batch))  # (P, M, B)
-        q = self.q_values(self.params, batch.obs)  # (P, M, B, A)
-        idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)  # (P, M, B, 1)
-        q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
-        loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()  # sum over seeds and members
-        self.opt.zero_grad()
-        loss.backward()
+        if hasattr(self.net, "loss_grad") and self.net.uses_kernels(self.params):
+            grads = self.net.loss_grad(self.params, batch.obs, batch.action, y, batch.mask)
+            for k, p in self.params.items():
+                p.grad = grads[k]
+        else:
+            q = self.q_values(self.params, batch.obs)  # (P, M, B, A)
+            idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)  # (P, M, B, 1)
+            q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
+            loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()  # sum over seeds, members
+            self.opt.zero_grad()
+            loss.backward()
         self.opt.step()
         self.n_updates += 1
         if self.n_updates % self.hp.target_update == 0:
