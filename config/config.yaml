@@ -126,7 +126,7 @@ deep:
                            #        the Glorot draw (bias 0), so Q_E ~ 0 but still has a gradient
   envs:
     taxi:
-      # the tabular Taxi model (config tabular.envs.taxi.model: success 0.9, horizon 200)
+      # model: the tabular Taxi, built from tabular.envs.taxi.model (obe.config.deep_model)
       conv_channels: 8     # [ours] the paper: "a shared convolutional layer with multiple heads as
       conv_stride: 2       #        in [25]": one 3x3 conv (8 filters, stride 2, pad 1) on the
                            #        4x6x7 state image -> 3x4x8 = 96 features, then per head

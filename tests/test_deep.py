@@ -221,6 +221,46 @@ def test_batched_network_matches_per_seed_modules(kind):
                                        err_msg=f"{kind} seed {k}: {name} after one Adam step")
 
 
+@pytest.mark.parametrize("H,N", [(5, 1), (16, 7), (33, 100)])
+def test_fused_kernels_match_autograd(H, N):
+    """The numba forward equals the bmm path and the fused loss gradient equals autograd's,
+    at sizes off the SIMD width (vector tails), with zero masks and nonzero output biases."""
+    P, M = 3, 4
+    net = MLPEnsemble(6, 3, M, H)
+    params = net.init_params([np.random.default_rng(k) for k in range(P)], 0.01, CPU)
+    data = np.random.default_rng(1)
+    params["b2"] += torch.from_numpy(data.normal(size=(P, M, 3)).astype(np.float32))
+    obs = torch.from_numpy(data.normal(size=(P, N, 6)).astype(np.float32))
+    action = torch.from_numpy(data.integers(0, 3, (P, N)))
+    y = torch.from_numpy(data.normal(size=(P, M, N)).astype(np.float32))
+    mask = torch.from_numpy((data.random((P, M, N)) < 0.6).astype(np.float32))
+    mask[1, 2] = 0.0  # a member that sees none of the batch: zero gradient
+    assert net.uses_kernels(params)
+    with torch.no_grad():
+        q_fused = net.forward(params, obs)
+    for p in params.values():
+        p.requires_grad_(True)
+    q = net.forward(params, obs)  # autograd needed: the bmm path
+    np.testing.assert_allclose(q_fused.numpy(), q.detach().numpy(), rtol=1e-5, atol=1e-5)
+    q_sa = torch.gather(q, 3, action.view(P, 1, N, 1).expand(-1, M, -1, 1)).squeeze(-1)
+    (mask * (y - q_sa) ** 2).mean(dim=2).sum().backward()
+    grads = net.loss_grad(params, obs, action, y, mask)
+    for name, p in params.items():
+        np.testing.assert_allclose(grads[name].numpy(), p.grad.numpy(), rtol=1e-4, atol=1e-6,
+                                   err_msg=name)
+        assert not grads[name][1, 2].any(), name
+        assert grads[name][0].abs().sum() > 0, name
+
+
+def test_mlp_falls_back_to_bmm_for_other_shapes():
+    """The kernels are compiled for Acrobot's (6 inputs, 3 actions); other shapes use bmm."""
+    net = MLPEnsemble(4, 2, 3, 8)
+    params = net.init_params([np.random.default_rng(0)], None, CPU)
+    assert not net.uses_kernels(params)
+    with torch.no_grad():
+        assert net.forward(params, torch.zeros(1, 5, 4)).shape == (1, 3, 5, 2)
+
+
 def test_population_adam_matches_torch_and_is_position_invariant():
     """Same update as torch.optim.Adam (to rounding); bit-identical for a seed alone or in a block
     (torch's fused Adam fails the latter on such shapes: the SIMD tail rounds differently)."""

@@ -40,7 +40,8 @@ def cmd_train(args) -> None:
                 hyper = merge_choice(hyper, json.load(fh), spec["algo"])
             spec = dict(spec, hyper=hyper)  # the table records the setting that ran
         df = train_deep_block(spec["env"], spec["algo"], hyper, spec["seeds"], progress=True,
-                              threads=args.threads, device=spec["device"])
+                              threads=args.threads, device=spec["device"],
+                              model=spec["model"])
         cfg = json.loads(df.config.iloc[0])
         df["config"] = results.canonical_json({**cfg, "spec": spec})
     else:

@@ -130,6 +130,17 @@ def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
 
 
+def deep_model(config: dict, env: str) -> dict:
+    """The environment model's parameters of a deep job: deep Taxi is the tabular Taxi, built
+    from ``tabular.envs.taxi.model`` (one definition for both halves); Acrobot has none."""
+    if env != "taxi":
+        return {}
+    tab_envs = config["tabular"]["envs"]
+    if "taxi" not in tab_envs:
+        raise ConfigError("deep Taxi is built from tabular/envs/taxi/model, which is missing")
+    return dict(tab_envs["taxi"]["model"])
+
+
 def deep_grid_spec(config: dict, env: str, algo: str, hidden: int, bootstrap: bool) -> dict:
     """One grid-search job: all grid seeds of one (env, algo, hidden, bootstrap)."""
     g = config["deep"]["grid"]
@@ -139,6 +150,7 @@ def deep_grid_spec(config: dict, env: str, algo: str, hidden: int, bootstrap: bo
     hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
                  bootstrap=bool(bootstrap))
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+            "model": deep_model(config, env),
             "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
 
 
@@ -159,4 +171,5 @@ def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
             raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
         hyper.update(f["pin"][env])
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+            "model": deep_model(config, env),
             "seeds": seeds, "device": config["deep"]["device"]}

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
+import numba
 import numpy as np
 import pandas as pd
 import torch
@@ -194,18 +195,22 @@ def _eval_acrobot(agent, eval_rngs: list[np.random.Generator], n_episodes: int,
 # =============================================================================== training
 def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                      progress: bool = False, *, threads: int = 1,
-                     device: str = "cpu") -> pd.DataFrame:
+                     device: str = "cpu", model: dict | None = None) -> pd.DataFrame:
     """Train ``algo`` on ``env_name`` for every seed of ``seeds`` at once; return the tidy table.
 
-    ``threads`` is passed to ``torch.set_num_threads`` (results are reproducible
-    at a fixed thread count); ``device`` is ``"cpu"`` or a CUDA device.
+    ``threads`` is passed to ``torch.set_num_threads`` and ``numba.set_num_threads``
+    (the fused CPU kernels' ``prange`` over seeds; results are reproducible
+    at a fixed thread count); ``device`` is ``"cpu"`` or a CUDA device. ``model``: Taxi's
+    keyword arguments of :func:`obe.environments.tabular.taxi` (the config's
+    ``tabular.envs.taxi.model``; ``None``: its defaults); Acrobot takes none.
     """
     return run_deep_block(env_name, algo, hyper, seeds, progress, threads=threads,
-                          device=device)[0]
+                          device=device, model=model)[0]
 
 
 def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
-                   progress: bool = False, *, threads: int = 1, device: str = "cpu"):
+                   progress: bool = False, *, threads: int = 1, device: str = "cpu",
+                   model: dict | None = None):
     """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
@@ -218,13 +223,16 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
                          "bdqn/odqn more (set n_members per algorithm in the config)")
     torch.set_num_threads(int(threads))
+    numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     keep_freed_memory()
     dev = torch.device(device)
     streams = [seed_streams(s) for s in seeds]
     P = len(seeds)
 
+    if env_name == "acrobot" and model:
+        raise ValueError(f"acrobot takes no model parameters, got {sorted(model)}")
     if env_name == "taxi":
-        model = taxi()
+        model = taxi(**(model or {}))
         net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
                         extra["conv_channels"], extra["conv_stride"], dev)
         env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
