@@ -6,9 +6,11 @@ Prints one JSON object per line:
 * "batched": :func:`obe.train_deep.train_deep_block` on a block of ``--seeds``
   seeds, the whole loop (acting, environment, replay, learning, and the
   evaluation at step 0 and every ``eval_every`` steps), with the hyper-parameters
-  of ``config/config.yaml`` (``final`` hidden units) except the budget
-  ``--steps``. Extra keys: ``hidden``, ``s_per_1000_steps`` (wall seconds per
-  1000 steps of the whole block), ``device``.
+  of ``config/config.yaml`` (``final`` pinned hidden units, or ``--hidden``)
+  except the budget ``--steps``, after an untimed one-seed warm-up (numba
+  kernels loaded or compiled). Extra keys: ``hidden``, ``s_per_1000_steps``
+  (wall seconds per 1000 steps of the whole block), ``device``, and on Acrobot
+  ``x_sb3`` (seed-steps/s over SB3's steps/s in the same run).
 * "reference": the same networks as one plain ``nn.Module`` (+ ``torch.optim.Adam``)
   per seed, looped over the seeds: per step one action forward, one target
   forward and one forward/backward/Adam step on a batch of synthetic data
@@ -44,8 +46,13 @@ def pinned_hyper(config: dict, env: str, algo: str, steps: int) -> dict:
                 bootstrap=pin["bootstrap"] and algo != "dqn")  # DQN never bootstraps (grid)
 
 
-def bench_batched(cfg, env, algo, seeds, steps, device):
+def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None):
     h = pinned_hyper(cfg, env, algo, steps)
+    if hidden is not None:
+        h["hidden"] = hidden
+    # warm-up (not timed): load or compile the numba kernels, first-touch allocations
+    warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
+    train_deep_block(env, algo, warm, [0], threads=1, device=device)
     t0 = time.perf_counter()
     train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device)
     dt = time.perf_counter() - t0
@@ -117,20 +124,25 @@ def main():
     p.add_argument("--algos", nargs="+", default=["dqn", "bdqn", "odqn"])
     p.add_argument("--impls", nargs="+", default=["batched", "reference", "sb3"])
     p.add_argument("--device", default="cpu")
+    p.add_argument("--hidden", type=int, default=None,
+                   help="hidden units (default: the config's deep.final.pin; the grid chose 64)")
     args = p.parse_args()
     torch.set_num_threads(1)
     keep_freed_memory()
     cfg = load_config(CONFIG)
-    lines = []
+    sb3 = None
     if "sb3" in args.impls:
-        lines.append(bench_sb3(args.sb3_steps))
-        if lines[-1]:
-            print(json.dumps(lines[-1]), flush=True)
+        sb3 = bench_sb3(args.sb3_steps)
+        if sb3:
+            print(json.dumps(sb3), flush=True)
     for env in args.envs:
         for algo in args.algos:
             if "batched" in args.impls:
-                print(json.dumps(bench_batched(cfg, env, algo, args.seeds, args.steps,
-                                               args.device)), flush=True)
+                line = bench_batched(cfg, env, algo, args.seeds, args.steps, args.device,
+                                     args.hidden)
+                if sb3 and env == "acrobot":  # per-seed speed-up over SB3 in the same run
+                    line["x_sb3"] = round(line["seed_steps_per_s"] / sb3["seed_steps_per_s"], 1)
+                print(json.dumps(line), flush=True)
             if "reference" in args.impls:
                 print(json.dumps(bench_reference(cfg, env, algo, args.seeds,
                                                  args.reference_steps)), flush=True)

@@ -141,22 +141,23 @@ deep:
     dqn: {n_members: 1}    # DQN is the one-member case
     bdqn: {}
     odqn: {}
-  # Cost note [ours], measured on this machine (2-core CI-class VM, 1 thread per job) with
-  # `python benchmarks/deep_throughput.py --steps 1000` (100-seed block, whole loop incl. two
-  # evaluations, hidden 32): CPU seconds per 1000 environment steps
-  #   acrobot: dqn 7.0  bdqn 38.5  odqn 38.4      taxi: dqn 17.4  bdqn 104.9  odqn 106.9
-  # (stable-baselines3 DQN on Acrobot-v1 in the same run: 462 steps/s, i.e. 2.2 s per 1000).
-  # Estimate before the run (hidden 32 finals): ~45 min on 2 cores at 10k steps. Measured at
-  # 10k steps (results/benchmarks/, partly sharing the cores with a CI run): grid 18 jobs,
-  # 4372 job-s; finals with the grid's choice, hidden 64, 12 jobs, 5218 job-s; whole
-  # `snakemake --cores 2 figures` 82.6 min wall. The authors' 50k would take ~6-7 h. The
-  # budget below is the cost-driven compromise; raise both n_steps for longer curves.
+  # Cost note [ours], measured on the 2-core development VM (1 thread per job) with
+  # `python benchmarks/deep_throughput.py --steps 1000 [--hidden 64]` (100-seed block, whole
+  # loop incl. two evaluations): seconds per 1000 environment steps, hidden 32 / 64
+  #   acrobot: dqn 3.2/4.2    bdqn 11.2/17.9    odqn 13.5/21.7
+  #   taxi:    dqn 11.5/14.0  bdqn 45/79        odqn 49/89
+  # (stable-baselines3 DQN on Acrobot-v1 in the same run: ~610 steps/s, i.e. 1.6 s per 1000).
+  # Measured at 10k steps (results/benchmarks/, `snakemake --cores 2 figures --forcerun
+  # train_deep_grid train_deep` on an otherwise idle machine): grid 18 jobs, 1420 job-s; finals
+  # with the grid's choice (hidden 64), 12 jobs, 3265 job-s; the whole deep half 40.2 min wall.
+  # The authors' 50k would take ~3.5 h. The budget below is the cost-driven compromise; raise
+  # both n_steps for longer curves.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
     n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for cost (cost note:
-                           #        ~80 min on 2 cores); curves still rising, Taxi not learned
+                           #        ~40 min on 2 cores); curves still rising, Taxi not learned
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     hidden:
       taxi: [16, 32, 64]   # [ours] head hidden units
