@@ -228,3 +228,19 @@ def test_summary_bootstrap_is_reproducible():
     np.random.rand(5)  # unrelated use of the global RNG in between
     b = summary_table(df, "tabular", 0.95, 300, 7)
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_summary_caption_states_each_halfs_evaluation():
+    """The tabular evaluation is exact; the deep caption must not claim that for Acrobot."""
+    import pandas as pd
+
+    from obe.aggregate import summary_markdown, summary_table
+
+    rng = np.random.default_rng(2)
+    for half, algos in (("tabular", ("ql", "oql")), ("deep", ("bdqn", "odqn"))):
+        df = pd.DataFrame([dict(env="acrobot", algo=a, seed=s, final_return=rng.normal(),
+                                auc=0.0, steps_to_max=1.0, reached=True, budget=1)
+                           for a in algos for s in range(8)])
+        md = summary_markdown(summary_table(df, half, 0.95, 50, 0), half, 0.95, 50)
+        assert ("evaluation episodes" in md) == (half == "deep"), half
+        assert f"P({algos[1]} > algo)" in md

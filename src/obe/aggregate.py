@@ -165,9 +165,12 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
             f"{r.final_ci_high:.3f}] | {r.auc:.3f} [{r.auc_ci_low:.3f}, {r.auc_ci_high:.3f}] | "
             f"{med} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
             f"{r.iqm_ci_high:.3f}] | {poi} |")
+    evaluation = ("computed exactly from the model" if half == "tabular" else
+                  "on Taxi computed exactly from the model, on Acrobot the mean return of "
+                  "the evaluation episodes (deep.envs.acrobot.eval_episodes per seed)")
     caption = (
         f"\n*n seeds per row. Final return: expected undiscounted return of the greedy (majority-"
-        f"vote) policy at the end of the budget, computed exactly from the model; mean with a "
+        f"vote) policy at the end of the budget, {evaluation}; mean with a "
         f"Student-t {pct}% CI over seeds. AUC: mean evaluation return over all evaluation points "
         f"(unsmoothed), Student-t CI. Median steps to max: training steps until the MDP's largest "
         f"reward was first observed; seeds that never saw it count as the budget (censored). "
