@@ -211,8 +211,8 @@ class MLPEnsemble:
 
     Compute: on CPU, forward passes without autograd and the training
     gradient come from the fused numba kernels of
-    :mod:`obe.algorithms.deep_kernels` (~2x faster per training step at
-    P = 100, M = 10; see that module); :meth:`forward_bmm` is the torch path
+    :mod:`obe.algorithms.deep_kernels` (2-3x faster per training step at
+    P = 100, M = 10: ``benchmarks/deep_step.py``); :meth:`forward_bmm` is the torch path
     (CUDA, and autograd when a caller needs it).
 
     ``forward_bmm`` layout: activations are kept transposed, ``h^T`` (P, M*H, N), so layer 1
@@ -224,6 +224,7 @@ class MLPEnsemble:
 
     def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int):
         self.D, self.A, self.M, self.H = obs_dim, n_actions, n_members, hidden
+        self._grads = None  # loss_grad's output arrays, allocated on first use
 
     def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
                     device: torch.device) -> dict[str, torch.Tensor]:
@@ -268,7 +269,7 @@ class MLPEnsemble:
         ``y`` and ``mask`` (P, M, B). The returned tensors are reused by the next call."""
         names = ("l1", "w2", "b2")
         arrays = [params[k].detach().numpy() for k in names]
-        if getattr(self, "_grads", None) is None or self._grads[0].shape != arrays[0].shape:
+        if self._grads is None or self._grads[0].shape != arrays[0].shape:
             self._grads = tuple(np.empty_like(a) for a in arrays)
         deep_kernels.mlp_loss_grad(*arrays, obs.contiguous().numpy(), action.numpy(),
                                    y.contiguous().numpy(), mask.contiguous().numpy(), self._grads)

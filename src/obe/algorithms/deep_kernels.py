@@ -64,6 +64,7 @@ def _hidden(w1, xt, h):
                 acc += wj[d] * xt[d, n]
             h[j, n] = max(acc, np.float32(0.0))
 
+
 @numba.njit(cache=True, fastmath=_FASTMATH)
 def _output(w2, b2, h, q):
     """q (A, N) = W2 h + b2 for one member."""
@@ -75,6 +76,7 @@ def _output(w2, b2, h, q):
             w = w2[a, j]
             for n in range(N):
                 q[a, n] += w * h[j, n]
+
 
 @numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
 def _forward(l1, w2, b2, x, out):
@@ -90,6 +92,7 @@ def _forward(l1, w2, b2, x, out):
             for n in range(N):
                 for a in range(A):
                     out[p, m, n, a] = q[a, n]
+
 
 @numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
 def _loss_grad(l1, w2, b2, x, action, y, mask, scale, g_l1, g_w2, g_b2):
