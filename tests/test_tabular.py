@@ -244,3 +244,29 @@ def test_summary_caption_states_each_halfs_evaluation():
         md = summary_markdown(summary_table(df, half, 0.95, 50, 0), half, 0.95, 50)
         assert ("evaluation episodes" in md) == (half == "deep"), half
         assert f"P({algos[1]} > algo)" in md
+
+
+def test_joined_summary_keeps_both_halves_rows_and_rejects_mismatches():
+    import pandas as pd
+
+    from obe.aggregate import BOTH, joined_summary, summary_markdown, summary_table
+
+    rng = np.random.default_rng(3)
+
+    def scores(env, algos):
+        return pd.DataFrame([dict(env=env, algo=a, seed=s, final_return=rng.normal(), auc=0.0,
+                                  steps_to_max=1.0, reached=True, budget=1)
+                             for a in algos for s in range(8)])
+
+    tab = summary_table(scores("chain", ("ql", "oql")), "tabular", 0.95, 50, 0)
+    deep = summary_table(scores("acrobot", ("bdqn", "odqn")), "deep", 0.95, 50, 0)
+    joined = joined_summary({"tabular": tab, "deep": deep})
+    assert list(joined.half) == ["tabular"] * 2 + ["deep"] * 2
+    pd.testing.assert_frame_equal(joined.iloc[2:].drop(columns="half").reset_index(drop=True),
+                                  deep)
+    md = summary_markdown(joined, BOTH, 0.95, 50)
+    assert "P(ours > algo)" in md and "ODQN (deep rows)" in md and md.count("| acrobot |") == 2
+    with pytest.raises(ValueError, match="different columns"):
+        joined_summary({"tabular": tab, "deep": deep.drop(columns="auc")})
+    with pytest.raises(ValueError, match="unknown half"):
+        joined_summary({"both": tab})

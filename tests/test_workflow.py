@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 
@@ -53,6 +54,12 @@ def test_smoke_dag_end_to_end(smoke_root):
     assert (root / "grid" / "taxi_choice.json").exists()
     table = (root / "figures" / "table_tabular_summary.md").read_text()
     assert "OQL" in table and "stratified bootstrap" in table
+    # the joined table: every tabular and every deep row, numbers as in the per-half tables
+    joined = pd.read_csv(root / "figures" / "table_summary.csv")
+    for half in ("tabular", "deep"):
+        own = pd.read_csv(root / "figures" / f"table_{half}_summary.csv")
+        pd.testing.assert_frame_equal(
+            joined[joined.half == half].drop(columns="half").reset_index(drop=True), own)
     report = (root / "paper" / "report.md").read_text()
     assert "Deviations and errata" in report and "| claim (paper) |" in report
     assert "| **everything** | `figures` |" in report  # claims -> commands -> resources

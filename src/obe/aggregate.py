@@ -147,9 +147,28 @@ def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: i
     return df.sort_values(["env", "_o"]).drop(columns="_o").reset_index(drop=True)
 
 
+#: ``half`` of the table that joins both halves' rows (:func:`joined_summary`).
+BOTH = "both"
+
+
+def joined_summary(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The halves' summary tables (``{"tabular": df, "deep": df}``) as one, with a first column
+    ``half``: the same rows and numbers, read from the per-half tables (nothing recomputed)."""
+    unknown = sorted(set(tables) - set(METHOD))
+    if unknown:
+        raise ValueError(f"joined_summary: unknown half(s) {unknown}; known: {list(METHOD)}")
+    cols = [list(df.columns) for df in tables.values()]
+    if any(c != cols[0] for c in cols):
+        raise ValueError("joined_summary: the halves' tables have different columns")
+    return pd.concat([df.assign(half=h)[["half", *df.columns]] for h, df in tables.items()],
+                     ignore_index=True)
+
+
 def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
-    """The summary table as Markdown with a caption stating n and the CI methods."""
-    method = METHOD[half]
+    """The summary table as Markdown with a caption stating n and the CI methods.
+    ``half`` is ``"tabular"``, ``"deep"`` or :data:`BOTH` (rows of both halves, as from
+    :func:`joined_summary`: "ours" is each row's half's method)."""
+    method = "ours" if half == BOTH else METHOD[half]
     pct = int(round(ci * 100))
     lines = [
         f"| env | algo | n | final return [{pct}% CI] | AUC [{pct}% CI] | median steps to max "
@@ -165,9 +184,14 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
             f"{r.final_ci_high:.3f}] | {r.auc:.3f} [{r.auc_ci_low:.3f}, {r.auc_ci_high:.3f}] | "
             f"{med} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
             f"{r.iqm_ci_high:.3f}] | {poi} |")
-    evaluation = ("computed exactly from the model" if half == "tabular" else
-                  "on Taxi computed exactly from the model, on Acrobot the mean return of "
-                  "the evaluation episodes (deep.envs.acrobot.eval_episodes per seed)")
+    episodes = ("on Acrobot the mean return of the evaluation episodes "
+                "(deep.envs.acrobot.eval_episodes per seed)")
+    evaluation = {"tabular": "computed exactly from the model",
+                  "deep": f"on Taxi computed exactly from the model, {episodes}",
+                  BOTH: f"on the tabular MDPs and deep Taxi computed exactly from the model, "
+                        f"{episodes}"}[half]
+    ours = (" P(ours > algo) compares each row with its half's method: OQL (tabular rows), "
+            "ODQN (deep rows)." if half == BOTH else "")
     caption = (
         f"\n*n seeds per row. Final return: expected undiscounted return of the greedy (majority-"
         f"vote) policy at the end of the budget, {evaluation}; mean with a "
@@ -175,5 +199,5 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
         f"(unsmoothed), Student-t CI. Median steps to max: training steps until the MDP's largest "
         f"reward was first observed; seeds that never saw it count as the budget (censored). "
         f"IQM and P({method} > algo): rliable, stratified bootstrap with {reps} resamples, "
-        f"percentile {pct}% CI, fixed bootstrap seed.*\n")
+        f"percentile {pct}% CI, fixed bootstrap seed.{ours}*\n")
     return "\n".join(lines) + "\n" + caption

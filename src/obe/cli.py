@@ -97,6 +97,18 @@ def cmd_table(args) -> None:
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
 
 
+def cmd_table_join(args) -> None:
+    import pandas as pd
+
+    from . import aggregate, results
+
+    df = aggregate.joined_summary({"tabular": pd.read_csv(args.tabular),
+                                   "deep": pd.read_csv(args.deep)})
+    results.write_table(df, args.csv)
+    results.atomic_write_text(args.md, aggregate.summary_markdown(df, aggregate.BOTH, args.ci,
+                                                                  args.reps))
+
+
 def cmd_plot(args) -> None:
     import pandas as pd
 
@@ -172,6 +184,15 @@ def main(argv=None) -> None:
     tb.add_argument("--csv", required=True)
     tb.add_argument("--md", required=True)
     tb.set_defaults(func=cmd_table)
+
+    tj = sub.add_parser("table-join", help="the tabular and deep summary tables as one")
+    tj.add_argument("--tabular", required=True, help="the tabular summary table (.csv)")
+    tj.add_argument("--deep", required=True, help="the deep summary table (.csv)")
+    tj.add_argument("--ci", type=float, required=True, help="as the tables were made with")
+    tj.add_argument("--reps", type=int, required=True, help="as the tables were made with")
+    tj.add_argument("--csv", required=True)
+    tj.add_argument("--md", required=True)
+    tj.set_defaults(func=cmd_table_join)
 
     pl = sub.add_parser("plot", help="draw one figure from summary tables")
     pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3"])

@@ -22,6 +22,7 @@ DEEP_FIGURES = (
     [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
     + [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_time_to_max_{lab}.{{ext}}")]
     + [f"{F}/table_deep_summary.md", f"{F}/table_deep_summary.csv"]
+    + [f"{F}/table_summary.md", f"{F}/table_summary.csv"]
     + ([f"{F}/table_grid_search.md", f"{F}/table_grid_search.csv"] if USE_GRID else [])
 )
 
@@ -174,6 +175,23 @@ rule table_deep_summary:
     shell:
         "{PY} table --half deep --scores {input} --ci {params.ci} --reps {params.reps} "
         "--seed {params.seed} --csv {output.csv} --md {output.md}"
+
+
+rule table_summary:
+    """Both halves' summary rows in one table (the deep rows join the tabular ones; the numbers
+    are read from the two per-half tables, not recomputed)."""
+    input:
+        tabular=f"{F}/table_tabular_summary.csv",
+        deep=f"{F}/table_deep_summary.csv",
+    output:
+        md=f"{F}/table_summary.md",
+        csv=f"{F}/table_summary.csv",
+    params:
+        ci=STATS["ci"],
+        reps=STATS["bootstrap_resamples"],
+    shell:
+        "{PY} table-join --tabular {input.tabular} --deep {input.deep} --ci {params.ci} "
+        "--reps {params.reps} --csv {output.csv} --md {output.md}"
 
 
 rule fig3:
