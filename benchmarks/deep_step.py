@@ -3,29 +3,35 @@ the fused numba kernels against torch's batched ``bmm`` path on the same CPU.
 
 Prints one JSON object per line: {"algo", "seeds", "hidden", "path": "kernels"|"bmm",
 "ms_per_train_step"}. The replay is filled with synthetic transitions (no environment), so
-only the learner is timed. The bmm path is forced by overriding
-``MLPEnsemble.uses_kernels`` in this process (the agents use it on CUDA).
+only the learner is timed; the other settings are the config's (``deep.final.pin``). The
+bmm path is forced by overriding ``MLPEnsemble.uses_kernels`` in this process (the agents
+use it on CUDA).
 
 Run: ``python benchmarks/deep_step.py`` (``--help`` for options; ~1 min).
 """
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from obe.algorithms.deep import DeepHyper, MLPEnsemble, make_agent, seed_streams
-from obe.train_deep import keep_freed_memory
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
+
+from obe.algorithms.deep import MLPEnsemble, make_agent, seed_streams  # noqa: E402
+from obe.config import load_config  # noqa: E402
+from obe.train_deep import keep_freed_memory, validate_hyper  # noqa: E402
 
 
-def agent_for(algo: str, seeds: int, hidden: int):
-    M = 1 if algo == "dqn" else 10
-    hp = DeepHyper(n_steps=1000, n_members=M, hidden=hidden, bootstrap=algo != "dqn",
-                   mask_prob=2 / 3, batch_size=100, initial_replay=100, replay_capacity=5000,
-                   target_update=100, lr=1e-4, adam_eps=1e-8, gamma=0.99, eval_every=1000,
-                   eps_start=1.0, eps_end=0.05, eps_decay_fraction=0.1, chi=0.25, iota_max=1.0,
-                   eta_init=1.0, eta_min=1e-6, eta_max=1e6, qe_init_scale=0.01)
+def agent_for(cfg: dict, algo: str, seeds: int, hidden: int):
+    """An Acrobot agent with the config's settings (final pin, ``hidden`` units) and a replay
+    of 1000 synthetic transitions per seed."""
+    hp, _ = validate_hyper("acrobot", dict(pinned_hyper(cfg, "acrobot", algo, 1000),
+                                           hidden=hidden))
+    M = hp.n_members
     agent = make_agent(algo, MLPEnsemble(6, 3, M, hidden), hp,
                        [seed_streams(s) for s in range(seeds)], (6,), torch.float32,
                        torch.device("cpu"))
@@ -33,7 +39,7 @@ def agent_for(algo: str, seeds: int, hidden: int):
     for _ in range(1000):
         agent.replay.add(data.normal(size=(seeds, 6)), data.integers(0, 3, seeds),
                          -np.ones(seeds), data.normal(size=(seeds, 6)), np.zeros(seeds),
-                         (data.random((seeds, M)) < 2 / 3).astype(np.float32))
+                         (data.random((seeds, M)) < hp.mask_prob).astype(np.float32))
     return agent
 
 
@@ -55,13 +61,14 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(1)
     keep_freed_memory()
+    cfg = load_config(CONFIG)
     kernels = MLPEnsemble.__dict__["uses_kernels"]  # the staticmethod object itself
     for hidden in args.hidden:
         for algo in args.algos:
             for path in ("kernels", "bmm"):
                 MLPEnsemble.uses_kernels = (kernels if path == "kernels"
                                             else staticmethod(lambda params: False))
-                ms = time_steps(agent_for(algo, args.seeds, hidden), args.steps)
+                ms = time_steps(agent_for(cfg, algo, args.seeds, hidden), args.steps)
                 print(json.dumps({"algo": algo, "seeds": args.seeds, "hidden": hidden,
                                   "path": path, "ms_per_train_step": round(ms, 2)}), flush=True)
     MLPEnsemble.uses_kernels = kernels

@@ -238,6 +238,7 @@ def resources_table(bench_files, cores: int = 2) -> str:
     rows = _bench_rows(bench_files)
     if not rows:
         return "_no benchmark files_\n"
+
     def row(title, target, group):
         total, longest = sum(r[2] for r in group), max(r[2] for r in group)
         return (f"| {title} | `{target}` | {len(group)} | {total:.0f} | {longest:.0f} | "

@@ -78,17 +78,29 @@ def _output(w2, b2, h, q):
                 q[a, n] += w * h[j, n]
 
 
+@numba.njit(cache=True, fastmath=_FASTMATH)
+def _member_q(w1, w2, b2, xt, h, q):
+    """One member on one seed's batch: h = relu(W1 x + b1) (H, N), then q = W2 h + b2 (A, N)."""
+    _hidden(w1, xt, h)
+    _output(w2, b2, h, q)
+
+
+@numba.njit(cache=True)
+def _tiles(x_p, H):
+    """One seed's scratch: its inputs transposed (D, N), the hidden tile (H, N), q (A, N)."""
+    N = x_p.shape[0]
+    return (np.ascontiguousarray(x_p.T), np.empty((H, N), np.float32),
+            np.empty((A, N), np.float32))
+
+
 @numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
 def _forward(l1, w2, b2, x, out):
     P, M, H, _ = l1.shape
     N = x.shape[1]
     for p in prange(P):
-        xt = np.ascontiguousarray(x[p].T)  # (D, N)
-        h = np.empty((H, N), np.float32)
-        q = np.empty((A, N), np.float32)
+        xt, h, q = _tiles(x[p], H)
         for m in range(M):
-            _hidden(l1[p, m], xt, h)
-            _output(w2[p, m], b2[p, m], h, q)
+            _member_q(l1[p, m], w2[p, m], b2[p, m], xt, h, q)
             for n in range(N):
                 for a in range(A):
                     out[p, m, n, a] = q[a, n]
@@ -99,15 +111,12 @@ def _loss_grad(l1, w2, b2, x, action, y, mask, scale, g_l1, g_w2, g_b2):
     P, M, H, _ = l1.shape
     N = x.shape[1]
     for p in prange(P):
-        xt = np.ascontiguousarray(x[p].T)  # (D, N)
-        h = np.empty((H, N), np.float32)
-        q = np.empty((A, N), np.float32)
+        xt, h, q = _tiles(x[p], H)
         g = np.zeros((A, N), np.float32)  # dL/dQ(s_n, a): nonzero only at a = a_n
         dh = np.empty(N, np.float32)
         for m in range(M):
             w2m = w2[p, m]
-            _hidden(l1[p, m], xt, h)
-            _output(w2m, b2[p, m], h, q)
+            _member_q(l1[p, m], w2m, b2[p, m], xt, h, q)
             for n in range(N):
                 a = action[p, n]
                 g[a, n] = scale * mask[p, m, n] * (q[a, n] - y[p, m, n])
