@@ -1,166 +1,42 @@
-# obe-artifact: smoke configuration (same schema, tiny budgets) for tests and CI.
-#   [paper]   stated in Tosatto et al. (2019)
-#   [authors] the authors' code (MushroomRL generate_taxi; carloderamo/thompson 2018 lab code)
-#   [gym]     gymnasium's own environment definition
-#   [ours]    our choice, with the reason
-# Validated against config/schema.yaml (unknown keys are errors).
+# obe-artifact: smoke overlay (tiny budgets, own output root) for tests and CI.
+# An OVERLAY on config/config.yaml: it holds only what differs from the paper config, so a paper
+# value cannot drift away from the smoke runs. Snakemake merges it recursively on top of the
+# Snakefile's `configfile:` (`--configfile config/smoke.yaml`); Python code uses
+# `obe.config.load_config("config/config.yaml", "config/smoke.yaml")`, the same merge (lists and
+# scalars replace, mappings merge). Every value here is [ours]: sized for seconds, not science.
 
 output_root: results/smoke  # smoke runs never touch the full-scale outputs
 figures_dir: results/smoke/figures
 report_dir: results/smoke/paper
 
 tabular:
-  seeds: {first: 0, count: 4}
+  seeds: {count: 4}
   block_size: 2
-  algorithms: [ql, oiql, bql, oql]   # [paper] Sec. III
-  hyper:
-    n_members: 10          # [authors] M = 10 heads (thompson lab code); the paper does not state M
-    eta: 10.0              # [paper] "In OQL we use eta = 10"
-    init_mean: 0.0         # [paper] Q(s,a) ~ N(mu = 0, sigma = 2) for QL, BQL, OQL (Q~); Q_E = 0
-    init_std: 2.0          # [paper] sigma = 2 read as the standard deviation
-    alpha_init: 1.0        # [authors] alpha(s,a) = n(s,a)^-0.3 (thompson: ExponentialParameter(1, exp=.3))
-    alpha_exponent: 0.3    # [authors] idem; n counts visits including the current one, so the first alpha is 1
-    epsilon_init: 1.0      # [authors] QL epsilon(s) = n(s)^-0.5 (thompson)
-    epsilon_exponent: 0.5  # [authors] idem
-    bootstrap_prob: 0.6666666666666666  # [authors] BQL: each head sees a transition w.p. 2/3
-                           #        (thompson BootstrappedQLearning p = 2/3); the paper gives no mask
   envs:
-    chain:
-      model:
-        n_states: 50       # [paper] 50-Chain
-        gamma: 0.99        # [ours] paper silent; MushroomRL's default for finite MDPs
-        # horizon: N + 9 = 59 [Osband et al. 2016, the paper's ref. 25] (chain() default)
-      oiql_init: 1.0       # [paper] OIQL initial value 1 on N-Chain
-      steps: 2000
-      eval_every: 500     # [ours] 51 evaluation points per curve
-    taxi:
-      model:
-        success_prob: 0.9  # [authors] generate_taxi prob = .9
-        gamma: 0.99        # [authors] generate_taxi gamma = .99
-        horizon: 200       # [ours] authors use an infinite horizon; a greedy policy can then loop
-                           #        forever, so episodes are truncated at 200 steps (the optimal
-                           #        route is about 30 steps), as gymnasium's toy-text Taxi does
-      oiql_init: 15.0      # [paper] OIQL initial value 15 on Taxi
-      steps: 2000
-      eval_every: 500
-    frozenlake:
-      model:
-        gamma: 0.99        # [ours] paper silent
-        # map "8x8", slippery, time limit 200: [gym] FrozenLake8x8-v1
-      oiql_init: 1.0       # [paper] OIQL initial value 1 on Frozen Lake
-      steps: 2000
-      eval_every: 500
+    chain: {steps: 2000, eval_every: 500}
+    taxi: {steps: 2000, eval_every: 500}
+    frozenlake: {steps: 2000, eval_every: 500}
 
 stats:
-  ci: 0.95                 # [paper] 95% confidence intervals
   bootstrap_resamples: 200
-  bootstrap_seed: 0        # [ours] seed of every bootstrap, so tables are reproducible
 
-# Theory checks (smoke sizes)
 theory:
-  seed: 0                    # [ours] root seed of every theory check (init draws, trajectories,
-                             #        random ensembles); SeedSequence-spawned per purpose
-  oql_trace:                 # eq. 12, bonus vs visits, eqs. 9-11 identity: instrumented OQL runs
-    steps: 1000              # [ours] smoke size (paper-scale config: 5000)
-    snapshot_every: 250      # [ours] full-table snapshots (U of eq. 7 per cell, identity) every k steps
-    orders: [2, 3, 4]        # [paper] eq. 12 holds for every n; we check n = 2, 3, 4
-    include_config_schedule: true  # [ours] also run tabular.hyper's alpha = alpha_init n^-exp; with
-                             #        alpha_init = 1 the first visit sets every member to the shared
-                             #        target (M_n -> 0), so eq. 12 is only trivially testable there
-    extra_schedules:         # [ours] alpha < 1 from the first visit, so the moments stay informative
-      - {name: half, alpha_init: 0.5, alpha_exponent: 0.3}    # the config's decay, halved
-      - {name: const0.1, alpha_init: 0.1, alpha_exponent: 0.0}  # constant alpha
-    spread_floor: 1.0e-6     # [ours] skip an update whose member std before it is <= this times the
-                             #        cell's magnitude (the moments are then float64 rounding)
-    standardized_floor: 1.0e-3  # [ours] skip |M_n| <= this * M_2^(n/2) (odd moments ~0 by symmetry)
-    rel_tol: 1.0e-8          # [ours] pass mark of eq. 12 / the product law (errors in units of the
-                             #        predicted spread^n): measured ~1e-9, rounding-limited
-  bonus_taylor:              # eq. 8 on random ensembles V'_m ~ N(0, value_std), M = tabular.hyper.n_members
-    gammas: [0.5, 0.9, 0.99] # [ours] several gammas separate the missing 1/2 from the missing gamma
-    etas: {min: 1.0e-4, max: 100.0, num: 61}   # [ours] log grid of eta, up to saturation (max - mean)
-    eta_fit_max: 1.0e-2      # [ours] fit U/(gamma^2 M_2) = c1 eta + c2 eta^2 on eta <= this
-    n_ensembles: 20         # [ours] random ensembles per gamma
-    value_std: 2.0           # [paper] the N(0, 2) initialisation scale of the Q-tables
-  obe_operator:              # optimistic value iteration on the known tabular models
-    extra_etas: []  # [ours] besides tabular.hyper.eta: near the mean and near the max
-    families: [independent, perturbation, shift, member_shift]  # [ours] kinds of random pairs (Q, Q')
-    n_pairs: 10             # [ours] random pairs per (env, eta, family)
-    value_std: 2.0           # [ours] scale of the random ensembles (times 10^U(-1, 1) per pair)
-    perturbation_std: 1.0e-3 # [ours] relative size of the `perturbation` family's Q' - Q
-    tol: 1.0e-10             # [ours] (O)VI stops when the sup-norm successive difference <= tol
-    max_iter: 20000          # [ours] safety cap (gamma = 0.99 needs ~2,300 iterations)
-    n_random_inits: 1        # [ours] initial ensembles per (env, eta), identical and random each
-    identity_tol: 1.0e-10    # [ours] pass mark of the exact identities (Q~ + Q_E = Q; BE with
-                             #        identical members): measured ~1e-14
+  oql_trace: {steps: 1000, snapshot_every: 250}
+  bonus_taylor: {n_ensembles: 20}
+  obe_operator: {extra_etas: [], n_pairs: 10, n_random_inits: 1}
 
-# Deep half (smoke sizes: the source comments are those of config.yaml, the values are tiny)
 deep:
-  common:
-    n_members: 10          # [authors] n_approximators 10 (M; for ODQN: Q_E + 9 unbiased members)
-    mask_prob: 0.6666666666666666  # [authors] p_mask 2/3 when bootstrapping (dqn/dqn.py default;
-                           #        their gym runs used p_mask 1 = no bootstrap: the grid's "off")
-    batch_size: 100        # [authors] batch_size 100
-    initial_replay: 100    # [authors] initial_replay_size 100, filled with uniform-random actions
-                           #        (their BootPolicy with epsilon 1 during the fill)
-    replay_capacity: 5000  # [authors] max_replay_size 5000
-    target_update: 100     # [authors] target_update_frequency 100 (= C of Algorithm 1: eta is
-                           #        updated at every target update, Sec. II.B.c)
-    lr: 1.0e-4             # [authors] Adam, learning_rate 1e-4
-    adam_eps: 1.0e-8       # [authors] tf.train.AdamOptimizer default epsilon (betas 0.9, 0.999)
-    gamma: 0.99            # [authors] Gym(name, horizon, .99); Taxi: generate_taxi gamma .99
-    eval_every: 200        # [authors] evaluation_frequency 1000 steps (plus one at step 0)
-    eps_start: 1.0         # [ours] DQN only: linear epsilon 1 -> 0.05 over the first 10% of the
-    eps_end: 0.05          #        budget (the stable-baselines3 DQN default schedule); the paper
-    eps_decay_fraction: 0.1  #      gives none and the lab's ensemble runs act greedily
-    chi: 0.25              # [paper] "for ODQN, we use chi = 0.25"
-    iota_max: 1.0          # [paper] "iota_max = 1"
-    eta_init: 1.0          # [ours] paper silent; eq. 15 adapts eta by x2 or /10.5 every C steps,
-                           #        so the start value is forgotten within a few target periods
-    eta_min: 1.0e-6        # [ours] clip of eta: keeps eta*gamma*Q representable in float32;
-    eta_max: 1.0e+6        #        at 1e-6 the bonus is ~0, at 1e6 the log-mean-exp is the max
-    qe_init_scale: 0.01    # [paper] Q_E's output layer "initialized to small values"; [ours] 0.01 x
-                           #        the Glorot draw (bias 0), so Q_E ~ 0 but still has a gradient
+  common: {eval_every: 200}
   envs:
-    taxi:
-      # model: the tabular Taxi, built from tabular.envs.taxi.model (obe.config.deep_model)
-      conv_channels: 8     # [ours] the paper: "a shared convolutional layer with multiple heads as
-      conv_stride: 2       #        in [25]": one 3x3 conv (8 filters, stride 2, pad 1) on the
-                           #        4x6x7 state image -> 3x4x8 = 96 features, then per head
-                           #        Linear(96, hidden) + ReLU + Linear(hidden, 4). Sized for CPU
-                           #        cost: the heads' first layer is >80% of the compute
-    acrobot:
-      eval_episodes: 2     # [ours] vote-greedy evaluation episodes per seed at each evaluation,
-                           #        run to termination or the limit (the lab code ran 1000 greedy
-                           #        steps, i.e. 2-10 partly truncated episodes)
-      max_episode_steps: 100  # [gym] Acrobot-v1 time limit (the lab code: horizon 500)
-  algos:
-    dqn: {n_members: 1}    # DQN is the one-member case
-    bdqn: {}
-    odqn: {}
-  # Cost note [ours], measured on this machine (1 core per job, CPU seconds per 1000 environment
-  # steps of a 100-seed block, whole loop incl. evaluation; a 20-seed block costs ~1/4-1/5):
-  #   acrobot  hidden 16/32/64: dqn 4.3/4.9/6.0   bdqn 12.9/21.4/37.7   odqn 16.4/26.0/36.4
-  #   taxi     hidden 16/32/64: dqn 10.4/11.8/14.7 bdqn 32/62/103      odqn 36/57/105
-  # Grid (both envs, 18 jobs) ~111 s + finals at hidden 32 (6 jobs) ~183 s per 1000 steps:
-  # 20k steps ~ 5900 CPU s ~ 50 min on 2 cores; the authors' 50k steps ~ 2 h 05 min.
-  grid:                    # [paper] "a small grid search over the number of neurons of the network,
-                           #        and whether to use bootstrapping or not ... maximizing the mean
-                           #        return averaged over the whole learning curve, using 20 seeds"
-    seeds: {first: 1000, count: 2}  # [ours] disjoint from the final seeds
-    n_steps: 400           # [smoke] tiny budget: exercises every rule, proves nothing
-    algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
-    hidden:
-      taxi: [16]   # [ours] head hidden units
-      acrobot: [16]  # [ours] hidden units of each member's single hidden layer
-    bootstrap: [true, false]  # [paper] bootstrapping on / off (dqn: off only)
-    score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
+    acrobot: {eval_episodes: 2, max_episode_steps: 100}
+  grid:
+    seeds: {count: 2}
+    n_steps: 400
+    hidden: {taxi: [16], acrobot: [16]}
   final:
-    seeds: {first: 0, count: 4}  # [paper] "100 seeds BDQN and ODQN"
-    block_size: 4        # [ours] seeds per training job; results do not depend on it
-    n_steps: 400           # [ours] as the grid, so the selection criterion sees the same curves
-    use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
-                           #        false: the pin below is used and the grid is skipped
+    seeds: {count: 4}
+    block_size: 4
+    n_steps: 400
     pin:
-      taxi: {hidden: 16, bootstrap: true}
-      acrobot: {hidden: 16, bootstrap: true}
-  device: cpu              # [ours] "cuda" to time the same runs on a GPU
+      taxi: {hidden: 16}
+      acrobot: {hidden: 16}

@@ -4,7 +4,7 @@ import json
 import pandas as pd
 import pytest
 
-from obe.config import REPO, deep_final_spec, deep_grid_spec, grid_points, load_config
+from obe.config import REPO, deep_final_spec, deep_grid_spec, grid_points, load_config, load_smoke
 from obe.grid import choose, merge_choice, score_grid
 
 
@@ -32,7 +32,7 @@ def test_score_is_mean_over_whole_curve_and_choice_is_best():
 
 
 def test_final_spec_reads_setting_from_choice_only():
-    cfg = load_config(REPO / "config" / "smoke.yaml")
+    cfg = load_smoke()
     spec = deep_final_spec(cfg, "taxi", "odqn", 0)
     assert "hidden" not in spec["hyper"] and "bootstrap" not in spec["hyper"]
     merged = merge_choice(spec["hyper"], {"odqn": {"hidden": 64, "bootstrap": True}}, "odqn")

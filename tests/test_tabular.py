@@ -180,11 +180,9 @@ def test_spec_hyper_must_be_exactly_the_relevant_ones():
 
 
 def test_unrelated_hyper_change_leaves_other_specs_unchanged():
-    from obe.config import load_config, tabular_spec
+    from obe.config import load_smoke, tabular_spec
 
-    from obe.config import REPO
-
-    cfg = load_config(REPO / "config" / "smoke.yaml")
+    cfg = load_smoke()
     before = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}
     cfg["tabular"]["hyper"]["bootstrap_prob"] = 0.5
     after = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}

@@ -41,13 +41,44 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
     return config
 
 
-def load_config(path: str | Path) -> dict:
-    path = Path(path)
+def merge(base: dict, overlay: dict) -> dict:
+    """``base`` updated recursively by ``overlay`` (mappings merge; lists and scalars replace),
+    the same merge as Snakemake's ``--configfile`` on top of the Snakefile's ``configfile:``."""
+    out = dict(base)
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _read_mapping(path: Path) -> dict:
     with path.open() as fh:
-        config = yaml.safe_load(fh)
-    if not isinstance(config, dict):
+        data = yaml.safe_load(fh)
+    if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
-    return validate(config, str(path))
+    return data
+
+
+def load_config(path: str | Path, *overlays: str | Path) -> dict:
+    """The config at ``path`` with each overlay (e.g. ``config/smoke.yaml``) merged on top,
+    validated as a whole."""
+    paths = [Path(path), *map(Path, overlays)]
+    config = _read_mapping(paths[0])
+    for p in paths[1:]:
+        config = merge(config, _read_mapping(p))
+    return validate(config, " + ".join(map(str, paths)))
+
+
+#: The paper-scale config and the smoke overlay (tests, CI).
+PAPER_CONFIG = REPO / "config" / "config.yaml"
+SMOKE_OVERLAY = REPO / "config" / "smoke.yaml"
+
+
+def load_smoke() -> dict:
+    """The smoke configuration: the paper config with the smoke overlay merged on top."""
+    return load_config(PAPER_CONFIG, SMOKE_OVERLAY)
 
 
 # --------------------------------------------------------------------------- seeds and blocks
