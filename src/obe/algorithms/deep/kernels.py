@@ -1,0 +1,216 @@
+"""Fused CPU kernels (numba) for the Acrobot ensemble :class:`obe.algorithms.deep.MLPEnsemble`.
+
+Why: at the paper's sizes (P = 100 seeds, M = 10 members, H = 32-64 hidden
+units, batch B = 100, D = 6 inputs, A = 3 actions) torch's batched ``bmm``
+formulation runs at ~15 GFLOP/s: the first layer has an inner dimension of 7,
+so every ``bmm`` is dominated by writing its (P, M*H, B) output, and the
+ReLU, its backward and the next layer each make one more pass over it
+(measured: 32 ms per training step at H = 64). Here one (seed, member) is
+computed at a time with its (H, B) activation tile in L1/L2:
+
+* the first layer is one pass over the tile (the D-term dot product is
+  unrolled, because D is a compile-time constant of the kernel, and the loop
+  over samples is vectorised), the ReLU folded in;
+* the backward pass of the loss the agents minimise,
+
+      L = sum_p sum_m (1/B) sum_b mask[p,m,b] (y[p,m,b] - Q_m(s_b, a_b))^2,
+
+  is fused with a recomputed forward pass; ``dL/dQ`` is one-hot in the action,
+  so the output layer's backward costs A multiply-adds per hidden unit and
+  sample.
+
+Determinism: each seed is computed by the same loops over the same shapes
+whatever the block size, so its results are bit-identical alone or in a block
+(the ``prange`` over seeds writes disjoint slices; the thread count changes no
+seed's arithmetic). ``fastmath`` is restricted to ``reassoc`` and ``contract``
+(vectorised sums and FMAs; their order depends on the shapes only; NaN and inf
+propagate as IEEE says). The summation order differs from the ``bmm`` path
+(kept for CUDA devices), so the two paths agree to float32 rounding, not bit
+for bit (``tests/test_deep.py`` checks both against autograd and per-seed
+``nn.Module``s). numba compiles for the host CPU, so a machine with other
+vector units (e.g. AVX2 instead of AVX-512) may round differently; like MKL's
+kernels, the results are reproducible per machine type and thread count.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import prange
+
+__all__ = ["D", "A", "mlp_forward", "mlp_loss_grad", "adam_update"]
+
+#: LLVM fast-math flags: reassociation (vectorised reductions) and FMA contraction only.
+_FASTMATH = {"reassoc", "contract"}
+
+
+#: The shapes the kernels are compiled for (compile-time constants, so the D-term dot product
+#: and the A-action loops unroll): Acrobot-v1's observation size and number of actions.
+#: :meth:`obe.algorithms.deep.MLPEnsemble.uses_kernels` falls back to torch for other shapes.
+D = 6
+A = 3
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH)
+def _hidden(w1, xt, h):
+    """h (H, N) = relu(W1 x + b1) for one member: ``w1`` (H, D+1) = [W1 | b1], ``xt`` (D, N)."""
+    H = w1.shape[0]
+    N = xt.shape[1]
+    for j in range(H):
+        wj = w1[j]
+        b = wj[D]
+        for n in range(N):
+            acc = b
+            for d in range(D):
+                acc += wj[d] * xt[d, n]
+            h[j, n] = max(acc, np.float32(0.0))
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH)
+def _output(w2, b2, h, q):
+    """q (A, N) = W2 h + b2 for one member."""
+    H, N = h.shape
+    for a in range(A):
+        for n in range(N):
+            q[a, n] = b2[a]
+        for j in range(H):
+            w = w2[a, j]
+            for n in range(N):
+                q[a, n] += w * h[j, n]
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH)
+def _member_q(w1, w2, b2, xt, h, q):
+    """One member on one seed's batch: h = relu(W1 x + b1) (H, N), then q = W2 h + b2 (A, N)."""
+    _hidden(w1, xt, h)
+    _output(w2, b2, h, q)
+
+
+@numba.njit(cache=True)
+def _tiles(x_p, H):
+    """One seed's scratch: its inputs transposed (D, N), the hidden tile (H, N), q (A, N)."""
+    N = x_p.shape[0]
+    return (np.ascontiguousarray(x_p.T), np.empty((H, N), np.float32),
+            np.empty((A, N), np.float32))
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
+def _forward(l1, w2, b2, x, out):
+    P, M, H, _ = l1.shape
+    N = x.shape[1]
+    for p in prange(P):
+        xt, h, q = _tiles(x[p], H)
+        for m in range(M):
+            _member_q(l1[p, m], w2[p, m], b2[p, m], xt, h, q)
+            for n in range(N):
+                for a in range(A):
+                    out[p, m, n, a] = q[a, n]
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
+def _loss_grad(l1, w2, b2, x, action, y, mask, scale, g_l1, g_w2, g_b2):
+    P, M, H, _ = l1.shape
+    N = x.shape[1]
+    for p in prange(P):
+        xt, h, q = _tiles(x[p], H)
+        g = np.zeros((A, N), np.float32)  # dL/dQ(s_n, a): nonzero only at a = a_n
+        dh = np.empty(N, np.float32)
+        for m in range(M):
+            w2m = w2[p, m]
+            _member_q(l1[p, m], w2m, b2[p, m], xt, h, q)
+            for n in range(N):
+                a = action[p, n]
+                g[a, n] = scale * mask[p, m, n] * (q[a, n] - y[p, m, n])
+            for a in range(A):
+                s = np.float32(0.0)
+                for n in range(N):
+                    s += g[a, n]
+                g_b2[p, m, a] = s
+            for j in range(H):
+                for a in range(A):
+                    s = np.float32(0.0)
+                    for n in range(N):
+                        s += g[a, n] * h[j, n]
+                    g_w2[p, m, a, j] = s
+                for n in range(N):
+                    v = np.float32(0.0)
+                    for a in range(A):
+                        v += w2m[a, j] * g[a, n]
+                    dh[n] = v if h[j, n] > 0.0 else np.float32(0.0)  # ReLU'
+                for d in range(D):
+                    s = np.float32(0.0)
+                    for n in range(N):
+                        s += dh[n] * xt[d, n]
+                    g_l1[p, m, j, d] = s
+                s = np.float32(0.0)
+                for n in range(N):
+                    s += dh[n]
+                g_l1[p, m, j, D] = s
+            for n in range(N):
+                g[action[p, n], n] = 0.0  # back to all zeros for the next member
+
+
+def _check_shape(d: int, a: int, d_x: int) -> None:
+    if (d, a, d_x) != (D, A, D):
+        raise ValueError(f"the deep kernels are compiled for {D} inputs and {A} actions; got "
+                         f"weights for {d} inputs and {a} actions and {d_x}-dimensional "
+                         "observations")
+
+
+def _f32(a: np.ndarray, name: str) -> np.ndarray:
+    if a.dtype != np.float32 or not a.flags.c_contiguous:
+        raise TypeError(f"{name}: expected a C-contiguous float32 array, got {a.dtype} "
+                        f"(contiguous: {a.flags.c_contiguous})")
+    return a
+
+
+def mlp_forward(l1: np.ndarray, w2: np.ndarray, b2: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Q of every member: ``l1`` (P, M, H, D+1) = [W1 | b1], ``w2`` (P, M, A, H), ``b2`` (P, M, A),
+    ``x`` (P, N, D) -> (P, M, N, A) float32."""
+    P, M, _, D1 = l1.shape
+    out = np.empty((P, M, x.shape[1], w2.shape[2]), np.float32)
+    _check_shape(D1 - 1, w2.shape[2], x.shape[2])
+    _forward(_f32(l1, "l1"), _f32(w2, "w2"), _f32(b2, "b2"), _f32(x, "x"), out)
+    return out
+
+
+def mlp_loss_grad(l1, w2, b2, x, action, y, mask, grads) -> None:
+    """Gradient of ``L = sum_p sum_m mean_b mask (y - Q_m(x_b, action_b))^2`` into ``grads``.
+
+    ``x`` (P, B, D), ``action`` (P, B) int64, ``y`` and ``mask`` (P, M, B) float32;
+    ``grads`` the preallocated (``g_l1``, ``g_w2``, ``g_b2``) float32 arrays shaped like
+    the parameters (overwritten).
+    """
+    g_l1, g_w2, g_b2 = grads
+    _check_shape(l1.shape[3] - 1, w2.shape[2], x.shape[2])
+    scale = np.float32(2.0 / x.shape[1])
+    _loss_grad(_f32(l1, "l1"), _f32(w2, "w2"), _f32(b2, "b2"), _f32(x, "x"),
+               np.ascontiguousarray(action, np.int64), _f32(y, "y"), _f32(mask, "mask"), scale,
+               _f32(g_l1, "g_l1"), _f32(g_w2, "g_w2"), _f32(g_b2, "g_b2"))
+
+
+
+# =============================================================================== Adam
+@numba.njit(cache=True, error_model="numpy")
+def _adam(p, g, m, v, b1, c1, b2, c2, floor, bc2_sqrt, eps, step_size):  # pragma: no cover
+    # No fastmath: each operation is one correctly rounded float32 mul, add, div or sqrt (no
+    # FMA contraction), so an element's result does not depend on whether it falls in the
+    # vectorised body or the scalar tail, i.e. on where its seed sits in the block.
+    # error_model="numpy": no ZeroDivisionError branch, so the loop vectorises.
+    for i in range(p.shape[0]):
+        gi = g[i]
+        mi = m[i] * b1 + gi * c1
+        vi = v[i] * b2 + (gi * gi) * c2
+        m[i] = mi
+        v[i] = vi
+        p[i] = p[i] - (mi / (np.sqrt(vi + floor) / bc2_sqrt + eps)) * step_size
+
+
+def adam_update(p: np.ndarray, g: np.ndarray, m: np.ndarray, v: np.ndarray, *, beta1: float,
+                beta2: float, floor: float, bias_correction2_sqrt: float, eps: float,
+                step_size: float) -> None:
+    """One in-place Adam step on flat float32 arrays in a single pass (torch's op-by-op
+    version makes ~13 passes over the population's parameters; measured 2.3 ms against
+    6.5 ms for 3.1 M parameters). Scalars are rounded to float32 first."""
+    f = np.float32
+    _adam(_f32(p, "p"), _f32(g, "g"), _f32(m, "m"), _f32(v, "v"), f(beta1), f(1.0 - beta1),
+          f(beta2), f(1.0 - beta2), f(floor), f(bias_correction2_sqrt), f(eps), f(step_size))

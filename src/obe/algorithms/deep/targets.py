@@ -1,0 +1,68 @@
+"""Regression targets: L_B (BDQN), eq. 13's Q_E target with the eq.-14 KL, eq. 15 for eta."""
+from __future__ import annotations
+
+import torch
+
+from ... import torch_ops
+
+__all__ = ["bootstrap_target", "optimistic_qe_target", "eta_update"]
+
+
+def bootstrap_target(reward: torch.Tensor, q_next: torch.Tensor, terminated: torch.Tensor,
+                     gamma: float) -> torch.Tensor:
+    """BDQN target per member ``r + gamma max_a' Q_k^T(s', a')`` (L_B, section II.B.b).
+
+    ``reward`` (P, B), ``q_next`` (P, K, B, A) target-network values at s',
+    ``terminated`` (P, B) -> (P, K, B); no bootstrap from absorbing s'.
+    """
+    v_next = q_next.amax(dim=-1)  # (P, K, B)
+    live = (~terminated).to(q_next.dtype).unsqueeze(1)  # (P, 1, B)
+    return reward.unsqueeze(1) + gamma * live * v_next
+
+
+def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: torch.Tensor,
+                         gamma: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Q_E target of eq. 13 and the eq.-14 KL of its beliefs.
+
+    ``q_next`` (P, M, B, A): target-network values at s', member 0 = Q_E^T,
+    members 1..M-1 = the unbiased Q~_k^T (the paper's k = 2..M). ``eta`` (P,).
+
+    With Q_k = Q~_k + Q_E (the decomposition of eqs. 9-11), the OBE value of
+    member k at s' is ``V'_k = max_a' [Q~_k^T(s', a') + Q_E^T(s', a')]`` and
+
+        target_E = (1/eta) log( (1/(M-1)) sum_{k=2..M} exp(eta gamma V'_k) )
+                   - gamma (1/(M-1)) sum_{k=2..M} max_a' Q~_k^T(s', a'),
+
+    i.e. Q_E = Q - Q~ with Q from the OBE (eq. 4) and Q~ from eq. 9, both
+    averaged over the M-1 unbiased members. Erratum: eq. 13 prints ``/M``
+    under sums of M-1 terms; with ``/M`` the first term is biased by
+    ``-(1/eta) log(M/(M-1))`` and the second scaled by (M-1)/M, so Q_E would
+    not vanish even for identical members. We use the mean over the M-1
+    members, so that ``target_E = U(V') + gamma mean_k [V'_k - max_a' Q~_k^T(s', a')]``:
+    the eq.-7 bonus of the optimistic values (>= 0) plus the discounted
+    exploration value Q_E carries at s'; it is 0 when the members agree and
+    Q_E^T = 0. A terminal s' has no future: target 0.
+
+    Returns ``(target_E (P, B), kl (P, B))`` where ``kl = KL(b || u)`` of the
+    beliefs ``b_k ∝ exp(eta gamma V'_k)`` (eq. 3, left side of eq. 14).
+    """
+    q_tilde = q_next[:, 1:]  # (P, M-1, B, A)
+    q_e = q_next[:, :1]  # (P, 1, B, A)
+    x_opt = gamma * (q_tilde + q_e).amax(dim=-1)  # (P, M-1, B)  gamma V'_k
+    x_unb = gamma * q_tilde.amax(dim=-1)  # (P, M-1, B)   gamma max_a' Q~_k^T
+    eta_b = eta.to(q_next.dtype).view(-1, 1, 1)  # (P, 1, 1)
+    lme = torch_ops.log_mean_exp(x_opt, eta_b, dim=1)  # (P, B)  eq. 4 / 13
+    live = (~terminated).to(q_next.dtype)  # (P, B)
+    target = live * (lme - x_unb.mean(dim=1))  # (P, B)  eq. 13 (erratum: mean over M-1)
+    kl = torch_ops.kl_to_uniform(torch_ops.beliefs(x_opt, eta_b, dim=1), dim=1)  # (P, B) eq. 14
+    return target, live * kl
+
+
+def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float,
+               eta_max: float) -> torch.Tensor:
+    """Eq. 15: ``eta <- eta / (0.5 + 10 rho)``, clipped to [eta_min, eta_max].
+
+    rho = 0 doubles eta, rho = 0.05 keeps it, rho = 1 divides it by 10.5. The
+    clip is ours: it only keeps ``eta * gamma * Q`` inside float32 range.
+    """
+    return torch.clamp(eta / (0.5 + 10.0 * rho), eta_min, eta_max)
