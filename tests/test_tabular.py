@@ -14,7 +14,9 @@ from obe.operators import central_moment
 from obe.train import train_tabular
 
 BASE = dict(n_members=10, eta=10.0, init_mean=0.0, init_std=2.0, init_value=1.0, alpha_init=1.0,
-            alpha_exponent=0.3, epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0)
+            alpha_exponent=0.3, epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0,
+            alpha_offset=0.0, alpha_counter="visit", head_draw="episode", oql_policy="head",
+            eval_policy="vote")
 
 
 def hyper(algo, **kw):
@@ -110,6 +112,122 @@ def test_kernel_matches_reference_loop(algo, model_fn):
         np.testing.assert_allclose(state.q_e[i], q_e, rtol=0, atol=1e-12)
         assert state.first_max[i] == first_max
         assert rc[i] == len(returns) and rs[i] == pytest.approx(sum(returns))
+
+
+#: Every reading option of the kernel (config `sensitivity:`), with the algorithms it touches.
+OPTION_CASES = [
+    ("bql", dict(alpha_counter="member_update", bootstrap_prob=0.7)),
+    ("oql", dict(alpha_counter="member_update")),
+    ("ql", dict(alpha_offset=1.0)),
+    ("oiql", dict(alpha_offset=1.0)),
+    ("bql", dict(alpha_offset=1.0)),
+    ("oql", dict(alpha_offset=1.0)),
+    ("oql", dict(alpha_init=0.1, alpha_exponent=0.0)),
+    ("bql", dict(head_draw="step", bootstrap_prob=0.7)),
+    ("oql", dict(head_draw="step")),
+    ("oql", dict(oql_policy="mean")),
+]
+
+
+@pytest.mark.parametrize("algo, kw", OPTION_CASES)
+@pytest.mark.parametrize("model_fn", [chain, taxi])
+def test_kernel_matches_reference_loop_for_every_option(algo, kw, model_fn):
+    """The compiled kernel and the plain loop agree under each reading's option: bit for bit
+    where the arithmetic is the same (QL, OIQL, BQL); OQL's reference computes eq. 11's
+    log-mean-exp with numpy (another summation order), so to 1e-12 as the baseline test."""
+    model = model_fn()
+    h = hyper(algo, init_value=15.0 if model.name == "taxi" else 1.0, **kw)
+    seeds, steps = [5, 11], 1500
+    state, rs, rc = run_block(h, model, seeds, steps, chunks=(0.3, 0.7))
+    for i, seed in enumerate(seeds):
+        q, q_e, first_max, returns = reference_run(h, model, seed, steps)
+        if algo == "oql":
+            np.testing.assert_allclose(state.q[i], q, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(state.q_e[i], q_e, rtol=0, atol=1e-12)
+        else:
+            assert np.array_equal(state.q[i], q)
+        assert state.first_max[i] == first_max
+        assert rc[i] == len(returns) and rs[i] == sum(returns)
+
+
+def test_option_changes_the_run():
+    """Each option is really read: the final tables differ from the baseline's."""
+    model = taxi()
+    for algo, kw in OPTION_CASES:
+        base = run_block(hyper(algo, **{k: v for k, v in kw.items() if k == "bootstrap_prob"}),
+                         model, [3], 2000)[0]
+        other = run_block(hyper(algo, **kw), model, [3], 2000)[0]
+        assert not np.array_equal(base.q, other.q), (algo, kw)
+
+
+def test_lab_counter_alpha_sequence_two_visits():
+    """The authors' lab-code counter (one counter per cell shared by the members, stepped per
+    member update): OQL member m of visit n gets (M (n - 1) + m)^-0.3; BQL steps it only for
+    masked-in heads; Q_E keeps the per-visit rate n^-0.3."""
+    from obe.algorithms.tabular import BQL, N_FIXED_SLOTS, OQL, _learning_rates
+
+    M, exp = 3, 0.3
+    n_sa, n_upd = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64)
+    rates = np.empty(M + 1)
+    u = np.zeros(N_FIXED_SLOTS + M)
+    seen = []
+    for _ in range(2):
+        _learning_rates(OQL, n_sa, n_upd, 0, 0, u, 1.0, 1.0, exp, 0.0, True, rates)
+        seen.append(rates.copy())
+    expect = [[1.0, 2 ** -exp, 3 ** -exp, 1.0], [4 ** -exp, 5 ** -exp, 6 ** -exp, 2 ** -exp]]
+    np.testing.assert_array_equal(np.array(seen), np.array(expect))
+    # BQL, mask p = 0.5: visit 1 masks in heads 0 and 2, visit 2 only head 1
+    n_sa[:], n_upd[:] = 0, 0
+    seen = []
+    for mask in ([0.1, 0.9, 0.2], [0.9, 0.3, 0.8]):
+        u[N_FIXED_SLOTS:] = mask
+        _learning_rates(BQL, n_sa, n_upd, 0, 0, u, 0.5, 1.0, exp, 0.0, True, rates)
+        seen.append(rates[:M].copy())
+    np.testing.assert_array_equal(np.array(seen), [[1.0, 0.0, 2 ** -exp], [0.0, 3 ** -exp, 0.0]])
+    # the baseline counter: every member gets n^-0.3 at visit n
+    n_sa[:], n_upd[:] = 0, 0
+    u[N_FIXED_SLOTS:] = 0.0
+    for n in (1, 2):
+        _learning_rates(OQL, n_sa, n_upd, 0, 0, u, 1.0, 1.0, exp, 0.0, False, rates)
+        np.testing.assert_array_equal(rates, np.full(M + 1, n ** -exp))
+
+
+def test_alpha_offset_first_rate_below_one():
+    from obe.algorithms.tabular import QL, N_FIXED_SLOTS, _learning_rates
+
+    n_sa, n_upd, rates = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64), np.empty(2)
+    _learning_rates(QL, n_sa, n_upd, 0, 0, np.zeros(N_FIXED_SLOTS), 1.0, 1.0, 0.3, 1.0, False,
+                    rates)
+    assert rates[0] == 2 ** -0.3
+
+
+def test_mean_evaluation_policy():
+    from obe.algorithms.tabular import mean_greedy_policy
+
+    q = np.zeros((3, 1, 2))
+    q[:, 0] = [[1.0, 0.0], [1.0, 0.0], [-5.0, 0.0]]   # vote: action 0 (2 of 3); mean: action 1
+    assert greedy_policy(q)[0].tolist() == [1.0, 0.0]
+    assert mean_greedy_policy(q)[0].tolist() == [0.0, 1.0]
+    rng = np.random.default_rng(0)
+    single = rng.normal(size=(1, 7, 4))
+    single[0, 2, 1] = single[0, 2, 3] = single[0, 2].max() + 1  # a tie splits the policy
+    assert np.array_equal(mean_greedy_policy(single), greedy_policy(single))
+    big = rng.normal(size=(10, 5, 4))
+    ref = np.zeros((5, 4))
+    ref[np.arange(5), big.sum(0).argmax(1)] = 1.0
+    assert np.array_equal(mean_greedy_policy(big), ref)
+
+
+@pytest.mark.parametrize("bad, msg", [
+    (dict(alpha_counter="shared"), "alpha_counter must be one of"),
+    (dict(head_draw="always"), "head_draw must be one of"),
+    (dict(oql_policy="max"), "oql_policy must be one of"),
+    (dict(eval_policy="best"), "eval_policy must be one of"),
+    (dict(alpha_offset=-1.0), "alpha_offset must be >= 0"),
+])
+def test_bad_reading_option(bad, msg):
+    with pytest.raises(ValueError, match=msg):
+        hyper("oql", **bad)
 
 
 @pytest.mark.parametrize("algo", ["ql", "oql"])

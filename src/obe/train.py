@@ -44,7 +44,7 @@ def train_tabular(spec: dict, progress: bool = False):
     n_evals = steps // every + 1
     eval_ret = np.empty((n_evals, B))
     train_ret = np.full((n_evals, B), np.nan)
-    eval_ret[0] = evaluate_block(state, model)
+    eval_ret[0] = evaluate_block(state, model, hyper.eval_policy)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -56,7 +56,7 @@ def train_tabular(spec: dict, progress: bool = False):
         run_chunk(hyper, model, state, rngs, every, ret_sum, ret_count)
         with np.errstate(invalid="ignore", divide="ignore"):
             train_ret[i] = np.where(ret_count > 0, ret_sum / np.maximum(ret_count, 1), np.nan)
-        eval_ret[i] = evaluate_block(state, model)
+        eval_ret[i] = evaluate_block(state, model, hyper.eval_policy)
         if bar is not None:
             bar.update(every)
     if bar is not None:

@@ -47,6 +47,13 @@ class TabularHyper:
     epsilon_init: float     # QL: epsilon(s) = epsilon_init * n(s) ** -epsilon_exponent
     epsilon_exponent: float
     bootstrap_prob: float   # BQL: each head sees a transition w.p. this (1 = no mask)
+    # Readings of choices the paper leaves open (config/config.yaml, `sensitivity:`):
+    alpha_offset: float = 0.0       # alpha = alpha_init * (n + alpha_offset) ** -alpha_exponent
+    alpha_counter: str = "visit"    # n counts visits of (s, a), or "member_update": one counter
+    #                                 per cell shared by the members, stepped per member update
+    head_draw: str = "episode"      # BQL/OQL behaviour head drawn per "episode" or per "step"
+    oql_policy: str = "head"        # OQL behaviour: greedy on Q~_head + Q_E, or on "mean"_m Q~_m + Q_E
+    eval_policy: str = "vote"       # evaluation: majority "vote" of the members, or greedy on "mean"
 
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
@@ -69,6 +76,12 @@ class TabularHyper:
             raise ValueError(f"bootstrap_prob must be in (0, 1], got {self.bootstrap_prob}")
         if self.init_std < 0:
             raise ValueError(f"init_std must be >= 0, got {self.init_std}")
+        if self.alpha_offset < 0:
+            raise ValueError(f"alpha_offset must be >= 0, got {self.alpha_offset}")
+        for name, allowed in OPTIONS.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {list(allowed)}, "
+                                 f"got {getattr(self, name)!r}")
 
     @classmethod
     def from_relevant(cls, algo: str, **kw) -> "TabularHyper":
@@ -100,17 +113,28 @@ class TabularHyper:
         return asdict(self)
 
 
-_ALPHA = {"alpha_init", "alpha_exponent"}
+#: Allowed values of the string options (the first is the baseline reading).
+OPTIONS = {
+    "alpha_counter": ("visit", "member_update"),
+    "head_draw": ("episode", "step"),
+    "oql_policy": ("head", "mean"),
+    "eval_policy": ("vote", "mean"),
+}
+
+_ALPHA = {"alpha_init", "alpha_exponent", "alpha_offset"}
+_ENSEMBLE = {"alpha_counter", "head_draw", "eval_policy"}
 #: The hyper-parameters each algorithm reads.
 RELEVANT = {
     "ql": {"init_mean", "init_std", "epsilon_init", "epsilon_exponent"} | _ALPHA,
     "oiql": {"init_value"} | _ALPHA,
-    "bql": {"n_members", "init_mean", "init_std", "bootstrap_prob"} | _ALPHA,
-    "oql": {"n_members", "eta", "init_mean", "init_std"} | _ALPHA,
+    "bql": {"n_members", "init_mean", "init_std", "bootstrap_prob"} | _ALPHA | _ENSEMBLE,
+    "oql": {"n_members", "eta", "init_mean", "init_std", "oql_policy"} | _ALPHA | _ENSEMBLE,
 }
 #: Values of the fields an algorithm never reads (see TabularHyper.from_relevant).
 INERT = dict(n_members=1, eta=0.0, init_mean=0.0, init_std=0.0, init_value=0.0, alpha_init=1.0,
-             alpha_exponent=0.0, epsilon_init=0.0, epsilon_exponent=0.0, bootstrap_prob=1.0)
+             alpha_exponent=0.0, epsilon_init=0.0, epsilon_exponent=0.0, bootstrap_prob=1.0,
+             alpha_offset=0.0, alpha_counter="visit", head_draw="episode", oql_policy="head",
+             eval_policy="vote")
 
 
 # --------------------------------------------------------------------------- state
@@ -120,7 +144,8 @@ class BlockState:
 
     q: np.ndarray           # (B, M, S, A) Q (QL/OIQL/BQL) or Q~ (OQL)
     q_e: np.ndarray         # (B, S, A) OQL's exploration table Q_E (zeros otherwise)
-    n_sa: np.ndarray        # (B, S, A) visit counts (learning rate)
+    n_sa: np.ndarray        # (B, S, A) visit counts (learning rate; Q_E's under member_update)
+    n_upd: np.ndarray       # (B, S, A) member updates of the cell (alpha_counter member_update)
     n_s: np.ndarray         # (B, S) state visit counts (QL's epsilon)
     s: np.ndarray           # (B,) current state
     head: np.ndarray        # (B,) head followed in this episode
@@ -163,7 +188,8 @@ def init_block(hyper: TabularHyper, model: TabularMDP, seeds) -> tuple[BlockStat
     B, S, A = len(seeds), model.n_states, model.n_actions
     state = BlockState(
         q=np.ascontiguousarray(np.stack(qs)), q_e=np.ascontiguousarray(np.stack(qes)),
-        n_sa=np.zeros((B, S, A), np.int64), n_s=np.zeros((B, S), np.int64),
+        n_sa=np.zeros((B, S, A), np.int64), n_upd=np.zeros((B, S, A), np.int64),
+        n_s=np.zeros((B, S), np.int64),
         s=np.zeros(B, np.int64), head=np.zeros(B, np.int64), t_ep=np.zeros(B, np.int64),
         ep_return=np.zeros(B), need_reset=np.ones(B, np.bool_), first_max=np.full(B, -1, np.int64))
     return state, step_rngs
@@ -191,10 +217,11 @@ def _argmax_tie(row, u):
 
 
 @numba.njit(cache=True)
-def _act(code, q, q_e, n_s, s, head, u, eps_init, eps_exp, scratch):
-    """Behaviour policy. QL: epsilon-greedy; OIQL: greedy; BQL: greedy on the episode's
-    head; OQL: greedy on Q~_head + Q_E (the optimistic policy pi_o of Sec. II-A d)."""
-    A = q.shape[2]
+def _act(code, q, q_e, n_s, s, head, u, eps_init, eps_exp, oql_mean, scratch):
+    """Behaviour policy. QL: epsilon-greedy; OIQL: greedy; BQL: greedy on the current
+    head; OQL: greedy on Q~_head + Q_E (the optimistic policy pi_o of Sec. II-A d) or, with
+    ``oql_mean``, on mean_m Q~_m + Q_E (pi_o with an unindexed Q~)."""
+    M, A = q.shape[0], q.shape[2]
     if code == QL:
         n_s[s] += 1
         eps = eps_init * n_s[s] ** (-eps_exp)
@@ -206,8 +233,38 @@ def _act(code, q, q_e, n_s, s, head, u, eps_init, eps_exp, scratch):
     if code == BQL:
         return _argmax_tie(q[head, s], u[U_TIE])
     for a in range(A):  # OQL
-        scratch[a] = q[head, s, a] + q_e[s, a]
+        if oql_mean:
+            acc = 0.0
+            for m in range(M):
+                acc += q[m, s, a]
+            scratch[a] = acc / M + q_e[s, a]
+        else:
+            scratch[a] = q[head, s, a] + q_e[s, a]
     return _argmax_tie(scratch[:A], u[U_TIE])
+
+
+@numba.njit(cache=True)
+def _learning_rates(code, n_sa, n_upd, s, a, u, boot_p, alpha_init, alpha_exp, alpha_offset,
+                    per_member, rates):
+    """Count this visit of (s, a) and fill ``rates[:M]`` (members) and ``rates[M]`` (Q_E).
+
+    Baseline (``per_member`` false): every member and Q_E get alpha_init (n + offset)^-exp at
+    the n-th visit. ``per_member`` (the authors' lab-code counter): one counter per cell shared
+    by the members, stepped once per member update in member order, so member m of the n-th
+    OQL visit gets alpha_init (M (n - 1) + m + offset)^-exp; BQL steps it only for the heads
+    whose mask is on. Q_E keeps the per-visit schedule (a table of its own)."""
+    M = rates.shape[0] - 1
+    n_sa[s, a] += 1
+    alpha = alpha_init * (n_sa[s, a] + alpha_offset) ** (-alpha_exp)
+    rates[M] = alpha
+    for m in range(M):
+        if code == BQL and boot_p < 1.0 and u[N_FIXED_SLOTS + m] >= boot_p:
+            rates[m] = 0.0  # head masked out: not updated, counter not stepped
+        elif per_member:
+            n_upd[s, a] += 1
+            rates[m] = alpha_init * (n_upd[s, a] + alpha_offset) ** (-alpha_exp)
+        else:
+            rates[m] = alpha
 
 
 @numba.njit(cache=True)
@@ -218,19 +275,19 @@ def _update_ql(q, s, a, r, s2, done, alpha, gamma):
 
 
 @numba.njit(cache=True)
-def _update_bql(q, s, a, r, s2, done, alpha, gamma, u, boot_p):
-    """Bootstrapped QL: every head m regresses on its own target; a head sees the
-    transition only if its bootstrap mask (uniform < boot_p) is on."""
+def _update_bql(q, s, a, r, s2, done, rates, gamma, u, boot_p):
+    """Bootstrapped QL: every head m regresses on its own target with its rate ``rates[m]``;
+    a head sees the transition only if its bootstrap mask (uniform < boot_p) is on."""
     M = q.shape[0]
     for m in range(M):
         if boot_p < 1.0 and u[N_FIXED_SLOTS + m] >= boot_p:
             continue
         v = 0.0 if done else q[m, s2].max()
-        q[m, s, a] += alpha * (r + gamma * v - q[m, s, a])
+        q[m, s, a] += rates[m] * (r + gamma * v - q[m, s, a])
 
 
 @numba.njit(cache=True)
-def _update_oql(q, q_e, s, a, r, s2, done, alpha, gamma, eta, scratch):
+def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch):
     """Optimistic QL in the explicit split of eqs. 9-11 (derivation: :func:`oql_targets`)."""
     M, _, A = q.shape
     y_tilde = r
@@ -262,20 +319,21 @@ def _update_oql(q, q_e, s, a, r, s2, done, alpha, gamma, eta, scratch):
         y_tilde = r + v_bar
         y_e = lme - v_bar                             # eq. 11, bracketed as Q = Q~ + Q_E
     for m in range(M):
-        q[m, s, a] += alpha * (y_tilde - q[m, s, a])  # eq. 9: one target for all members
-    q_e[s, a] += alpha * (y_e - q_e[s, a])
+        q[m, s, a] += rates[m] * (y_tilde - q[m, s, a])  # eq. 9: one target for all members
+    q_e[s, a] += rates[M] * (y_e - q_e[s, a])
 
 
 @numba.njit(cache=True, parallel=True)
-def _run_chunk(code, q, q_e, n_sa, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
+def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
                step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, horizon,
-               gamma, eta, alpha_init, alpha_exp, eps_init, eps_exp, boot_p, max_reward,
-               ret_sum, ret_count):
+               gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member, head_step, oql_mean,
+               eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count):
     B, T, _ = uniforms.shape
     M, S, A = q.shape[1], q.shape[2], q.shape[3]
     K = next_state.shape[2]
     for b in numba.prange(B):
         scratch = np.empty(max(2 * M, A))
+        rates = np.empty(M + 1)
         for t in range(T):
             u = uniforms[b, t]
             if need_reset[b]:
@@ -287,22 +345,25 @@ def _run_chunk(code, q, q_e, n_sa, n_s, s_cur, head, t_ep, ep_ret, need_reset, f
                 t_ep[b] = 0
                 ep_ret[b] = 0.0
                 need_reset[b] = False
+            elif head_step:
+                head[b] = min(int(u[U_HEAD] * M), M - 1)
             s = s_cur[b]
-            a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, scratch)
+            a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
+                     scratch)
             k = 0
             while k < K - 1 and cum_prob[s, a, k] <= u[U_TRANS]:
                 k += 1
             s2 = next_state[s, a, k]
             r = reward[s, a, k]
             done = terminal[s2]
-            n_sa[b, s, a] += 1
-            alpha = alpha_init * n_sa[b, s, a] ** (-alpha_exp)
+            _learning_rates(code, n_sa[b], n_upd[b], s, a, u, boot_p, alpha_init, alpha_exp,
+                            alpha_offset, per_member, rates)
             if code == QL or code == OIQL:
-                _update_ql(q[b], s, a, r, s2, done, alpha, gamma)
+                _update_ql(q[b], s, a, r, s2, done, rates[0], gamma)
             elif code == BQL:
-                _update_bql(q[b], s, a, r, s2, done, alpha, gamma, u, boot_p)
+                _update_bql(q[b], s, a, r, s2, done, rates, gamma, u, boot_p)
             else:
-                _update_oql(q[b], q_e[b], s, a, r, s2, done, alpha, gamma, eta, scratch)
+                _update_oql(q[b], q_e[b], s, a, r, s2, done, rates, gamma, eta, scratch)
             ep_ret[b] += r
             t_ep[b] += 1
             if first_max[b] < 0 and r >= max_reward:
@@ -325,11 +386,13 @@ def run_chunk(hyper: TabularHyper, model: TabularMDP, state: BlockState, step_rn
     uniforms = draw_uniforms(step_rngs, n_steps, hyper.n_slots)
     start_cum = np.cumsum(model.start)
     start_cum[-1] = 1.0
-    _run_chunk(hyper.code, state.q, state.q_e, state.n_sa, state.n_s, state.s, state.head,
-               state.t_ep, state.ep_return, state.need_reset, state.first_max, state.step,
-               uniforms, model.next_state, model.cum_prob, model.reward, model.terminal,
-               start_cum, model.horizon, model.gamma, hyper.eta, hyper.alpha_init,
-               hyper.alpha_exponent, hyper.epsilon_init, hyper.epsilon_exponent,
+    _run_chunk(hyper.code, state.q, state.q_e, state.n_sa, state.n_upd, state.n_s, state.s,
+               state.head, state.t_ep, state.ep_return, state.need_reset, state.first_max,
+               state.step, uniforms, model.next_state, model.cum_prob, model.reward,
+               model.terminal, start_cum, model.horizon, model.gamma, hyper.eta,
+               hyper.alpha_init, hyper.alpha_exponent, float(hyper.alpha_offset),
+               hyper.alpha_counter == "member_update", hyper.head_draw == "step",
+               hyper.oql_policy == "mean", hyper.epsilon_init, hyper.epsilon_exponent,
                hyper.bootstrap_prob, model.max_reward - 1e-9, ret_sum, ret_count)
     state.step += n_steps
 
@@ -369,6 +432,30 @@ def greedy_policy(q, tol=0.0):
 
 
 @numba.njit(cache=True)
+def mean_greedy_policy(q):
+    """Greedy policy ``pi[s, a]`` on the ensemble mean (1/M) sum_m q[m] (M, S, A), uniform over
+    tied maxima. With M = 1 this equals :func:`greedy_policy`."""
+    M, S, A = q.shape
+    pi = np.zeros((S, A))
+    mean = np.zeros(A)
+    for s in range(S):
+        for a in range(A):
+            acc = 0.0
+            for m in range(M):
+                acc += q[m, s, a]
+            mean[a] = acc / M
+        best = mean.max()
+        c = 0
+        for a in range(A):
+            if mean[a] == best:
+                c += 1
+        for a in range(A):
+            if mean[a] == best:
+                pi[s, a] = 1.0 / c
+    return pi
+
+
+@numba.njit(cache=True)
 def policy_return(pi, next_state, prob, reward, terminal, start, horizon):
     """Exact expected undiscounted return of ``pi`` over ``horizon`` steps from ``start``."""
     S, A, K = next_state.shape
@@ -391,19 +478,23 @@ def policy_return(pi, next_state, prob, reward, terminal, start, horizon):
 
 
 @numba.njit(cache=True, parallel=True)
-def _evaluate_block(q, next_state, prob, reward, terminal, start, horizon):
+def _evaluate_block(q, next_state, prob, reward, terminal, start, horizon, on_mean):
     B = q.shape[0]
     out = np.zeros(B)
     for b in numba.prange(B):
-        out[b] = policy_return(greedy_policy(q[b]), next_state, prob, reward, terminal, start,
-                               horizon)
+        pi = mean_greedy_policy(q[b]) if on_mean else greedy_policy(q[b])
+        out[b] = policy_return(pi, next_state, prob, reward, terminal, start, horizon)
     return out
 
 
-def evaluate_block(state: BlockState, model: TabularMDP) -> np.ndarray:
-    """(B,) exact return of each seed's unbiased greedy policy (Q, or Q~ for OQL)."""
+def evaluate_block(state: BlockState, model: TabularMDP, eval_policy: str = "vote") -> np.ndarray:
+    """(B,) exact return of each seed's unbiased greedy policy (Q, or Q~ for OQL): the
+    members' majority vote, or with ``eval_policy="mean"`` greedy on their mean."""
+    if eval_policy not in OPTIONS["eval_policy"]:
+        raise ValueError(f"eval_policy must be one of {list(OPTIONS['eval_policy'])}, "
+                         f"got {eval_policy!r}")
     return _evaluate_block(state.q, model.next_state, model.prob, model.reward, model.terminal,
-                           model.start, model.horizon)
+                           model.start, model.horizon, eval_policy == "mean")
 
 
 # --------------------------------------------------------------------------- OQL maths
@@ -459,6 +550,7 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
     q, q_e = init_tables(hyper, model, init_rng)
     M, S, A = q.shape
     n_sa = np.zeros((S, A), np.int64)
+    n_upd = np.zeros((S, A), np.int64)
     n_s = np.zeros(S, np.int64)
     start_cum = np.cumsum(model.start)
     start_cum[-1] = 1.0
@@ -470,12 +562,23 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
         ties = np.flatnonzero(row == row.max())
         return int(ties[min(int(u * len(ties)), len(ties) - 1)])
 
+    def rate(count):
+        return hyper.alpha_init * (count + hyper.alpha_offset) ** (-hyper.alpha_exponent)
+
+    def member_mean(rows):  # (M, A) -> (A,), summed in member order as the kernel does
+        acc = np.zeros(rows.shape[1])
+        for m in range(rows.shape[0]):
+            acc = acc + rows[m]
+        return acc / rows.shape[0]
+
     for t in range(n_steps):
         u = rng.random(hyper.n_slots)
         if need_reset:
             s = int(min(np.searchsorted(start_cum, u[U_START], side="right"), S - 1))
             head = min(int(u[U_HEAD] * M), M - 1)
             t_ep, ep_ret, need_reset = 0, 0.0, False
+        elif hyper.head_draw == "step":
+            head = min(int(u[U_HEAD] * M), M - 1)
         if hyper.algo == "ql":
             n_s[s] += 1
             eps = hyper.epsilon_init * n_s[s] ** (-hyper.epsilon_exponent)
@@ -484,25 +587,34 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
             a = argmax_tie(q[0, s], u[U_TIE])
         elif hyper.algo == "bql":
             a = argmax_tie(q[head, s], u[U_TIE])
+        elif hyper.oql_policy == "mean":
+            a = argmax_tie(member_mean(q[:, s]) + q_e[s], u[U_TIE])
         else:
             a = argmax_tie(q[head, s] + q_e[s], u[U_TIE])
         k = int(min(np.searchsorted(cum[s, a], u[U_TRANS], side="right"), cum.shape[-1] - 1))
         s2, r = int(model.next_state[s, a, k]), float(model.reward[s, a, k])
         done = bool(model.terminal[s2])
         n_sa[s, a] += 1
-        alpha = hyper.alpha_init * n_sa[s, a] ** (-hyper.alpha_exponent)
+        alpha = rate(n_sa[s, a])  # the visit's rate (every member's, and Q_E's)
+        masked_in = [not (hyper.algo == "bql" and hyper.bootstrap_prob < 1
+                          and u[N_FIXED_SLOTS + m] >= hyper.bootstrap_prob) for m in range(M)]
+        alphas = np.full(M, alpha)
+        if hyper.alpha_counter == "member_update":  # one counter per cell, stepped per member
+            for m in range(M):
+                if masked_in[m]:
+                    n_upd[s, a] += 1
+                    alphas[m] = rate(n_upd[s, a])
         if hyper.algo in ("ql", "oiql"):
             v = 0.0 if done else q[0, s2].max()
             q[0, s, a] += alpha * (r + model.gamma * v - q[0, s, a])
         elif hyper.algo == "bql":
             for m in range(M):
-                if hyper.bootstrap_prob < 1 and u[N_FIXED_SLOTS + m] >= hyper.bootstrap_prob:
-                    continue
-                v = 0.0 if done else q[m, s2].max()
-                q[m, s, a] += alpha * (r + model.gamma * v - q[m, s, a])
+                if masked_in[m]:
+                    v = 0.0 if done else q[m, s2].max()
+                    q[m, s, a] += alphas[m] * (r + model.gamma * v - q[m, s, a])
         else:
             y_tilde, y_e = oql_targets(q[:, s2], q_e[s2], r, done, model.gamma, hyper.eta)
-            q[:, s, a] += alpha * (y_tilde - q[:, s, a])
+            q[:, s, a] += alphas * (y_tilde - q[:, s, a])
             q_e[s, a] += alpha * (y_e - q_e[s, a])
         ep_ret += r
         t_ep += 1
