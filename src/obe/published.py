@@ -1,0 +1,156 @@
+"""Published data: the per-seed tables behind the committed figures, and the figures' checksums.
+
+Two links, each checked (README "Published data"):
+
+* **data -> figures.** Every per-seed table a figure is computed from (training runs, deep grid
+  runs, theory traces) is committed under ``data/`` in a compact form: the table's CSV text,
+  with the run's spec (the ``config`` column, the same on every row) written once in a header
+  line, xz-compressed. :func:`unpack` restores the exact ``.csv.gz`` bytes that
+  :func:`obe.results.write_table` wrote, so the DAG rebuilt from ``data/`` gives the committed
+  figures byte for byte (``snakemake --cores 2 <figure> --config source=published``).
+* **figures -> checksums.** ``figures/SHA256SUMS`` (``sha256sum -c`` format) records every
+  committed figure and table; :func:`check_against` tells, file by file, whether a rerun
+  regenerated the same bytes.
+"""
+from __future__ import annotations
+
+import gzip
+import hashlib
+import lzma
+from pathlib import Path
+
+from .results import atomic_write_bytes, atomic_write_text
+
+#: First line of a packed table whose rows all ended in the same ``config`` field.
+HEADER = "# obe-published v1 config-field="
+#: Same, for a table without a constant ``config`` column (stored as it is).
+HEADER_PLAIN = "# obe-published v1 plain"
+PACKED_SUFFIX = ".csv.xz"
+
+
+class PublishedError(ValueError):
+    """Published data or a checksum file that cannot be used; the message names the file."""
+
+
+def packed_path(run_path: str | Path, results_root: str | Path, data_root: str | Path) -> Path:
+    """``results/<rel>.csv.gz`` -> ``data/<rel>.csv.xz``."""
+    rel = Path(run_path).relative_to(results_root)
+    if not rel.name.endswith(".csv.gz"):
+        raise PublishedError(f"{run_path}: only .csv.gz tables are published")
+    return Path(data_root) / rel.parent / (rel.name[: -len(".csv.gz")] + PACKED_SUFFIX)
+
+
+def pack(csv_gz: bytes, name: str = "table") -> bytes:
+    """The compact form of a ``.csv.gz`` table (see the module docstring)."""
+    text = gzip.decompress(csv_gz).decode()
+    lines = text.split("\n")
+    if lines[-1] != "":
+        raise PublishedError(f"{name}: the table does not end in a newline")
+    header, rows = lines[0], lines[1:-1]
+    field = None
+    if header.split(",")[-1] == "config" and rows:
+        # the config field is the row's tail after the last value: find it on the first row and
+        # require it verbatim on every row
+        first = rows[0]
+        cut = first.find(',"{') if '"{' in first else first.rfind(",")
+        field = first[cut:]
+        if not all(r.endswith(field) for r in rows):
+            field = None
+    if field is None:
+        body = HEADER_PLAIN + "\n" + text
+    else:
+        body = HEADER + field + "\n" + header + "\n" + "".join(
+            r[: -len(field)] + "\n" for r in rows)
+    return lzma.compress(body.encode(), preset=9 | lzma.PRESET_EXTREME)
+
+
+def unpack(packed: bytes, name: str = "table") -> bytes:
+    """The exact ``.csv.gz`` bytes :func:`obe.results.write_table` wrote for the table."""
+    try:
+        body = lzma.decompress(packed).decode()
+    except lzma.LZMAError as exc:
+        raise PublishedError(f"{name}: not a published table ({exc}); restore it with "
+                             "`git checkout -- data/`") from None
+    first, _, rest = body.partition("\n")
+    if first == HEADER_PLAIN:
+        text = rest
+    elif first.startswith(HEADER):
+        field = first[len(HEADER):]
+        header, _, rows = rest.partition("\n")
+        text = header + "\n" + "".join(r + field + "\n" for r in rows.split("\n")[:-1])
+    else:
+        raise PublishedError(f"{name}: unknown header {first[:40]!r}")
+    return gzip.compress(text.encode(), compresslevel=6, mtime=0)
+
+
+def publish(run_paths, results_root, data_root) -> list[Path]:
+    """Pack every run table into ``data_root``, mirroring its path under ``results_root``."""
+    written = []
+    for p in run_paths:
+        out = packed_path(p, results_root, data_root)
+        raw = Path(p).read_bytes()
+        packed = pack(raw, str(p))
+        if unpack(packed, str(p)) != raw:  # never publish what would not come back exactly
+            raise PublishedError(f"{p}: the packed form does not restore the same bytes")
+        atomic_write_bytes(out, packed)
+        written.append(out)
+    return written
+
+
+def restore(packed_file, out) -> None:
+    """Unpack one published table to the run-table path the DAG expects."""
+    packed_file = Path(packed_file)
+    if not packed_file.exists():
+        raise PublishedError(f"{packed_file}: missing published table; restore it with "
+                             "`git checkout -- data/`, or train with --config source=train")
+    atomic_write_bytes(out, unpack(packed_file.read_bytes(), str(packed_file)))
+
+
+# --------------------------------------------------------------------------- checksums
+def sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def write_sums(paths, out) -> None:
+    """``sha256sum``-format checksum file of ``paths`` (as given, sorted)."""
+    lines = [f"{sha256(p)}  {p}" for p in sorted(map(str, paths))]
+    atomic_write_text(out, "\n".join(lines) + "\n")
+
+
+def read_sums(path) -> dict[str, str]:
+    path = Path(path)
+    if not path.exists():
+        raise PublishedError(f"{path}: missing checksum file; restore it with "
+                             f"`git checkout -- {path}`")
+    sums = {}
+    for i, line in enumerate(path.read_text().splitlines(), 1):
+        digest, sep, name = line.partition("  ")
+        if not sep or len(digest) != 64:
+            raise PublishedError(f"{path}:{i}: not a `sha256sum` line: {line[:60]!r}")
+        sums[name] = digest
+    return sums
+
+
+def check_against(paths, sums_file) -> tuple[list[str], list[str], list[str]]:
+    """(identical, different, not recorded) among ``paths`` against ``sums_file``."""
+    sums = read_sums(sums_file)
+    same, diff, new = [], [], []
+    for p in sorted(map(str, paths)):
+        if p not in sums:
+            new.append(p)
+        elif sha256(p) == sums[p]:
+            same.append(p)
+        else:
+            diff.append(p)
+    return same, diff, new
+
+
+def check_markdown(same, diff, new, sums_file) -> str:
+    total = len(same) + len(diff) + len(new)
+    lines = [f"**{len(same)} of {total} regenerated figures and tables are byte-identical to the "
+             f"committed ones** (`{sums_file}`)."]
+    if diff:
+        lines.append("Different: " + ", ".join(f"`{p}`" for p in diff) + ".")
+    if new:
+        lines.append("Not in the committed checksums: " + ", ".join(f"`{p}`" for p in new) + ".")
+    return "\n\n".join(lines) + "\n"
