@@ -4,7 +4,7 @@ name: obe
 channels:
   - conda-forge
 dependencies:
-  - python=3.11
+  - python=3.11  # made the committed figures (3.11.7); pyproject.toml admits 3.11 to 3.13
   - pip
   - pip:
       - numpy==2.4.6
