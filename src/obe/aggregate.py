@@ -7,7 +7,8 @@
   grid-search criterion), steps to the maximum reward and whether it was reached.
 * :func:`summary_table`: per (env, algo) the paper's statistics plus rliable's
   IQM with a stratified-bootstrap CI and the probability that OQL/ODQN improves
-  on each baseline.
+  on each baseline, and the Kaplan-Meier median of the steps to the maximum
+  reward (censored seeds right-censored at the budget; :func:`obe.scaling.km_median`).
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import pandas as pd
 from scipy import stats
 
 from . import results
+from .scaling import format_steps, km_median
 
 #: The paper's method in each half; probability of improvement is reported against it.
 METHOD = {"tabular": "oql", "deep": "odqn"}
@@ -92,7 +94,8 @@ class _global_seed:
 
 def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: int) -> pd.DataFrame:
     """Per (env, algo): final return [CI], AUC [CI], median steps-to-max, fraction reached,
-    IQM of the final return [stratified bootstrap CI], P(method > algo) [CI]."""
+    Kaplan-Meier median steps-to-max [CI] (NaN: not reached), IQM of the final return
+    [stratified bootstrap CI], P(method > algo) [CI]."""
     import warnings
 
     import rliable.library as rly
@@ -128,11 +131,14 @@ def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: i
             f_mean, f_lo, f_hi = t_interval(g.final_return.to_numpy(), ci)
             a_mean, a_lo, a_hi = t_interval(g.auc.to_numpy(), ci)
             key = f"{method},{algo}"
+            km = km_median(g.steps_to_max.to_numpy(), g.reached.to_numpy(), ci)
             rows.append({
                 "env": env, "algo": algo, "n": len(g),
                 "final_return": f_mean, "final_ci_low": f_lo, "final_ci_high": f_hi,
                 "auc": a_mean, "auc_ci_low": a_lo, "auc_ci_high": a_hi,
                 "median_steps_to_max": float(np.median(g.steps_to_max)),
+                "km_median_steps_to_max": km.median, "km_ci_low": km.ci_low,
+                "km_ci_high": km.ci_high,
                 "fraction_reached": float(g.reached.mean()),
                 "budget": int(g.budget.iloc[0]),
                 "iqm_final": float(iqm[algo][0]), "iqm_ci_low": float(iqm_ci[algo][0][0]),
@@ -172,17 +178,20 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
     pct = int(round(ci * 100))
     lines = [
         f"| env | algo | n | final return [{pct}% CI] | AUC [{pct}% CI] | median steps to max "
-        f"| reached | IQM final [{pct}% CI] | P({method} > algo) [{pct}% CI] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"| KM median steps to max [{pct}% CI] | reached | IQM final [{pct}% CI] "
+        f"| P({method} > algo) [{pct}% CI] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in df.itertuples():
         poi = ("—" if np.isnan(r.p_improve) else
                f"{r.p_improve:.2f} [{r.p_improve_ci_low:.2f}, {r.p_improve_ci_high:.2f}]")
         med = f"{r.median_steps_to_max:,.0f}" + (" (censored)" if r.fraction_reached < 0.5 else "")
+        km = (f"{format_steps(r.km_median_steps_to_max)} [{format_steps(r.km_ci_low)}, "
+              f"{format_steps(r.km_ci_high)}]")
         lines.append(
             f"| {r.env} | {r.algo.upper()} | {r.n} | {r.final_return:.3f} [{r.final_ci_low:.3f}, "
             f"{r.final_ci_high:.3f}] | {r.auc:.3f} [{r.auc_ci_low:.3f}, {r.auc_ci_high:.3f}] | "
-            f"{med} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
+            f"{med} | {km} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
             f"{r.iqm_ci_high:.3f}] | {poi} |")
     episodes = ("on Acrobot the mean return of the evaluation episodes "
                 "(deep.envs.acrobot.eval_episodes per seed)")
@@ -198,6 +207,11 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
         f"Student-t {pct}% CI over seeds. AUC: mean evaluation return over all evaluation points "
         f"(unsmoothed), Student-t CI. Median steps to max: training steps until the MDP's largest "
         f"reward was first observed; seeds that never saw it count as the budget (censored). "
+        f"KM median: the Kaplan-Meier median of the same times with those seeds right-censored "
+        f"at the budget, {pct}% CI from the log-log band of the survival function "
+        f"(Brookmeyer-Crowley); \"not reached\": the survival function (for a CI end, its band) "
+        f"stays above 1/2 within the budget, e.g. the median when more than half the seeds are "
+        f"censored. "
         f"IQM and P({method} > algo): rliable, stratified bootstrap with {reps} resamples, "
         f"percentile {pct}% CI, fixed bootstrap seed.{ours}*\n")
     return "\n".join(lines) + "\n" + caption

@@ -1,0 +1,453 @@
+"""Beyond the paper: time to the far reward of the N-Chain against its length N (issue 12).
+
+The deep-exploration test of Osband et al. (2016, the paper's ref. [25]): an agent that explores
+deeply finds the far reward in a time polynomial in N, a dithering one in a time exponential in
+N. The runs are the main chain runs at other lengths (:func:`obe.config.scaling_spec`); this
+module turns their per-seed scores into statistics, a table, a figure and the report section.
+
+Statistics (every one respects censoring: a seed that never saw the far reward within its budget
+is right-censored at the budget, never counted as a time):
+
+* :func:`km_median`: the Kaplan-Meier estimate of the survival function S(t) = P(T > t) of the
+  time T to the far reward (``scipy.stats.ecdf`` on ``scipy.stats.CensoredData``); the median is
+  the smallest observed time with S(t) <= 1/2 (the usual KM median, as R's ``survfit``). Its 95%
+  CI inverts scipy's pointwise log-log band of S (Brookmeyer and Crowley 1982): the low end is
+  the first time the band's lower curve is <= 1/2, the high end the first time its upper curve
+  is. Where S never reaches 1/2 (half the seeds or more censored) the median is "not reached"
+  (NaN); likewise either end of the CI.
+* :func:`fit_growth`: least squares of log(median) on log(N) over the lengths with a reached
+  median (``scipy.stats.linregress``); the exponent's CI is the regression's Student-t interval
+  (n - 2 degrees of freedom), so it reflects the scatter of the log-medians about the power law
+  (curvature included), not the seeds' sampling error separately. The same points are also fitted
+  by an exponential, log(median) on N; the model with the smaller residual sum of squares (both
+  have two parameters) names the growth.
+"""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+#: S(t) <= 1/2 up to float rounding of the KM product (e.g. 32 of 64 seeds reached).
+_HALF = 0.5 + 1e-9
+#: The paper's method: the conclusion compares every other algorithm's exponent with its one.
+METHOD = "oql"
+ALGO_ORDER = ("ql", "oiql", "bql", "oql")
+GROWTH = ("power law", "exponential", "too few lengths")
+
+
+@dataclass(frozen=True)
+class KMMedian:
+    """Kaplan-Meier median of a right-censored sample; NaN where not reached."""
+
+    median: float
+    ci_low: float
+    ci_high: float
+    n: int
+    fraction_censored: float
+
+
+def _first_below_half(times: np.ndarray, surv: np.ndarray) -> float:
+    idx = np.flatnonzero(surv <= _HALF)
+    return float(times[idx[0]]) if idx.size else math.nan
+
+
+def km_median(times, reached, ci: float = 0.95) -> KMMedian:
+    """Kaplan-Meier median and its ``ci`` interval (see the module docstring for the method).
+
+    ``times``: per seed the step the far reward was first seen, or the budget (censoring time)
+    where ``reached`` is false.
+    """
+    t = np.asarray(times, float)
+    r = np.asarray(reached, bool)
+    if t.ndim != 1 or t.shape != r.shape:
+        raise ValueError(f"km_median: times and reached must be 1-d of one length, got "
+                         f"{t.shape} and {r.shape}")
+    if t.size == 0:
+        raise ValueError("km_median: empty sample")
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        raise ValueError("km_median: times must be finite and >= 0")
+    if not 0 < ci < 1:
+        raise ValueError(f"km_median: ci must be in (0, 1), got {ci}")
+    sf = stats.ecdf(stats.CensoredData(uncensored=t[r], right=t[~r])).sf
+    q, s = sf.quantiles, sf.probabilities
+    with warnings.catch_warnings():
+        # scipy warns that the log-log band is undefined where S is 0 or 1; there the band
+        # collapses onto the estimate (S = 0 after the last event is known exactly)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        band = sf.confidence_interval(confidence_level=ci, method="log-log")
+        lo, hi = band.low.evaluate(q), band.high.evaluate(q)
+    lo, hi = np.where(np.isnan(lo), s, lo), np.where(np.isnan(hi), s, hi)
+    return KMMedian(median=_first_below_half(q, s), ci_low=_first_below_half(q, lo),
+                    ci_high=_first_below_half(q, hi), n=int(t.size),
+                    fraction_censored=float(1 - r.mean()))
+
+
+def fit_growth(lengths, medians, ci: float = 0.95, min_points: int = 3) -> dict:
+    """Growth of the median time with N (see the module docstring): the power-law exponent with
+    its t-interval, the exponential rate, both fits' residual sums of squares (log scale) and
+    ``growth``, one of :data:`GROWTH`. NaN medians (not reached) are left out of the fit."""
+    n = np.asarray(lengths, float)
+    m = np.asarray(medians, float)
+    ok = np.isfinite(m) & (m > 0)
+    n, m = n[ok], m[ok]
+    out = {"fit_lengths": int(n.size), "fit_n_min": float(n.min()) if n.size else math.nan,
+           "fit_n_max": float(n.max()) if n.size else math.nan, "exponent": math.nan,
+           "exponent_ci_low": math.nan, "exponent_ci_high": math.nan, "power_rss": math.nan,
+           "exp_rate": math.nan, "exp_rss": math.nan, "growth": GROWTH[2]}
+    if n.size < max(3, min_points):
+        return out
+    y = np.log(m)
+    power = stats.linregress(np.log(n), y)
+    expo = stats.linregress(n, y)
+    half = stats.t.ppf(0.5 + ci / 2, n.size - 2) * power.stderr
+    rss = lambda fit, x: float(np.sum((y - fit.intercept - fit.slope * x) ** 2))  # noqa: E731
+    out.update(exponent=float(power.slope), exponent_ci_low=float(power.slope - half),
+               exponent_ci_high=float(power.slope + half), power_rss=rss(power, np.log(n)),
+               exp_rate=float(expo.slope), exp_rss=rss(expo, n))
+    out["growth"] = GROWTH[0] if out["power_rss"] <= out["exp_rss"] else GROWTH[1]
+    return out
+
+
+# --------------------------------------------------------------------------- data
+def chain_scores(paths) -> pd.DataFrame:
+    """Per-seed scores (:func:`obe.aggregate.per_seed_scores`) of chain run tables at any
+    lengths, with ``n_states`` read from each table's own run spec."""
+    from . import aggregate, results
+
+    frames = []
+    for p in paths:
+        runs = results.read_tables([p])
+        spec = json.loads(runs.config.iloc[0])
+        if spec.get("env") != "chain" or runs.config.nunique() != 1:
+            raise ValueError(f"{p}: not a single chain run (env {spec.get('env')!r})")
+        frames.append(aggregate.per_seed_scores(runs).assign(
+            n_states=int(spec["model"]["n_states"])))
+    if not frames:
+        raise ValueError("chain_scores: no run tables given")
+    df = pd.concat(frames, ignore_index=True)
+    dup = df.duplicated(["n_states", "algo", "seed"])
+    if dup.any():
+        r = df[dup].iloc[0]
+        raise ValueError(f"chain_scores: seed {r.seed} of {r.algo} at N = {r.n_states} twice")
+    return df.sort_values(["n_states", "algo", "seed"]).reset_index(drop=True)
+
+
+def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame:
+    """Per (N, algo): seeds, budget, fraction reached/censored, KM median [CI], final return
+    [Student-t CI]; per algorithm (repeated on its rows) the growth fit of :func:`fit_growth`
+    and the lengths where the median was not reached."""
+    from .aggregate import t_interval
+
+    rows = []
+    for (n, algo), g in scores.groupby(["n_states", "algo"], sort=True):
+        if g.budget.nunique() != 1:
+            raise ValueError(f"N = {n}, {algo}: seeds with different budgets")
+        km = km_median(g.steps_to_max.to_numpy(), g.reached.to_numpy(), ci)
+        f, f_lo, f_hi = t_interval(g.final_return.to_numpy(), ci)
+        rows.append({"n_states": int(n), "algo": algo, "n": km.n, "budget": int(g.budget.iloc[0]),
+                     "fraction_reached": 1 - km.fraction_censored,
+                     "fraction_censored": km.fraction_censored, "km_median": km.median,
+                     "km_ci_low": km.ci_low, "km_ci_high": km.ci_high, "final_return": f,
+                     "final_ci_low": f_lo, "final_ci_high": f_hi})
+    df = pd.DataFrame(rows)
+    fits = []
+    for algo, g in df.groupby("algo"):
+        fit = fit_growth(g.n_states, g.km_median, ci, min_fit)
+        fit["not_reached"] = " ".join(str(n) for n in g.n_states[g.km_median.isna()])
+        fits.append({"algo": algo, **fit})
+    df = df.merge(pd.DataFrame(fits), on="algo")
+    order = {a: i for i, a in enumerate(ALGO_ORDER)}
+    df["_o"] = df.algo.map(order).fillna(99)
+    return df.sort_values(["_o", "n_states"]).drop(columns="_o").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- text
+def format_steps(x: float) -> str:
+    """A number of steps, or "not reached" for a Kaplan-Meier quantile that was not (NaN)."""
+    return f"{x:,.0f}" if np.isfinite(x) else "not reached"
+
+
+def _fits(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop_duplicates("algo").set_index("algo")
+
+
+def _exponent(r) -> str:
+    if not np.isfinite(r.exponent):
+        return "—"
+    return f"{r.exponent:.2f} [{r.exponent_ci_low:.2f}, {r.exponent_ci_high:.2f}]"
+
+
+def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
+    """The table as Markdown: per (N, algo) rows, then one row per algorithm's growth fit."""
+    pct = int(round(ci * 100))
+    lines = [f"| N | budget | algo | n | reached | KM median steps to far reward [{pct}% CI] | "
+             f"final return [{pct}% CI] |", "|---|---|---|---|---|---|---|"]
+    rank = df.algo.map({a: i for i, a in enumerate(ALGO_ORDER)}).fillna(99)
+    for r in df.assign(_o=rank).sort_values(["n_states", "_o"]).itertuples():
+        km = (f"{format_steps(r.km_median)} [{format_steps(r.km_ci_low)}, "
+              f"{format_steps(r.km_ci_high)}]")
+        lines.append(f"| {r.n_states} | {r.budget:,} | {r.algo.upper()} | {r.n} | "
+                     f"{r.fraction_reached:.0%} | {km} | {r.final_return:.3f} "
+                     f"[{r.final_ci_low:.3f}, {r.final_ci_high:.3f}] |")
+    lines += ["", f"| algo | lengths fitted | exponent k, median ~ N^k [{pct}% CI] | "
+                  "RSS power law / exponential | growth | median not reached at N |",
+              "|---|---|---|---|---|---|"]
+    for algo, r in _fits(df).iterrows():
+        rss = ("—" if not np.isfinite(r.power_rss) else f"{r.power_rss:.3f} / {r.exp_rss:.3f}")
+        span = (f" (N = {int(r.fit_n_min)}-{int(r.fit_n_max)})" if r.fit_lengths else "")
+        lines.append(f"| {algo.upper()} | {r.fit_lengths}{span} | {_exponent(r)} | {rss} | {r.growth} | "
+                     f"{r.not_reached or '—'} |")
+    caption = (
+        f"\n*Steps to the far reward: training steps until s_N's reward 1 was first observed. "
+        f"Seeds that never observed it within the budget are right-censored at the budget; the "
+        f"median and its {pct}% CI are Kaplan-Meier estimates (scipy.stats.ecdf on CensoredData; "
+        f"the CI inverts the pointwise log-log band of the survival function, Brookmeyer-"
+        f"Crowley). \"not reached\": the survival function (or its band) stays above 1/2 within "
+        f"the budget (for the median: more than half the seeds censored); no time is reported "
+        f"then. "
+        f"Final return: expected undiscounted return of the greedy (majority-vote) policy at the "
+        f"end of the budget, exact from the model, Student-t {pct}% CI over seeds. Exponent k: "
+        f"least squares of log(median) on log(N) over the lengths with a reached median, with the "
+        f"regression's Student-t {pct}% CI (n - 2 dof: scatter about the power law, not the "
+        f"seeds' sampling error); growth: the better fit (smaller residual sum of squares of "
+        f"log(median)) of a power law and an exponential, log(median) on N.*\n")
+    return "\n".join(lines) + "\n" + caption
+
+
+def _label(algo: str) -> str:
+    return algo.upper()
+
+
+def _algos(index) -> list[str]:
+    return [a for a in ALGO_ORDER if a in index] + sorted(set(index) - set(ALGO_ORDER))
+
+
+def _verdict_line(algo: str, r, pct: int) -> tuple[str, bool]:
+    """One algorithm's conclusion, and whether it counts as polynomial (deep exploration):
+    median reached at every length and the power law the better fit."""
+    reached_all = not r.not_reached
+    if r.growth == GROWTH[2]:
+        text = f"only {int(r.fit_lengths)} length(s) with a reached median, too few for a fit"
+    else:
+        text = (f"on N = {int(r.fit_n_min)}-{int(r.fit_n_max)} a {r.growth} fits better "
+                f"(residual sums of squares of log time: power law {r.power_rss:.3f}, exponential "
+                f"{r.exp_rss:.3f}); median ~ N^{r.exponent:.2f} ({pct}% CI "
+                f"[{r.exponent_ci_low:.2f}, {r.exponent_ci_high:.2f}])")
+        if r.growth == GROWTH[1] and r.exp_rate > 0:
+            text += (f", or ~ e^({r.exp_rate:.3f} N): doubling every "
+                     f"{math.log(2) / r.exp_rate:.1f} states")
+    if reached_all:
+        text = f"median reached at every length; {text}"
+    else:
+        text = (f"median not reached (more than half the seeds never saw the far reward within "
+                f"the budget) at N = {r.not_reached.replace(' ', ', ')}; {text}")
+    poly = reached_all and r.growth == GROWTH[0]
+    text += (": polynomial in N over these lengths (the signature of deep exploration in Osband "
+             "et al.'s test)" if poly else ": not shown to be polynomial in N within these budgets")
+    return f"- **{_label(algo)}**: {text}.", poly
+
+
+def _method_comparison(fits: pd.DataFrame) -> str:
+    """OQL's exponent against every other fitted one (CI overlap)."""
+    if METHOD not in fits.index or not np.isfinite(fits.loc[METHOD].exponent_ci_low):
+        return ""
+    o = fits.loc[METHOD]
+    cmp = []
+    for algo in _algos(fits.index):
+        r = fits.loc[algo]
+        if algo == METHOD or not np.isfinite(r.exponent_ci_low):
+            continue
+        if o.exponent_ci_high < r.exponent_ci_low:
+            word = "smaller than"
+        elif o.exponent_ci_low > r.exponent_ci_high:
+            word = "larger than"
+        else:
+            word = "not distinguishable (CIs overlap) from"
+        note = (f" (fitted on N <= {int(r.fit_n_max)} only: not reached at N = "
+                f"{r.not_reached.replace(' ', ', ')})" if r.not_reached else "")
+        cmp.append(f"{word} {_label(algo)}'s {r.exponent:.2f}{note}")
+    if not cmp:
+        return ""
+    return (f" {_label(METHOD)}'s exponent {o.exponent:.2f} [{o.exponent_ci_low:.2f}, "
+            f"{o.exponent_ci_high:.2f}] is " + "; ".join(cmp) + ".")
+
+
+def _fastest(df: pd.DataFrame) -> str:
+    """Which algorithm has the smallest median at each length (the exponent says how the time
+    grows, not which is faster at a given N)."""
+    best = {}
+    for n, g in df[df.km_median.notna()].groupby("n_states", sort=True):
+        best[int(n)] = g.loc[g.km_median.idxmin()].algo
+    if not best:
+        return ""
+    winners = list(dict.fromkeys(best.values()))
+    if len(winners) == 1:
+        return f" The smallest median at every length with one is {_label(winners[0])}'s."
+    return (" The smallest median per length: "
+            + ", ".join(f"N = {n}: {_label(a)}" for n, a in best.items()) + ".")
+
+
+def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor: int,
+                     per_n2: float, ci: float) -> str:
+    """The report section: question, setup, figure, table and a conclusion generated from the
+    fitted exponents (nothing in it is typed by hand)."""
+    pct = int(round(ci * 100))
+    fits = _fits(df)
+    lengths = sorted(set(df.n_states))
+    intro = (
+        "The paper measures exploration on one chain length (N = 50). The test of deep "
+        "exploration of Osband et al. (2016), the paper's ref. [25], is how the time to the far "
+        "reward grows with N: polynomially for deep exploration, exponentially for dithering. "
+        f"Here every tabular algorithm runs on the N-Chain for N = {', '.join(map(str, lengths))} "
+        f"with the main hyper-parameters and seeds ({int(df.n.min())} per length and algorithm), "
+        f"horizon N + 9, and a budget of max({floor:,}, {per_n2:g} N^2) steps (a length whose "
+        "runs equal the main chain runs reads them). Seeds that never see the far reward are "
+        f"right-censored at the budget (Kaplan-Meier medians, {pct}% CIs); a median that is not "
+        "reached is reported as such, never as the budget.\n")
+    bullets, poly, other = [], [], []
+    for algo in _algos(fits.index):
+        line, is_poly = _verdict_line(algo, fits.loc[algo], pct)
+        bullets.append(line)
+        (poly if is_poly else other).append(algo)
+    summary = []
+    if poly:
+        summary.append("polynomial growth (power law, median reached at every length): "
+                       + ", ".join(f"{_label(a)} (k = {fits.loc[a].exponent:.2f})" for a in poly))
+    if other:
+        summary.append("not shown polynomial: " + ", ".join(map(_label, other)))
+    return "\n".join([
+        intro, f"![chain_scaling]({figure_rel})\n", table_md,
+        "**Conclusion** (generated from the fits above):\n", *bullets, "",
+        "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), ""])
+
+
+# --------------------------------------------------------------------------- figure
+def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
+    """Log-log: KM median steps to the far reward against N per algorithm with its CI band,
+    medians not reached marked at the budget, the budget, and reference slopes N^2 and 2^N."""
+    import matplotlib.pyplot as plt
+
+    from .plots import LABEL, PALETTE, _style, save
+
+    _style()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    budget = df.drop_duplicates("n_states").sort_values("n_states")
+    top = budget.budget.max() * 4
+    algos = [a for a in ALGO_ORDER if a in set(df.algo)]
+    for i, algo in enumerate(algos):
+        g = df[df.algo == algo].sort_values("n_states")
+        x = g.n_states.to_numpy(float) * 10 ** (0.012 * (i - (len(algos) - 1) / 2))  # dodge
+        med = g.km_median.to_numpy()
+        ok = np.isfinite(med)
+        lo = np.where(np.isfinite(g.km_ci_low), g.km_ci_low, np.nan)
+        hi = np.where(np.isfinite(g.km_ci_high), g.km_ci_high, g.budget)  # open end: to the budget
+        band = np.isfinite(lo)
+        ax.fill_between(x, np.where(band, lo, np.nan), np.where(band, hi, np.nan),
+                        color=PALETTE[algo], alpha=0.18, lw=0)
+        ax.plot(x[ok], med[ok], "o-", color=PALETTE[algo], ms=4, lw=1.4,
+                label=LABEL.get(algo, algo))
+        if (~ok).any():
+            ax.plot(x[~ok], g.budget.to_numpy()[~ok], "^", color=PALETTE[algo], ms=7, mfc="none",
+                    mew=1.2)
+    ax.plot(budget.n_states, budget.budget, ":", color="0.4", lw=1, label="budget")
+    ax.plot([], [], "^", color="0.3", mfc="none", label="median not reached (> budget)")
+    reached = df[df.km_median.notna()]
+    if len(reached):
+        n0 = reached.n_states.min()
+        t0 = reached[reached.n_states == n0].km_median.min()
+        grid = np.linspace(budget.n_states.min(), budget.n_states.max(), 200)
+        ax.plot(grid, t0 * (grid / n0) ** 2, "--", color="0.55", lw=0.9, label=r"$\propto N^2$")
+        with np.errstate(over="ignore"):
+            expo = t0 * 2.0 ** (grid - n0)
+        ax.plot(grid[expo < top * 10], expo[expo < top * 10], "-.", color="0.55", lw=0.9,
+                label=r"$\propto 2^N$")
+        ax.set_ylim(max(t0 / 5, 1), top)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xticks(budget.n_states)
+    ax.set_xticklabels([str(n) for n in budget.n_states])
+    ax.minorticks_off()
+    ax.set_xlabel("chain length N")
+    ax.set_ylabel("steps to the far reward (KM median)")
+    ax.set_title(f"N-Chain: time to the far reward (n={int(df.n.min())} seeds, "
+                 f"{int(round(ci * 100))}% CI)")
+    ax.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1))
+    save(fig, path)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- command line
+def _cmd_scores(args) -> None:
+    from .results import write_table
+
+    write_table(chain_scores(args.runs), args.out)
+
+
+def _cmd_table(args) -> None:
+    from .results import atomic_write_text, write_table
+
+    df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit)
+    write_table(df, args.csv)
+    atomic_write_text(args.md, scaling_markdown(df, args.ci))
+
+
+def _cmd_plot(args) -> None:
+    figure_chain_scaling(_read_table(args.table), args.out, args.ci)
+
+
+def _read_table(path) -> pd.DataFrame:
+    # `not_reached` is a list of lengths or empty; everything else numeric or NaN
+    return pd.read_csv(path, dtype={"not_reached": str}, keep_default_na=False,
+                       na_values=["", "NaN", "nan"]).fillna({"not_reached": ""})
+
+
+def _cmd_section(args) -> None:
+    import os
+    from pathlib import Path
+
+    from .results import atomic_write_text
+
+    rel = os.path.relpath(Path(args.figure).resolve(), Path(args.report_dir).resolve())
+    text = section_markdown(_read_table(args.table), table_md=Path(args.table_md).read_text(),
+                            figure_rel=Path(rel).as_posix(), floor=args.floor,
+                            per_n2=args.per_n2, ci=args.ci)
+    atomic_write_text(args.out, text)
+
+
+def add_subcommands(sub) -> None:
+    """The ``python -m obe scaling-*`` subcommands (registered by :func:`obe.cli.main`)."""
+    s = sub.add_parser("scaling-scores", help="chain run tables at any lengths -> per-seed scores")
+    s.add_argument("--runs", nargs="+", required=True)
+    s.add_argument("--out", required=True, help="output .csv.gz")
+    s.set_defaults(func=_cmd_scores)
+
+    t = sub.add_parser("scaling-table", help="per-seed scores -> chain scaling table (.csv + .md)")
+    t.add_argument("--scores", required=True)
+    t.add_argument("--ci", type=float, required=True)
+    t.add_argument("--min-fit", type=int, required=True, help="scaling.fit_min_lengths")
+    t.add_argument("--csv", required=True)
+    t.add_argument("--md", required=True)
+    t.set_defaults(func=_cmd_table)
+
+    p = sub.add_parser("scaling-plot", help="chain scaling table -> log-log figure")
+    p.add_argument("--table", required=True, help="the scaling table (.csv)")
+    p.add_argument("--ci", type=float, required=True, help="as the table was made with")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=_cmd_plot)
+
+    r = sub.add_parser("scaling-section", help="chain scaling table -> report section (.md)")
+    r.add_argument("--table", required=True, help="the scaling table (.csv)")
+    r.add_argument("--table-md", required=True)
+    r.add_argument("--figure", required=True, help="the figure (.png) the section shows")
+    r.add_argument("--report-dir", required=True, help="folder of the report (figure links)")
+    r.add_argument("--floor", type=int, required=True, help="scaling.budget.floor")
+    r.add_argument("--per-n2", type=float, required=True, help="scaling.budget.per_n2")
+    r.add_argument("--ci", type=float, required=True, help="as the table was made with")
+    r.add_argument("--out", required=True)
+    r.set_defaults(func=_cmd_section)
