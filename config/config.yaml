@@ -25,6 +25,15 @@ tabular:
     epsilon_exponent: 0.5  # [authors] idem
     bootstrap_prob: 0.6666666666666666  # [authors] BQL: each head sees a transition w.p. 2/3
                            #        (thompson BootstrappedQLearning p = 2/3); the paper gives no mask
+    # Readings of choices the paper leaves open; the values here are the baseline, the
+    # alternatives are the `sensitivity:` readings below.
+    alpha_offset: 0.0      # [authors] alpha = alpha_init (n + alpha_offset)^-alpha_exponent: n^-0.3
+    alpha_counter: visit   # [ours] n counts the visits of (s, a) (MushroomRL's per-cell counter);
+                           #        member_update = the lab code's shared counter (see sensitivity)
+    head_draw: episode     # [paper] BQL/OQL follow one head per episode (Algorithm 1: i is drawn
+                           #        when an episode ends, as in BDQN [25])
+    oql_policy: head       # [paper] pi_o = argmax Q~ + Q_E with Q~ the episode's head (as BQL)
+    eval_policy: vote      # [paper] "we use majority voting" (Sec. II-B b) for the ensembles
   envs:
     chain:
       model:
@@ -51,6 +60,106 @@ tabular:
       oiql_init: 1.0       # [paper] OIQL initial value 1 on Frozen Lake
       steps: 100000        # [ours] OIQL's curve levels off by ~80k steps
       eval_every: 2000
+
+# Sensitivity of the tabular verdicts to every choice the paper leaves open. Each reading is one
+# factor changed against the baseline (the `tabular:` section above), with the main seeds, budgets
+# and all three envs; `algorithms` names the algorithms the override is applied to (a spec that
+# comes out equal to the main run's reuses the main run: nothing is trained twice). Fields:
+#   hyper: overrides of tabular/hyper; steps_factor: every env's budget times this (eval_every
+#   unchanged); source/reason: as the tags above (shown in the report's sensitivity section).
+sensitivity:
+  selected: all            # [ours] the readings to run: `all` or a list of names (smoke: a few)
+  readings:
+    baseline:              # the main run itself (the `tabular:` section unchanged)
+      source: paper
+      reason: the main runs (the tabular section unchanged)
+      algorithms: [ql, oiql, bql, oql]
+      hyper: {}
+      steps_factor: 1
+    alpha_lab_counter:     # [authors] thompson q_learning/boot_q_learning.py shares one alpha object
+      source: authors      #   between the members ([deepcopy(alpha)] * n_approximators), stepped per
+      reason: "lab code: the members share one counter per cell, stepped per member update; Q_E keeps the per-visit rate (a table of its own)"
+      algorithms: [bql, oql]
+      hyper: {alpha_counter: member_update}
+      steps_factor: 1
+    alpha_below_one:       # [ours] (n + 1)^-0.3: alpha < 1 from the first visit, so the first
+      source: ours         #   update does not collapse the members onto one target
+      reason: "alpha = (n + 1)^-0.3, below 1 from the first visit"
+      algorithms: [ql, oiql, bql, oql]
+      hyper: {alpha_offset: 1.0}
+      steps_factor: 1
+    alpha_const_0.1:       # [ours] the common constant learning rate of tabular Q-learning
+      source: ours
+      reason: constant alpha = 0.1
+      algorithms: [ql, oiql, bql, oql]
+      hyper: {alpha_init: 0.1, alpha_exponent: 0.0}
+      steps_factor: 1
+    eta_1:                 # [ours] an order of magnitude less optimism than the paper's eta = 10
+      source: ours
+      reason: eta = 1
+      algorithms: [oql]
+      hyper: {eta: 1.0}
+      steps_factor: 1
+    eta_100:               # [ours] an order of magnitude more
+      source: ours
+      reason: eta = 100
+      algorithms: [oql]
+      hyper: {eta: 100.0}
+      steps_factor: 1
+    members_5:             # [ours] half the ensemble (M is not stated in the paper)
+      source: ours
+      reason: M = 5
+      algorithms: [bql, oql]
+      hyper: {n_members: 5}
+      steps_factor: 1
+    members_20:            # [ours] twice the ensemble
+      source: ours
+      reason: M = 20
+      algorithms: [bql, oql]
+      hyper: {n_members: 20}
+      steps_factor: 1
+    init_variance_2:       # [paper] N(mu = 0, sigma = 2) read as variance 2 (sd sqrt 2)
+      source: paper
+      reason: "N(0, 2) read as variance 2: sd = sqrt(2)"
+      algorithms: [ql, bql, oql]
+      hyper: {init_std: 1.4142135623730951}
+      steps_factor: 1
+    init_std_5:            # [authors] thompson run.py draws the tables with sigma 5
+      source: authors
+      reason: "initial sd 5 (the lab's run.py)"
+      algorithms: [ql, bql, oql]
+      hyper: {init_std: 5.0}
+      steps_factor: 1
+    oql_mean_policy:       # [paper] pi_o = argmax Q~ + Q_E with an unindexed Q~: read as the mean
+      source: paper
+      reason: "OQL acts greedily on mean_m Q~_m + Q_E"
+      algorithms: [oql]
+      hyper: {oql_policy: mean}
+      steps_factor: 1
+    oql_head_per_step:     # [ours] OQL's head drawn at every step instead of once per episode
+      source: ours
+      reason: OQL draws its behaviour head at every step
+      algorithms: [oql]
+      hyper: {head_draw: step}
+      steps_factor: 1
+    bql_head_per_step:     # [authors] the lab code's BootPolicy draws the head at every step
+      source: authors
+      reason: "BQL draws its head at every step (the lab's BootPolicy)"
+      algorithms: [bql]
+      hyper: {head_draw: step}
+      steps_factor: 1
+    eval_mean:             # [ours] evaluation greedy on the ensemble mean, not the majority vote
+      source: ours
+      reason: evaluation greedy on the members' mean
+      algorithms: [bql, oql]
+      hyper: {eval_policy: mean}
+      steps_factor: 1
+    budget_x2:             # [ours] twice every env's step budget (the paper gives none)
+      source: ours
+      reason: twice the step budget
+      algorithms: [ql, oiql, bql, oql]
+      hyper: {}
+      steps_factor: 2
 
 stats:
   ci: 0.95                 # [paper] 95% confidence intervals
@@ -175,3 +284,26 @@ deep:
       taxi: {hidden: 32, bootstrap: true}
       acrobot: {hidden: 32, bootstrap: true}
   device: cpu              # [ours] "cuda" to time the same runs on a GPU
+
+# Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N, the
+# deep-exploration test of Osband et al. (2016), the paper's ref. [25]: polynomial growth for
+# deep exploration, exponential for dithering. Every job is a main chain job with another
+# n_states (obe.config.scaling_spec): the seeds and blocks are tabular.seeds / tabular.block_size,
+# the algorithms tabular.algorithms, the hyper-parameters tabular.hyper, OIQL's constant and
+# gamma tabular.envs.chain (not repeated here, so they cannot drift apart); the horizon is the
+# chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
+# with the budget below) reads the main run instead of training again.
+scaling:
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100]  # [ours] the issue's lengths: 10x range, around the paper's 50
+  budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
+                           #        eval_every: 200k for N <= 50, then 288k, 512k, 800k
+    floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
+    per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
+                           #        keeps up with; measured (figures/table_chain_scaling.md): the
+                           #        fastest median (OIQL) is 37 steps at N = 10 and 35k at N = 100,
+                           #        >20x inside the budget, and QL's and OQL's N = 100 medians
+                           #        (0.31M, 0.35M) are inside 800k; slower growth is right-censored,
+                           #        which the Kaplan-Meier estimate handles
+  eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
+  fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
+                           #        t-interval needs n - 2 >= 1 degrees of freedom)

@@ -4,7 +4,8 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: obe-artifact workflow configuration
 type: object
 additionalProperties: false
-required: [output_root, figures_dir, report_dir, tabular, stats, theory, deep]
+required: [output_root, figures_dir, report_dir, tabular, sensitivity, stats, theory, deep,
+           scaling]
 $defs:
   seeds:
     type: object
@@ -39,8 +40,9 @@ properties:
         type: object
         additionalProperties: false
         required: [n_members, eta, init_mean, init_std, alpha_init, alpha_exponent,
-                   epsilon_init, epsilon_exponent, bootstrap_prob]
-        properties:
+                   epsilon_init, epsilon_exponent, bootstrap_prob, alpha_offset, alpha_counter,
+                   head_draw, oql_policy, eval_policy]
+        properties: &tabular_hyper
           n_members: {type: integer, minimum: 2}
           eta: {type: number, exclusiveMinimum: 0}
           init_mean: {type: number}
@@ -50,6 +52,11 @@ properties:
           epsilon_init: {type: number, minimum: 0, maximum: 1}
           epsilon_exponent: {type: number, minimum: 0}
           bootstrap_prob: {type: number, exclusiveMinimum: 0, maximum: 1}
+          alpha_offset: {type: number, minimum: 0}
+          alpha_counter: {enum: [visit, member_update]}
+          head_draw: {enum: [episode, step]}
+          oql_policy: {enum: [head, mean]}
+          eval_policy: {enum: [vote, mean]}
       envs:
         type: object
         additionalProperties: false
@@ -92,6 +99,36 @@ properties:
                 additionalProperties: false
                 properties:
                   gamma: {$ref: "#/$defs/gamma"}
+  sensitivity:
+    type: object
+    additionalProperties: false
+    required: [selected, readings]
+    properties:
+      selected:
+        oneOf:
+          - {const: all}
+          - {type: array, minItems: 1, uniqueItems: true, items: {type: string}}
+      readings:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z0-9_.-]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [source, reason, algorithms, hyper, steps_factor]
+          properties:
+            source: {enum: [paper, authors, gym, ours]}
+            reason: {type: string, minLength: 1}
+            algorithms:
+              type: array
+              minItems: 1
+              uniqueItems: true
+              items: {enum: [ql, oiql, bql, oql]}
+            hyper:
+              type: object
+              additionalProperties: false
+              properties: *tabular_hyper
+            steps_factor: {$ref: "#/$defs/positive_int"}
   stats:
     type: object
     additionalProperties: false
@@ -278,3 +315,22 @@ properties:
                   bootstrap: {type: boolean}
               acrobot: *pin
       device: {type: string, minLength: 1}
+  scaling:
+    type: object
+    additionalProperties: false
+    required: [lengths, budget, eval_every, fit_min_lengths]
+    properties:
+      lengths:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, minimum: 3}
+      budget:
+        type: object
+        additionalProperties: false
+        required: [floor, per_n2]
+        properties:
+          floor: {$ref: "#/$defs/positive_int"}
+          per_n2: {type: number, minimum: 0}
+      eval_every: {$ref: "#/$defs/positive_int"}
+      fit_min_lengths: {type: integer, minimum: 3}

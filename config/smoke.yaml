@@ -17,6 +17,9 @@ tabular:
     taxi: {steps: 2000, eval_every: 500}
     frozenlake: {steps: 2000, eval_every: 500}
 
+sensitivity:
+  selected: [baseline, alpha_lab_counter, budget_x2]  # one of each kind: reuse, override, budget
+
 stats:
   bootstrap_resamples: 200
 
@@ -40,3 +43,8 @@ deep:
     pin:
       taxi: {hidden: 16}
       acrobot: {hidden: 16}
+
+scaling:
+  lengths: [10, 50]        # one trained length, and 50, which reuses the smoke main chain runs
+  budget: {floor: 2000, per_n2: 0.5}  # 2000 steps at every length (0.5 * 50^2 < 2000)
+  eval_every: 500

@@ -24,21 +24,63 @@ def _path(err) -> str:
     return "/".join(str(p) for p in err.absolute_path) or "<root>"
 
 
+def _describe(err) -> str:
+    """One line for a schema error: the key path, what is wrong and what is allowed."""
+    where = _path(err)
+    if err.validator == "additionalProperties" and isinstance(err.schema, dict):
+        allowed = sorted(err.schema.get("properties", {}))
+        unknown = sorted(set(err.instance) - set(allowed)) if isinstance(err.instance, dict) \
+            else []
+        return (f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
+                f"{', '.join(allowed)}")
+    if err.validator == "enum":
+        return (f"{where}: {err.instance!r} is not allowed; allowed: "
+                f"{', '.join(map(str, err.validator_value))}")
+    return f"{where}: {err.message}"
+
+
 def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
     """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
     import jsonschema
 
     schema = yaml.safe_load(Path(schema_path).read_text())
     validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
-    if errors:
-        lines = [f"  {_path(e)}: {e.message}" for e in errors]
-        raise ConfigError(f"{source}: invalid configuration\n" + "\n".join(lines))
+    errors = sorted(validator.iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
+    if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
+        raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
     for env, block in config["tabular"]["envs"].items():
         if block["steps"] % block["eval_every"]:
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
+    _validate_sensitivity(config, source)
+    from .checks import check_config
+
+    check_config(config, source)  # contradictory settings, unwritable output folders
     return config
+
+
+def _validate_sensitivity(config: dict, source: str) -> None:
+    """What the schema cannot say about the readings: names, and overrides that are read."""
+    from .algorithms.tabular import RELEVANT
+
+    sens = config["sensitivity"]
+    readings = sens["readings"]
+    if sens["selected"] != "all":
+        for name in sens["selected"]:
+            if name not in readings:
+                raise ConfigError(f"{source}: sensitivity/selected: unknown reading {name!r}; "
+                                  f"configured: {sorted(readings)}")
+    algos = config["tabular"]["algorithms"]
+    for name, r in readings.items():
+        where = f"{source}: sensitivity/readings/{name}"
+        for algo in r["algorithms"]:
+            if algo not in algos:
+                raise ConfigError(f"{where}/algorithms: {algo!r} is not in tabular/algorithms "
+                                  f"{algos}")
+        for key in r["hyper"]:
+            if not any(key in RELEVANT[a] for a in r["algorithms"]):
+                raise ConfigError(f"{where}/hyper/{key}: read by none of the reading's "
+                                  f"algorithms {r['algorithms']}")
 
 
 def merge(base: dict, overlay: dict) -> dict:
@@ -110,6 +152,35 @@ def _seed_block(seeds: dict, block_size: int, block: int, what: str) -> list[int
     return all_blocks[block]
 
 
+# --------------------------------------------------------------------------- sensitivity readings
+def sensitivity_readings(config: dict) -> list[str]:
+    """The selected readings, in config order."""
+    sens = config["sensitivity"]
+    names = list(sens["readings"])
+    return names if sens["selected"] == "all" else [n for n in names if n in sens["selected"]]
+
+
+def reading_config(config: dict, reading: str) -> dict:
+    """``config`` with the tabular section as the reading sees it (for one algorithm's runs,
+    apply it only if the algorithm is in the reading's ``algorithms``: :func:`reading_spec`)."""
+    readings = config["sensitivity"]["readings"]
+    _require("sensitivity reading", reading, readings)
+    r = readings[reading]
+    tab = merge(config["tabular"], {"hyper": r["hyper"]})
+    tab["envs"] = {e: dict(b, steps=b["steps"] * r["steps_factor"])
+                   for e, b in tab["envs"].items()}
+    return dict(config, tabular=tab)
+
+
+def reading_spec(config: dict, reading: str, env: str, algo: str, block: int) -> dict:
+    """The run spec of ``algo`` on ``env`` under ``reading``: the main spec with the reading's
+    override where the reading applies to ``algo``, else the main spec itself."""
+    readings = config["sensitivity"]["readings"]
+    _require("sensitivity reading", reading, readings)
+    cfg = reading_config(config, reading) if algo in readings[reading]["algorithms"] else config
+    return tabular_spec(cfg, env, algo, block)
+
+
 def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     """The complete, self-contained description of one tabular training job."""
     tab = config["tabular"]
@@ -126,6 +197,48 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
         "seeds": seeds, "steps": e["steps"], "eval_every": e["eval_every"],
     }
+
+
+# --------------------------------------------------------------------------- chain scaling
+def scaling_lengths(config: dict) -> list[int]:
+    """The chain lengths N of the ``scaling`` section, ascending."""
+    return sorted(int(n) for n in config["scaling"]["lengths"])
+
+
+def scaling_steps(config: dict, n: int) -> int:
+    """Training steps at chain length ``n``: ``max(floor, per_n2 * n^2)`` rounded up to a
+    multiple of ``scaling.eval_every`` (the rule and its reason are in config/config.yaml)."""
+    import math
+
+    sc = config["scaling"]
+    every = int(sc["eval_every"])
+    raw = max(float(sc["budget"]["floor"]), float(sc["budget"]["per_n2"]) * int(n) ** 2)
+    return int(math.ceil(raw / every - 1e-12)) * every
+
+
+def scaling_spec(config: dict, n: int, algo: str, block: int) -> dict:
+    """One chain-scaling job: the main chain job (:func:`tabular_spec`: same seeds, blocks,
+    hyper-parameters, OIQL constant and gamma) with ``n_states = n``, the scaling budget and
+    evaluation period. The horizon is the chain's default N + 9 (``chain()``), so a
+    ``horizon`` set in ``tabular.envs.chain.model`` is not carried over to other lengths."""
+    if int(n) not in scaling_lengths(config):
+        raise ConfigError(f"unknown scaling chain length {n!r}; configured (scaling/lengths): "
+                          f"{scaling_lengths(config)}")
+    if "chain" not in config["tabular"]["envs"]:
+        raise ConfigError("scaling runs are built from tabular/envs/chain, which is missing")
+    spec = tabular_spec(config, "chain", algo, block)
+    model = {k: v for k, v in spec["model"].items() if k != "horizon"}
+    model["n_states"] = int(n)
+    spec.update(model=model, steps=scaling_steps(config, n),
+                eval_every=int(config["scaling"]["eval_every"]))
+    return spec
+
+
+def scaling_reuses_main(config: dict, n: int, algo: str, block: int) -> bool:
+    """True when the scaling job is exactly the main chain job (same spec), so the DAG reads the
+    main run instead of training it twice."""
+    return ("chain" in config["tabular"]["envs"]
+            and scaling_spec(config, n, algo, block) == tabular_spec(config, "chain", algo, block))
 
 
 # --------------------------------------------------------------------------- deep half

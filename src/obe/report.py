@@ -33,53 +33,80 @@ def _row(df, env, algo):
     return r.iloc[0]
 
 
-def tabular_claims(summary: pd.DataFrame) -> list[dict]:
-    """Claims of Sec. III-A about the tabular algorithms, checked on the summary table."""
-    envs = list(dict.fromkeys(summary.env))
-    claims = []
+#: The tabular claims of Sec. III-A: id -> (claim, envs it is made for; None = every env).
+TABULAR_CLAIMS = {
+    "auc_best": ("OQL learns faster than the other tabular algorithms (highest area under the "
+                 "learning curve)", None),
+    "time_to_max": ("On Chain and Taxi, OQL finds the highest reward faster than BQL or QL",
+                    ("chain", "taxi")),
+    "oiql_fast": ("OIQL also finds high rewards fast (box plots)", None),
+    "near_optimal": ("OQL converges to a near-optimal solution (final return >= 90% of the "
+                     "best algorithm's)", None),
+}
+#: What each check's number is (the sensitivity table's column header).
+CLAIM_NUMBER = {
+    "auc_best": "OQL's AUC rank (1 = best)",
+    "time_to_max": "OQL median steps to max / faster of QL, BQL (< 1 holds)",
+    "oiql_fast": "OIQL median steps to max / fastest other (<= 1 holds)",
+    "near_optimal": "OQL final return / best final return (>= 0.9 holds)",
+}
+NEAR_OPTIMAL = 0.9
 
-    flags, notes = [], []
+
+def _ratio(a: float, b: float) -> float:
+    return float(a / b) if b != 0 else float("nan")
+
+
+def tabular_claim_checks(summary: pd.DataFrame) -> list[dict]:
+    """Each tabular claim checked on each env it is made for: one dict per (claim, env) with
+    ``holds``, the number behind it (:data:`CLAIM_NUMBER`) and a note. The report's verdicts
+    and the sensitivity table both come from here."""
+    envs = list(dict.fromkeys(summary.env))
+    checks = []
+
+    def add(claim, env, holds, value, note):
+        checks.append({"claim": claim, "env": env, "holds": bool(holds), "value": float(value),
+                       "note": note})
+
     for env in envs:
         g = summary[summary.env == env]
-        best = g.loc[g.auc.idxmax()]
-        flags.append(best.algo == "oql")
-        notes.append(f"{env}: best AUC {best.algo.upper()} {best.auc:.3f}; OQL "
-                     f"{_row(summary, env, 'oql').auc:.3f}")
-    claims.append({"claim": "OQL learns faster than the other tabular algorithms "
-                            "(highest area under the learning curve)",
-                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
-
-    flags, notes = [], []
-    for env in [e for e in ("chain", "taxi") if e in envs]:
+        best, o = g.loc[g.auc.idxmax()], _row(summary, env, "oql")
+        rank = int((g.auc > o.auc).sum()) + 1
+        add("auc_best", env, best.algo == "oql", rank,
+            f"{env}: best AUC {best.algo.upper()} {best.auc:.3f}; OQL {o.auc:.3f}")
+    for env in [e for e in TABULAR_CLAIMS["time_to_max"][1] if e in envs]:
         o = _row(summary, env, "oql")
         others = [_row(summary, env, a) for a in ("ql", "bql")]
-        flags.append(all(o.median_steps_to_max < x.median_steps_to_max for x in others))
-        notes.append(f"{env}: median steps to max OQL {o.median_steps_to_max:,.0f} "
-                     f"({o.fraction_reached:.0%} reached), QL {others[0].median_steps_to_max:,.0f}"
-                     f", BQL {others[1].median_steps_to_max:,.0f}")
-    claims.append({"claim": "On Chain and Taxi, OQL finds the highest reward faster than BQL or QL",
-                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
-
-    flags, notes = [], []
+        add("time_to_max", env, all(o.median_steps_to_max < x.median_steps_to_max for x in others),
+            _ratio(o.median_steps_to_max, min(x.median_steps_to_max for x in others)),
+            f"{env}: median steps to max OQL {o.median_steps_to_max:,.0f} "
+            f"({o.fraction_reached:.0%} reached), QL {others[0].median_steps_to_max:,.0f}"
+            f", BQL {others[1].median_steps_to_max:,.0f}")
     for env in envs:
         g = summary[summary.env == env]
         oi = _row(summary, env, "oiql")
-        flags.append(oi.median_steps_to_max <= g.median_steps_to_max.min())
-        notes.append(f"{env}: OIQL median {oi.median_steps_to_max:,.0f} vs fastest other "
-                     f"{g[g.algo != 'oiql'].median_steps_to_max.min():,.0f}")
-    claims.append({"claim": "OIQL also finds high rewards fast (box plots)",
-                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
-
-    flags, notes = [], []
+        fastest_other = g[g.algo != "oiql"].median_steps_to_max.min()
+        add("oiql_fast", env, oi.median_steps_to_max <= g.median_steps_to_max.min(),
+            _ratio(oi.median_steps_to_max, fastest_other),
+            f"{env}: OIQL median {oi.median_steps_to_max:,.0f} vs fastest other "
+            f"{fastest_other:,.0f}")
     for env in envs:
         g = summary[summary.env == env]
-        o = _row(summary, env, "oql")
-        best = g.final_return.max()
-        flags.append(o.final_return >= 0.9 * best)
-        notes.append(f"{env}: OQL final {o.final_return:.3f} vs best {best:.3f}")
-    claims.append({"claim": "OQL converges to a near-optimal solution (final return >= 90% of the "
-                            "best algorithm's)",
-                   "measured": "; ".join(notes), "verdict": _verdict(flags)})
+        o, best = _row(summary, env, "oql"), g.final_return.max()
+        add("near_optimal", env, o.final_return >= NEAR_OPTIMAL * best,
+            _ratio(o.final_return, best),
+            f"{env}: OQL final {o.final_return:.3f} vs best {best:.3f}")
+    return checks
+
+
+def tabular_claims(summary: pd.DataFrame) -> list[dict]:
+    """Claims of Sec. III-A about the tabular algorithms, checked on the summary table."""
+    checks = tabular_claim_checks(summary)
+    claims = []
+    for cid, (text, _) in TABULAR_CLAIMS.items():
+        mine = [c for c in checks if c["claim"] == cid]
+        claims.append({"claim": text, "measured": "; ".join(c["note"] for c in mine),
+                       "verdict": _verdict(c["holds"] for c in mine)})
     return claims
 
 
@@ -215,6 +242,13 @@ CLAIM_TARGETS = (
      "figures/table_deep_summary.md", ("train_deep_grid", "train_deep", "aggregate_deep")),
     ("Theory claims (eqs. 8, 12, bonus vs visits, OBE operator, eqs. 9-11)", "theory",
      ("theory",)),
+    ("Sensitivity of the tabular verdicts (readings; the baseline is the main runs)",
+     "figures/table_sensitivity.md",
+     ("train_sensitivity", "summary_sensitivity", "table_sensitivity", "fig_sensitivity")),
+    ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
+     "tabular claims' own)", "figures/table_chain_scaling.md",
+     ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",
+      "section_scaling")),
 )
 
 
