@@ -8,8 +8,10 @@
 # `--slurm-status-command squeue`), start munged/slurmctld/slurmd without systemd, install
 # snakemake-executor-plugin-slurm==2.8.0 into $VENV, run the smoke DAG through SLURM with
 # profiles/slurm, check every target, run the same DAG locally with profiles/local, check that
-# every training table is byte-identical, check that a failing SLURM job makes snakemake exit
-# non-zero naming its rule, and stop every daemon this script started, by PID (trap on EXIT).
+# every training table is byte-identical, cancel a training job mid-run (scancel) and check
+# that `retries` resubmits it and the tables stay byte-identical, check that a failing SLURM
+# job makes snakemake exit non-zero naming its rule, and stop every daemon this script
+# started, by PID (trap on EXIT).
 # Without root or apt-get it prints SKIP and exits 0, except under CI=1, where it fails.
 # Recipe and pitfalls: ../shared/notes/slurm-single-node.md.
 set -euo pipefail
@@ -278,7 +280,51 @@ done < "$LOGDIR/slurm_tables.txt"
 echo "$n_tab training tables byte-identical (SLURM vs local)"
 phase_end
 
-# ------------------------------------------------------------------ 8. a failing job
+# ------------------------------------------------------------------ 8. a job cancelled mid-run
+phase_start cancel_retry
+# A training job is cancelled while it trains (`scancel`, as an admin, a preemption or a drained
+# node would). The plugin reports it failed (CANCELLED), the profile's `retries: 1` resubmits
+# it, the run completes, and the table is the same bytes as the local run's.
+victim=$(grep -m1 '^runs/deep/taxi/odqn/' "$LOGDIR/slurm_tables.txt" \
+         || grep -m1 '^runs/' "$LOGDIR/slurm_tables.txt")   # the longest smoke job if present
+rule=train_tabular; case $victim in runs/deep/*) rule=train_deep ;; esac
+echo "deleting $SLURM_ROOT/$victim (rule $rule) and rerunning; its job is cancelled mid-run"
+rm -f "$SLURM_ROOT/$victim"
+smk cancel_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --config "${SLURM_CFG[@]}" &
+SMK_PID=$!
+job=""
+while kill -0 "$SMK_PID" 2>/dev/null; do   # until the job's trainer runs (bounded by smk's timeout)
+  if pgrep -f -- "obe train .*--out $SLURM_ROOT/$victim" >/dev/null; then
+    for id in $(squeue -h -t RUNNING -o %i); do
+      scontrol show job -o "$id" | grep -q "$rule" && { job=$id; break; }
+    done
+    [ -n "$job" ] && break
+  fi
+  sleep 0.2
+done
+if [ -z "$job" ]; then
+  wait "$SMK_PID" || true
+  fail "never saw the $rule job of $victim running (see $LOGDIR/cancel_run.log)"
+fi
+echo "scancel $job (the running $rule job of $victim)"
+scancel "$job"
+wait "$SMK_PID" || fail "the run with a cancelled job did not complete (see $LOGDIR/cancel_run.log)"
+grep -E "SLURM-job '$job' failed" "$LOGDIR/cancel_run.log" \
+  || fail "the cancelled SLURM job $job was not reported as failed"
+grep -E "Trying to restart job" "$LOGDIR/cancel_run.log" \
+  || fail "the cancelled job was not resubmitted through retries"
+[ -s "$SLURM_ROOT/$victim" ] || fail "$victim missing after the retry"
+while read -r f; do
+  cmp "$SLURM_ROOT/$f" "$LOCAL_ROOT/$f" || fail "training table differs after the retry: $f"
+done < "$LOGDIR/slurm_tables.txt"
+for f in $(cd "$LOCAL_ROOT" && find summary -name '*.csv.gz' | sort) \
+         figures/table_tabular_summary.csv figures/table_deep_summary.csv; do
+  cmp "$SLURM_ROOT/$f" "$LOCAL_ROOT/$f" || fail "summary table differs after the retry: $f"
+done
+echo "cancelled job resubmitted; every training and summary table byte-identical to the local run"
+phase_end
+
+# ------------------------------------------------------------------ 9. a failing job
 phase_start failing_job
 # A realistic failure: one run table is damaged on the shared file system after training
 # (a bad copy, a disk fault). Its newer mtime makes the env's aggregate job rerun on SLURM,

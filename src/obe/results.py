@@ -60,14 +60,32 @@ def make_table(env: str, algo: str, config: dict, rows: dict[str, np.ndarray]) -
     return df[COLUMNS].sort_values(["seed", "metric", "step"], kind="stable").reset_index(drop=True)
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temp file in the same folder and a rename."""
+    """Write ``data`` to ``path`` via a temp file in the same folder and a rename, so a killed
+    job never leaves a file that looks complete (a SIGKILL can leave the hidden temp file
+    ``.<name>.*.tmp``, never ``path``). The file gets the usual permissions (``0666 & ~umask``),
+    not the temp file's 0600, so others on a shared file system can read the results.
+    A folder that cannot be written is an :class:`obe.checks.InputError` naming it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        from .checks import InputError, _writable_dir
+
+        reason = _writable_dir(str(path.parent)) or err.strerror or str(err)
+        raise InputError(f"{path}: cannot be written ({reason}); choose a writable output "
+                         "folder") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -89,9 +107,11 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def read_tables(paths) -> pd.DataFrame:
-    """Concatenate run tables (any number of blocks)."""
-    frames = [pd.read_csv(p) for p in paths]
-    if not frames:
-        raise ValueError("read_tables: no run tables given")
-    return pd.concat(frames, ignore_index=True)
+def read_tables(paths, specs=None, unique=("env", "algo", "seed")) -> pd.DataFrame:
+    """Concatenate run tables (any number of blocks), each checked by
+    :func:`obe.checks.check_run_table` (against ``specs``, the DAG's expected spec per path,
+    where given), with no run (``unique`` columns) in two tables; a damaged, stale or
+    misplaced table is an :class:`obe.checks.InputError` naming the file."""
+    from .checks import read_run_tables
+
+    return read_run_tables(paths, specs, unique)

@@ -42,10 +42,12 @@ from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, UniformS
                               finite_horizon_return, make_agent, seed_streams, taxi_images,
                               vote_actions, vote_policy)
 from .environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
+from .checks import check_finite_tensors
 from .environments.tabular import TabularMDP, taxi
 from .results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
 
 __all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
+           "check_finite_agent",
            "train_deep_block", "run_deep_block", "keep_freed_memory"]
 
 ENVS = ("taxi", "acrobot")
@@ -192,6 +194,20 @@ def _eval_acrobot(agent, eval_rngs: list[np.random.Generator], n_episodes: int,
     return ret.reshape(P, E).mean(axis=1)
 
 
+# =============================================================================== guards
+def check_finite_agent(agent, step: int, seeds, eval_return=None) -> None:
+    """Stop the job (:class:`obe.checks.NumericalError` naming the seed, the step and the
+    values) if the population's online or target weights, ODQN's eta or the evaluation
+    returns just computed hold a NaN or inf, so that none reaches a table."""
+    named = {f"weights {k}": v for k, v in agent.params.items()}
+    named.update({f"target weights {k}": v for k, v in agent.target.items()})
+    if getattr(agent, "eta", None) is not None:
+        named["eta"] = agent.eta
+    if eval_return is not None:
+        named["eval_return"] = np.asarray(eval_return, np.float64)
+    check_finite_tensors(named, step, seeds)
+
+
 # =============================================================================== training
 def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                      progress: bool = False, *, threads: int = 1,
@@ -256,7 +272,9 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         metric_col.extend([metric] * P)
         value_col.extend(np.asarray(values, np.float64).tolist())
 
-    record(EVAL_RETURN, 0, evaluate())
+    values = evaluate()
+    record(EVAL_RETURN, 0, values)
+    check_finite_agent(agent, 0, seeds, values)
     ep_return = np.zeros(P)  # (P,) return of the running training episode
     ret_sum, ret_n = np.zeros(P), np.zeros(P)  # finished episodes this eval interval
     first_max = np.full(P, -1, dtype=np.int64)  # step at which max_reward was first seen
@@ -287,7 +305,9 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
             with np.errstate(invalid="ignore", divide="ignore"):
                 record(TRAIN_RETURN, t + 1, np.where(ret_n > 0, ret_sum / ret_n, np.nan))
             ret_sum[:], ret_n[:] = 0.0, 0.0
-            record(EVAL_RETURN, t + 1, evaluate())
+            values = evaluate()
+            record(EVAL_RETURN, t + 1, values)
+            check_finite_agent(agent, t + 1, seeds, values)  # after each evaluation period
         if bar is not None:
             bar.update(1)
     if bar is not None:
