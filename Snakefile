@@ -12,17 +12,26 @@ import sys
 from snakemake.utils import validate
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
-from obe.config import tabular_blocks, tabular_spec, validate as obe_validate  # noqa: E402
+from obe.checks import expected_scores  # noqa: E402
+from obe.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
+from obe.config import validate as obe_validate  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 
 
 configfile: "config/config.yaml"
 
+# `snakemake --report report.html` (or .zip) after a run: every figure and table below is
+# registered with report() and a caption from workflow/report/ (the claim it tests, its config).
+report: "workflow/report/workflow.rst"
+
 # Every rule runs in this environment under `--sdm conda` (same pins as pyproject.toml).
 conda: "envs/obe.yaml"
 
 
-obe_validate(config, "config")  # our messages name the key path, e.g. tabular/seeds/count
+try:  # one line per problem naming the key path, e.g. tabular/seeds/count; no traceback
+    obe_validate(config, "config")
+except ConfigError as err:
+    raise SystemExit("\n".join(f"error: {line}" for line in str(err).splitlines()))
 validate(config, "config/schema.yaml")
 
 R = config["output_root"]
@@ -34,6 +43,14 @@ TAB_ALGOS = TAB["algorithms"]
 TAB_BLOCKS = tabular_blocks(config)
 STATS = config["stats"]
 PY = "python -m obe"
+#: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, so
+#: a results tree without it (a fresh clone) regenerates every figure from seeded training,
+#: even though the committed figures are present; a second run then does nothing.
+RUN_INFO = f"{R}/run_info.json"
+#: Where the committed figures' checksums and the published per-seed data live.
+SUMS = f"{F}/SHA256SUMS"
+DATA = config["data_dir"]
+SOURCE = config["source"]
 
 
 wildcard_constraints:
@@ -69,6 +86,30 @@ TAB_BENCHMARKS = (
 
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
+include: "workflow/rules/sensitivity.smk"
+include: "workflow/rules/scaling.smk"
+
+#: Every committed figure and table (not the report, which includes the check of these).
+PUBLISHED_FIGURES = (FIGURES + THEORY_FIGURES + DEEP_FIGURES + SENS_FIGURES + SCALING_FIGURES
+                     + both(f"{F}/fig3.{{ext}}"))
+#: Every per-seed table the figures are computed from (published under data/).
+PUBLISHED_RUNS = sorted(set(
+    expand(f"{R}/runs/tabular/{{env}}/{{algo}}/block{{block}}.csv.gz", env=TAB_ENVS,
+           algo=TAB_ALGOS, block=TAB_BLOCKS)
+    + DEEP_RUNS + SENS_RUNS + SC_RUNS + TH_UPDATES + TH_CELLS + TH_IDENTITY
+    + [f"{R}/theory/bonus_taylor.csv.gz"]))
+#: The training jobs' own benchmark files (the resources table's training rows), published
+#: beside the tables they belong to.
+PUBLISHED_BENCH = sorted(
+    b for b in TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS
+    + SENS_BENCHMARKS
+    if "/benchmarks/train_" in b or "/benchmarks/theory/trace_" in b
+    or b.endswith("/benchmarks/theory/taylor.tsv"))
+CHECK = f"{R}/reproduction_check.md"
+
+if SOURCE == "published":
+
+    include: "workflow/rules/published.smk"
 
 
 # Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
@@ -82,6 +123,9 @@ localrules:
     fig3_time_to_max_deep,
     fig3,
     report,
+    run_info,
+    reproduction_check,
+    publish,
 
 
 rule figures:
@@ -90,9 +134,58 @@ rule figures:
         FIGURES,
         THEORY_FIGURES,
         DEEP_FIGURES,
+        SENS_FIGURES,
+        SCALING_FIGURES,
         both(f"{F}/fig3.{{ext}}"),
+        CHECK,
         f"{P}/report.md",
         f"{P}/report.html",
+
+
+# --------------------------------------------------------------------------- provenance
+rule run_info:
+    """Provenance of this results tree: Python, pinned packages, CPU, git commit."""
+    output:
+        RUN_INFO,
+    log:
+        f"{R}/logs/run_info.log",
+    shell:
+        "{PY} run-info --source {SOURCE} --out {output} > {log} 2>&1"
+
+
+rule reproduction_check:
+    """File by file: is each regenerated figure and table byte-identical to the committed one?"""
+    input:
+        figures=PUBLISHED_FIGURES,
+        info=RUN_INFO,
+    output:
+        report(CHECK, caption="workflow/report/check.rst", category="Reproduction report",
+               subcategory="Reproduction check"),
+    params:
+        sums=SUMS,
+    log:
+        f"{R}/logs/reproduction_check.log",
+    shell:
+        "{PY} check --sums {params.sums} --out {output} {input.figures} > {log} 2>&1 "
+        "&& cat {log}"
+
+
+rule publish:
+    """After a full run: pack the per-seed tables into data/ and record the figures' checksums
+    (commit both; `snakemake --cores 2 publish`)."""
+    input:
+        runs=PUBLISHED_RUNS + PUBLISHED_BENCH + [RUN_INFO],
+        figures=PUBLISHED_FIGURES,
+    output:
+        sums=SUMS,
+    params:
+        data=DATA,
+        results=R,
+    log:
+        f"{R}/logs/publish.log",
+    shell:
+        "{PY} publish --results {params.results} --data {params.data} --runs {input.runs} "
+        "> {log} 2>&1 && {PY} sums --out {output.sums} {input.figures} >> {log} 2>&1"
 
 
 # --------------------------------------------------------------------------- training
@@ -116,27 +209,33 @@ rule train_tabular:
 
 # --------------------------------------------------------------------------- aggregation
 rule aggregate_tabular:
-    """All seed blocks of one tabular env -> learning curves + per-seed scores."""
+    """All seed blocks of one tabular env -> learning curves + per-seed scores. Each run table
+    is checked against the spec this config gives its path (`--expect`, same order)."""
     input:
-        lambda w: expand(f"{R}/runs/tabular/{w.env}/{{algo}}/block{{block}}.csv.gz",
-                         algo=TAB_ALGOS, block=TAB_BLOCKS),
+        lambda w: [f"{R}/runs/tabular/{w.env}/{a}/block{b}.csv.gz"
+                   for a in TAB_ALGOS for b in TAB_BLOCKS],
     output:
         curves=f"{R}/summary/tabular/{{env}}_curves.csv.gz",
         scores=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
     params:
         ci=STATS["ci"],
+        expect=lambda w: canonical_json([tabular_spec(config, w.env, a, b)
+                                         for a in TAB_ALGOS for b in TAB_BLOCKS]),
     benchmark:
         f"{R}/benchmarks/aggregate_tabular/{{env}}.tsv"
     shell:
         "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
-        "--ci {params.ci}"
+        "--ci {params.ci} --expect {params.expect:q}"
 
 
 # --------------------------------------------------------------------------- figures / tables
 rule fig1_entropic_map:
     """Fig. 1: function estimates and their entropic-map combination for several eta."""
+    input:
+        info=RUN_INFO,
     output:
-        f"{F}/fig1_entropic_map.{{ext}}",
+        report(f"{F}/fig1_entropic_map.{{ext}}", caption="workflow/report/fig1.rst",
+               category="Fig. 1", subcategory="Entropic map"),
     benchmark:
         f"{R}/benchmarks/fig1_entropic_map/{{ext}}.tsv"
     shell:
@@ -146,43 +245,53 @@ rule fig1_entropic_map:
 rule fig3_returns:
     """Fig. 3, top row (tabular): average return with 95% CI."""
     input:
-        f"{R}/summary/tabular/{{env}}_curves.csv.gz",
+        data=f"{R}/summary/tabular/{{env}}_curves.csv.gz",
+        info=RUN_INFO,
     output:
-        f"{F}/fig3_returns_{{env}}.{{ext}}",
+        report(f"{F}/fig3_returns_{{env}}.{{ext}}", caption="workflow/report/fig3_returns.rst",
+               category="Fig. 3", subcategory="Returns"),
     benchmark:
         f"{R}/benchmarks/fig3_returns/{{env}}_{{ext}}.tsv"
     shell:
-        "{PY} plot returns --env {wildcards.env} --curves {input} --out {output}"
+        "{PY} plot returns --env {wildcards.env} --curves {input.data} --out {output}"
 
 
 rule fig3_time_to_max:
     """Fig. 3, bottom row (tabular): steps before the maximum reward was first observed."""
     input:
-        f"{R}/summary/tabular/{{env}}_scores.csv.gz",
+        data=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
+        info=RUN_INFO,
     output:
-        f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
+        report(f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
+               caption="workflow/report/fig3_time_to_max.rst", category="Fig. 3",
+               subcategory="Steps to max reward"),
     benchmark:
         f"{R}/benchmarks/fig3_time_to_max/{{env}}_{{ext}}.tsv"
     shell:
-        "{PY} plot time_to_max --env {wildcards.env} --scores {input} --out {output}"
+        "{PY} plot time_to_max --env {wildcards.env} --scores {input.data} --out {output}"
 
 
 rule table_tabular_summary:
     """Summary table of the tabular half (paper statistics + rliable IQM / P(improvement))."""
     input:
-        expand(f"{R}/summary/tabular/{{env}}_scores.csv.gz", env=TAB_ENVS),
+        data=expand(f"{R}/summary/tabular/{{env}}_scores.csv.gz", env=TAB_ENVS),
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_tabular_summary.md",
-        csv=f"{F}/table_tabular_summary.csv",
+        md=report(f"{F}/table_tabular_summary.md", caption="workflow/report/summary_table.rst",
+                  category="Tables", subcategory="Tabular summary"),
+        csv=report(f"{F}/table_tabular_summary.csv",
+                   caption="workflow/report/summary_table.rst", category="Tables",
+                   subcategory="Tabular summary"),
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
         seed=STATS["bootstrap_seed"],
+        expect=canonical_json([expected_scores(config, "tabular", e) for e in TAB_ENVS]),
     benchmark:
         f"{R}/benchmarks/table_tabular_summary.tsv"
     shell:
-        "{PY} table --half tabular --scores {input} --ci {params.ci} --reps {params.reps} "
-        "--seed {params.seed} --csv {output.csv} --md {output.md}"
+        "{PY} table --half tabular --scores {input.data} --ci {params.ci} --reps {params.reps} "
+        "--seed {params.seed} --csv {output.csv} --md {output.md} --expect {params.expect:q}"
 
 
 # --------------------------------------------------------------------------- report
@@ -200,13 +309,22 @@ rule report:
         grid_md=[f"{F}/table_grid_search.md"] if USE_GRID else [],
         theory=[f"{F}/{n}.csv" for n in ("table_moment_scaling", "table_bonus_visits",
                                           "table_bonus_taylor", "table_obe_operator")],
-        benchmarks=TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS,
+        scaling=SC_SECTION,
+        sensitivity=SENS_SECTION,
+        check=CHECK,
+        benchmarks=TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS
+        + SENS_BENCHMARKS,
     output:
-        md=f"{P}/report.md",
-        html=f"{P}/report.html",
+        md=report(f"{P}/report.md", caption="workflow/report/report.rst",
+                  category="Reproduction report"),
+        html=report(f"{P}/report.html", caption="workflow/report/report.rst",
+                    category="Reproduction report"),
     shell:
         "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
         "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures} "
         "--theory {input.theory} --deep-csv {input.deep_csv} --deep-md {input.deep_md} "
+        f"--section '{SENS_TITLE}={{input.sensitivity}}' "
+        "--section 'Reproduction check={input.check}' "
+        f"--section '{SC_TITLE}={{input.scaling}}' "
         + ("--grid-md {input.grid_md}" if USE_GRID else "")

@@ -9,6 +9,9 @@
 output_root: results        # [ours] generated data (git-ignored)
 figures_dir: figures        # [ours] committed figures and tables
 report_dir: paper           # [ours] the reproduction report (report.md, report.html)
+data_dir: data              # [ours] published per-seed tables behind figures/ (committed, compact)
+source: train               # [ours] train: every table from seeded training; published: the
+                            #        per-seed tables are restored from data_dir (no training)
 
 tabular:
   seeds: {first: 0, count: 64}   # [paper] "averaging over 64 different seeds"; seeds 0..63

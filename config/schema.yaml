@@ -4,7 +4,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: obe-artifact workflow configuration
 type: object
 additionalProperties: false
-required: [output_root, figures_dir, report_dir, tabular, sensitivity, stats, theory, deep,
+required: [output_root, figures_dir, report_dir, data_dir, source, tabular, sensitivity, stats, theory, deep,
            scaling]
 $defs:
   seeds:
@@ -24,6 +24,8 @@ properties:
   output_root: {type: string, minLength: 1}
   figures_dir: {type: string, minLength: 1}
   report_dir: {type: string, minLength: 1}
+  data_dir: {type: string, minLength: 1}
+  source: {enum: [train, published]}
   tabular:
     type: object
     additionalProperties: false

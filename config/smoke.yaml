@@ -8,6 +8,7 @@
 output_root: results/smoke  # smoke runs never touch the full-scale outputs
 figures_dir: results/smoke/figures
 report_dir: results/smoke/paper
+data_dir: results/smoke/data  # a smoke `publish` never touches the committed data/
 
 tabular:
   seeds: {count: 4}

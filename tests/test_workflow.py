@@ -33,7 +33,7 @@ def test_dry_run_builds_dag(configfile):
 def smoke_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("smoke")
     over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={root}",
-            f"figures_dir={root}/figures", f"report_dir={root}/paper"]
+            f"figures_dir={root}/figures", f"report_dir={root}/paper", f"data_dir={root}/data"]
     smk("--cores", "2", "figures", *over)
     return root, over
 
@@ -96,3 +96,37 @@ def test_bad_config_fails_before_any_job(tmp_path, patch, key):
     text = proc.stdout + proc.stderr
     assert key in text
     assert "train_tabular" not in text.split("Error")[0] or "Job stats" not in text
+
+
+def _figure_files(figures: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(figures.iterdir())
+            if p.suffix in (".md", ".csv", ".pdf", ".png")}
+
+
+def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_path):
+    """data -> figures: `publish` packs the per-seed tables and records the figures' checksums;
+    a results tree built from the published data alone (source=published, no training job)
+    regenerates every figure and table with the same bytes, and the reproduction check says so."""
+    root, over = smoke_root
+    first = smk("-n", "figures", *over).stdout
+    assert "Nothing to be done" in first  # a second run right after a full one does nothing
+    smk("--cores", "1", "publish", *over)
+    sums = (root / "figures" / "SHA256SUMS").read_text().splitlines()
+    packed = sorted((root / "data").rglob("*.csv.xz"))
+    assert packed and len(sums) == len(_figure_files(root / "figures"))
+    other = tmp_path / "from_data"
+    (other / "figures").mkdir(parents=True)
+    shutil.copy(root / "figures" / "SHA256SUMS", other / "figures" / "SHA256SUMS")
+    again = ["--configfile", "config/smoke.yaml", "--config", f"output_root={other}",
+             f"figures_dir={other}/figures", f"report_dir={other}/paper",
+             f"data_dir={root}/data", "source=published"]
+    plan = smk("-n", "figures", *again, "--quiet", "rules").stdout
+    assert "restore_published" in plan
+    assert not any(r in plan for r in ("train_tabular", "train_deep", "train_sensitivity",
+                                       "train_scaling", "theory_trace"))
+    smk("--cores", "2", "figures", *again)
+    assert _figure_files(other / "figures") == _figure_files(root / "figures")
+    check = (other / "reproduction_check.md").read_text()
+    n = len(sums)
+    assert f"**{n} of {n} regenerated figures and tables are byte-identical" in check
+    assert "Reproduction check" in (other / "paper" / "report.md").read_text()

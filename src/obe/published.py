@@ -33,10 +33,11 @@ class PublishedError(ValueError):
 
 
 def packed_path(run_path: str | Path, results_root: str | Path, data_root: str | Path) -> Path:
-    """``results/<rel>.csv.gz`` -> ``data/<rel>.csv.xz``."""
+    """``results/<rel>.csv.gz`` -> ``data/<rel>.csv.xz``; any other file (a job's benchmark
+    ``.tsv``) keeps its name and is stored as it is."""
     rel = Path(run_path).relative_to(results_root)
     if not rel.name.endswith(".csv.gz"):
-        raise PublishedError(f"{run_path}: only .csv.gz tables are published")
+        return Path(data_root) / rel
     return Path(data_root) / rel.parent / (rel.name[: -len(".csv.gz")] + PACKED_SUFFIX)
 
 
@@ -89,8 +90,8 @@ def publish(run_paths, results_root, data_root) -> list[Path]:
     for p in run_paths:
         out = packed_path(p, results_root, data_root)
         raw = Path(p).read_bytes()
-        packed = pack(raw, str(p))
-        if unpack(packed, str(p)) != raw:  # never publish what would not come back exactly
+        packed = pack(raw, str(p)) if str(p).endswith(".csv.gz") else raw
+        if packed is not raw and unpack(packed, str(p)) != raw:  # must come back exactly
             raise PublishedError(f"{p}: the packed form does not restore the same bytes")
         atomic_write_bytes(out, packed)
         written.append(out)
@@ -103,7 +104,36 @@ def restore(packed_file, out) -> None:
     if not packed_file.exists():
         raise PublishedError(f"{packed_file}: missing published table; restore it with "
                              "`git checkout -- data/`, or train with --config source=train")
-    atomic_write_bytes(out, unpack(packed_file.read_bytes(), str(packed_file)))
+    data = packed_file.read_bytes()
+    if packed_file.name.endswith(PACKED_SUFFIX):
+        data = unpack(data, str(packed_file))
+    atomic_write_bytes(out, data)
+
+
+def run_info(source: str) -> dict:
+    """Provenance of a results tree: where its tables came from, Python, the pinned packages,
+    the CPU (numba and MKL results are bit-identical per machine type), the git commit."""
+    import platform
+    import subprocess
+    from importlib import metadata
+
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        cpu = platform.processor()
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    names = ("numpy", "torch", "numba", "scipy", "pandas", "matplotlib", "rliable", "snakemake")
+    return {"source": source, "python": platform.python_version(),
+            "platform": platform.platform(), "cpu": cpu, "git_commit": commit,
+            "packages": {n: metadata.version(n) for n in names}}
 
 
 # --------------------------------------------------------------------------- checksums
@@ -132,8 +162,9 @@ def read_sums(path) -> dict[str, str]:
 
 
 def check_against(paths, sums_file) -> tuple[list[str], list[str], list[str]]:
-    """(identical, different, not recorded) among ``paths`` against ``sums_file``."""
-    sums = read_sums(sums_file)
+    """(identical, different, not recorded) among ``paths`` against ``sums_file``; a missing
+    ``sums_file`` (nothing published yet, e.g. a smoke run) records nothing."""
+    sums = read_sums(sums_file) if Path(sums_file).exists() else {}
     same, diff, new = [], [], []
     for p in sorted(map(str, paths)):
         if p not in sums:
@@ -151,6 +182,9 @@ def check_markdown(same, diff, new, sums_file) -> str:
              f"committed ones** (`{sums_file}`)."]
     if diff:
         lines.append("Different: " + ", ".join(f"`{p}`" for p in diff) + ".")
-    if new:
+    if not Path(sums_file).exists():
+        lines.append(f"`{sums_file}` does not exist: nothing was published for this "
+                     "configuration yet (`snakemake --cores 2 publish` records it).")
+    elif new:
         lines.append("Not in the committed checksums: " + ", ".join(f"`{p}`" for p in new) + ".")
     return "\n\n".join(lines) + "\n"

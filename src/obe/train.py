@@ -12,6 +12,7 @@ import sys
 import numpy as np
 
 from . import results
+from .checks import check_finite_block
 from .algorithms.tabular import TabularHyper, evaluate_block, init_block, run_chunk
 from .environments.tabular import make_model
 
@@ -54,6 +55,7 @@ def train_tabular(spec: dict, progress: bool = False):
     for i in range(1, n_evals):
         ret_sum, ret_count = np.zeros(B), np.zeros(B, np.int64)
         run_chunk(hyper, model, state, rngs, every, ret_sum, ret_count)
+        check_finite_block(state, state.step, seeds)  # NaN/inf stops the job, never written
         with np.errstate(invalid="ignore", divide="ignore"):
             train_ret[i] = np.where(ret_count > 0, ret_sum / np.maximum(ret_count, 1), np.nan)
         eval_ret[i] = evaluate_block(state, model, hyper.eval_policy)

@@ -1,0 +1,94 @@
+"""The committed artifact holds together: data/ -> figures/ and code -> data/.
+
+* data -> figures: every committed table (and Fig. 3) regenerates from the committed per-seed
+  data alone (``source=published``: no training job), byte for byte, and the DAG plans no
+  training job there.
+* code -> data: a sample of the committed per-seed rows, retrained now from the spec recorded
+  in the rows (two seeds of every tabular (env, algo) at the full budget; two seeds of one deep
+  Acrobot block at the full budget), is bit-identical to the committed rows; seeds are
+  batch-invariant, so a sub-block reproduces the block's rows. The tabular kernel is IEEE
+  arithmetic without fastmath, so it is checked exactly everywhere; the deep half runs numba
+  and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
+  ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
+"""
+import io
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from obe.published import read_sums, unpack
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data"
+FIGURES = ROOT / "figures"
+pytestmark = pytest.mark.skipif(not (DATA / "run_info.json").exists(),
+                                reason="no published data committed yet (snakemake publish)")
+
+
+def smk(*args):
+    proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=1500)
+    assert proc.returncode == 0, f"snakemake {' '.join(args)}:\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout + proc.stderr
+
+
+def _restore(rel: str) -> pd.DataFrame:
+    return pd.read_csv(io.BytesIO(unpack((DATA / rel).read_bytes(), rel)), compression="gzip")
+
+
+def test_published_tables_regenerate_the_committed_ones(tmp_path):
+    tables = sorted(p.name for p in FIGURES.iterdir() if p.suffix in (".md", ".csv"))
+    sums = read_sums(FIGURES / "SHA256SUMS")
+    assert {Path(p).name for p in sums} >= set(tables)
+    over = ["--config", f"output_root={tmp_path}", f"figures_dir={tmp_path}/figures",
+            f"report_dir={tmp_path}/paper", "source=published"]
+    targets = [str(tmp_path / "figures" / n) for n in tables + ["fig3.png"]]
+    plan = smk("-n", *targets, *over, "--quiet", "rules")
+    assert "restore_published" in plan and "train_" not in plan and "theory_trace" not in plan
+    smk("--cores", "2", *targets, *over)
+    for name in tables + ["fig3.png"]:
+        assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
+
+
+def _spec(df: pd.DataFrame) -> dict:
+    cfg = json.loads(df.config.iloc[0])
+    return cfg.get("spec", cfg)
+
+
+@pytest.mark.parametrize("env", ["chain", "taxi", "frozenlake"])
+@pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
+def test_retrained_tabular_seeds_are_bit_identical(env, algo):
+    from obe.train import train_tabular
+
+    committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
+    spec = dict(_spec(committed), seeds=[0, 1])
+    again = train_tabular(spec)
+    cols = ["seed", "step", "metric", "value"]
+    mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
+    pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
+
+
+def test_retrained_deep_seeds_match():
+    from obe.train_deep import train_deep_block
+
+    committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
+    spec = _spec(committed)
+    again = train_deep_block(spec["env"], spec["algo"], spec["hyper"], [0, 1], progress=False,
+                             threads=1, device=spec["device"], model=spec["model"])
+    cols = ["seed", "step", "metric", "value"]
+    mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
+    got = again[cols].reset_index(drop=True)
+    recorded = json.loads((DATA / "run_info.json").read_text())["cpu"]
+    here = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
+                 .splitlines() if ln.startswith("model name")), "")
+    if here == recorded:
+        pd.testing.assert_frame_equal(got, mine, check_exact=True)
+    else:  # another vector unit may round differently: same rows, close returns
+        assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
+        assert np.allclose(got.value, mine.value, rtol=0.05, atol=5.0, equal_nan=True)

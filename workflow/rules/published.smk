@@ -1,0 +1,45 @@
+# Published mode (`--config source=published`): every per-seed table the figures are computed
+# from is restored from the committed data/ tree instead of trained, so any figure or table
+# regenerates in seconds, byte-identical to the committed one. Included from the Snakefile after
+# PUBLISHED_RUNS is known; uses its globals R, DATA, PY.
+import os
+import re
+
+from snakemake.exceptions import WorkflowError
+
+from obe.published import packed_path  # noqa: E402
+
+PACKED = {p: str(packed_path(p, R, DATA)) for p in PUBLISHED_RUNS + PUBLISHED_BENCH}
+_MISSING = [q for q in PACKED.values() if not os.path.exists(q)]
+if _MISSING:
+    raise WorkflowError(
+        f"source=published: {len(_MISSING)} published tables missing under {DATA}/ (first: "
+        f"{_MISSING[0]}); restore them with `git checkout -- {DATA}`, or train with "
+        "--config source=train")
+
+ruleorder: restore_published > train_tabular
+ruleorder: restore_published > train_sensitivity
+ruleorder: restore_published > train_scaling
+ruleorder: restore_published > train_deep_grid
+ruleorder: restore_published > train_deep
+ruleorder: restore_published > theory_trace
+ruleorder: restore_published > theory_taylor_data
+
+
+rule restore_published:
+    """One per-seed table (or its training job's benchmark file) restored from data/, exact
+    bytes."""
+    input:
+        lambda w: PACKED[f"{R}/{w.path}"],
+    output:
+        f"{R}/{{path}}",
+    wildcard_constraints:
+        path="|".join(re.escape(p[len(R) + 1:]) for p in PACKED),
+    log:
+        f"{R}/logs/restore_published/{{path}}.log",
+    shell:
+        "{PY} restore --packed {input} --out {output} > {log} 2>&1"
+
+
+localrules:
+    restore_published,
