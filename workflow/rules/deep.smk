@@ -1,6 +1,7 @@
 # Deep half (Sec. III): grid search on the grid seeds -> choice file -> final runs on the final
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
-# Included from the Snakefile; uses its globals R, F, STATS, PY, both(), canonical_json.
+# Included from the Snakefile; uses its globals R, F, STATS, PY, both(), canonical_json,
+# expected_scores.
 from obe.config import (DEEP_ENV_LABEL, boot_tag, deep_envs, deep_final_blocks,  # noqa: E402
                         deep_final_spec, deep_grid_spec, grid_points)
 
@@ -17,6 +18,13 @@ def grid_runs(env):
     return [f"{R}/grid/{env}/{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.csv.gz"
             for p in grid_points(config, env)]
 
+
+#: Every deep run table: the grid points and the final blocks.
+DEEP_RUNS = (
+    [p for e in DEEP_ENVS for p in (grid_runs(e) if USE_GRID else [])]
+    + expand(f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz", denv=DEEP_ENVS,
+             dalgo=DEEP_ALGOS, block=DEEP_BLOCKS)
+)
 
 DEEP_FIGURES = (
     [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
@@ -72,9 +80,12 @@ rule grid_select:
         denv="|".join(DEEP_ENVS),
     params:
         ci=STATS["ci"],
+        expect=lambda w: canonical_json([deep_grid_spec(config, w.denv, p["algo"], p["hidden"],
+                                                        p["bootstrap"])
+                                         for p in grid_points(config, w.denv)]),
     shell:
         "{PY} grid --runs {input} --ci {params.ci} --scores {output.scores} "
-        "--choice {output.choice}"
+        "--choice {output.choice} --expect {params.expect:q}"
 
 
 rule table_grid_search:
@@ -82,9 +93,12 @@ rule table_grid_search:
     input:
         scores=expand(f"{R}/grid/{{denv}}_scores.csv.gz", denv=DEEP_ENVS),
         choices=expand(f"{R}/grid/{{denv}}_choice.json", denv=DEEP_ENVS),
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_grid_search.md",
-        csv=f"{F}/table_grid_search.csv",
+        md=report(f"{F}/table_grid_search.md", caption="../report/grid.rst", category="Tables",
+                  subcategory="Grid search (deep)"),
+        csv=report(f"{F}/table_grid_search.csv", caption="../report/grid.rst", category="Tables",
+                   subcategory="Grid search (deep)"),
     params:
         ci=STATS["ci"],
     shell:
@@ -119,10 +133,12 @@ rule train_deep:
 
 
 rule aggregate_deep:
-    """All final blocks of one deep env -> learning curves + per-seed scores."""
+    """All final blocks of one deep env -> learning curves + per-seed scores. Each run table
+    is checked against the spec this config (and the grid's choice) gives its path."""
     input:
-        lambda w: expand(f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{{dalgo}}/block{{block}}.csv.gz",
-                         dalgo=DEEP_ALGOS, block=DEEP_BLOCKS),
+        runs=lambda w: [f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{a}/block{b}.csv.gz"
+                        for a in DEEP_ALGOS for b in DEEP_BLOCKS],
+        choice=(lambda w: f"{R}/grid/{LABEL_TO_ENV[w.dlabel]}_choice.json") if USE_GRID else [],
     output:
         curves=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
         scores=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
@@ -130,51 +146,64 @@ rule aggregate_deep:
         dlabel="|".join(DEEP_LABELS),
     params:
         ci=STATS["ci"],
+        expect=lambda w: canonical_json([deep_final_spec(config, LABEL_TO_ENV[w.dlabel], a, b)
+                                         for a in DEEP_ALGOS for b in DEEP_BLOCKS]),
+        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
     benchmark:
         f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv"
     shell:
-        "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
-        "--ci {params.ci} --env-label {wildcards.dlabel}"
+        "{PY} aggregate --runs {input.runs} --curves {output.curves} --scores {output.scores} "
+        "--ci {params.ci} --env-label {wildcards.dlabel} --expect {params.expect:q} "
+        "{params.choice}"
 
 
 rule fig3_returns_deep:
     """Fig. 3, top row (deep): average return with 95% CI over the final seeds."""
     input:
-        f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
+        data=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
+        info=RUN_INFO,
     output:
-        f"{F}/fig3_returns_{{dlabel}}.{{ext}}",
+        report(f"{F}/fig3_returns_{{dlabel}}.{{ext}}", caption="../report/fig3_returns.rst",
+               category="Fig. 3", subcategory="Returns"),
     wildcard_constraints:
         dlabel="|".join(DEEP_LABELS),
     shell:
-        "{PY} plot returns --env {wildcards.dlabel} --curves {input} --out {output}"
+        "{PY} plot returns --env {wildcards.dlabel} --curves {input.data} --out {output}"
 
 
 rule fig3_time_to_max_deep:
     """Fig. 3, bottom row (deep): steps before the maximum reward was first observed."""
     input:
-        f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
+        data=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
+        info=RUN_INFO,
     output:
-        f"{F}/fig3_time_to_max_{{dlabel}}.{{ext}}",
+        report(f"{F}/fig3_time_to_max_{{dlabel}}.{{ext}}",
+               caption="../report/fig3_time_to_max.rst", category="Fig. 3",
+               subcategory="Steps to max reward"),
     wildcard_constraints:
         dlabel="|".join(DEEP_LABELS),
     shell:
-        "{PY} plot time_to_max --env {wildcards.dlabel} --scores {input} --out {output}"
+        "{PY} plot time_to_max --env {wildcards.dlabel} --scores {input.data} --out {output}"
 
 
 rule table_deep_summary:
     """Summary table of the deep half (same statistics as the tabular one)."""
     input:
-        expand(f"{R}/summary/deep/{{dlabel}}_scores.csv.gz", dlabel=DEEP_LABELS),
+        data=expand(f"{R}/summary/deep/{{dlabel}}_scores.csv.gz", dlabel=DEEP_LABELS),
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_deep_summary.md",
-        csv=f"{F}/table_deep_summary.csv",
+        md=report(f"{F}/table_deep_summary.md", caption="../report/summary_table.rst",
+                  category="Tables", subcategory="Deep summary"),
+        csv=report(f"{F}/table_deep_summary.csv", caption="../report/summary_table.rst",
+                   category="Tables", subcategory="Deep summary"),
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
         seed=STATS["bootstrap_seed"],
+        expect=canonical_json([expected_scores(config, "deep", e) for e in DEEP_ENVS]),
     shell:
-        "{PY} table --half deep --scores {input} --ci {params.ci} --reps {params.reps} "
-        "--seed {params.seed} --csv {output.csv} --md {output.md}"
+        "{PY} table --half deep --scores {input.data} --ci {params.ci} --reps {params.reps} "
+        "--seed {params.seed} --csv {output.csv} --md {output.md} --expect {params.expect:q}"
 
 
 rule table_summary:
@@ -184,8 +213,10 @@ rule table_summary:
         tabular=f"{F}/table_tabular_summary.csv",
         deep=f"{F}/table_deep_summary.csv",
     output:
-        md=f"{F}/table_summary.md",
-        csv=f"{F}/table_summary.csv",
+        md=report(f"{F}/table_summary.md", caption="../report/summary_table.rst",
+                  category="Tables", subcategory="Summary (both halves)"),
+        csv=report(f"{F}/table_summary.csv", caption="../report/summary_table.rst",
+                   category="Tables", subcategory="Summary (both halves)"),
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
@@ -203,7 +234,8 @@ rule fig3:
         scores=[f"{R}/summary/tabular/{e}_scores.csv.gz" for e in TAB_ENVS]
         + [f"{R}/summary/deep/{lab}_scores.csv.gz" for lab in DEEP_LABELS],
     output:
-        f"{F}/fig3.{{ext}}",
+        report(f"{F}/fig3.{{ext}}", caption="../report/fig3.rst", category="Fig. 3",
+               subcategory="Whole figure (2 x 5 panels)"),
     params:
         envs=TAB_ENVS + DEEP_LABELS,
     shell:

@@ -73,10 +73,13 @@ rule scaling_scores:
 rule table_chain_scaling:
     """Per (N, algo): fraction reached, Kaplan-Meier median [CI], final return; growth fits."""
     input:
-        f"{R}/summary/scaling/chain_scores.csv.gz",
+        data=f"{R}/summary/scaling/chain_scores.csv.gz",
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_chain_scaling.md",
-        csv=f"{F}/table_chain_scaling.csv",
+        md=report(f"{F}/table_chain_scaling.md", caption="../report/scaling.rst",
+                  category="Beyond the paper", subcategory="Chain scaling"),
+        csv=report(f"{F}/table_chain_scaling.csv", caption="../report/scaling.rst",
+                   category="Beyond the paper", subcategory="Chain scaling"),
     params:
         ci=STATS["ci"],
         min_fit=SC["fit_min_lengths"],
@@ -85,7 +88,7 @@ rule table_chain_scaling:
     benchmark:
         f"{R}/benchmarks/table_chain_scaling/table.tsv"
     shell:
-        "{PY} scaling-table --scores {input} --ci {params.ci} --min-fit {params.min_fit} "
+        "{PY} scaling-table --scores {input.data} --ci {params.ci} --min-fit {params.min_fit} "
         "--csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
@@ -94,7 +97,8 @@ rule fig_chain_scaling:
     input:
         f"{F}/table_chain_scaling.csv",
     output:
-        f"{F}/chain_scaling.{{ext}}",
+        report(f"{F}/chain_scaling.{{ext}}", caption="../report/scaling.rst",
+               category="Beyond the paper", subcategory="Chain scaling"),
     params:
         ci=STATS["ci"],
     log:

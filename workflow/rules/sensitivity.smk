@@ -36,6 +36,9 @@ def sens_summary(reading):
 
 
 SENS_OWN = [r for r in SENS_READINGS if sens_jobs(r)]
+#: The run tables the readings train themselves (the others are the main runs).
+SENS_RUNS = [f"{R}/runs/sensitivity/{r}/{e}/{a}/block{b}.csv.gz"
+             for r in SENS_OWN for e, a, b in sens_jobs(r)]
 SENS_FIGURES = (both(f"{F}/sensitivity.{{ext}}")
                 + [f"{F}/table_sensitivity.md", f"{F}/table_sensitivity.csv"])
 SENS_SECTION = f"{R}/sensitivity/section.md"
@@ -96,10 +99,13 @@ rule summary_sensitivity:
 rule table_sensitivity:
     """Readings x claims: the verdict table and the report section's text."""
     input:
-        [sens_summary(r) for r in SENS_READINGS],
+        data=[sens_summary(r) for r in SENS_READINGS],
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_sensitivity.md",
-        csv=f"{F}/table_sensitivity.csv",
+        md=report(f"{F}/table_sensitivity.md", caption="../report/sensitivity.rst",
+                  category="Sensitivity", subcategory="Verdict table"),
+        csv=report(f"{F}/table_sensitivity.csv", caption="../report/sensitivity.rst",
+                   category="Sensitivity", subcategory="Verdict table"),
         section=SENS_SECTION,
     params:
         readings=shlex.quote(canonical_json({r: SENS["readings"][r] for r in SENS_READINGS})),
@@ -111,7 +117,7 @@ rule table_sensitivity:
         f"{R}/benchmarks/table_sensitivity.tsv"
     shell:
         "{PY} sensitivity --readings {params.readings} --names {params.names} "
-        "--summaries {input} --csv {output.csv} --md {output.md} --section {output.section} "
+        "--summaries {input.data} --csv {output.csv} --md {output.md} --section {output.section} "
         "--figure {params.figure} "
         "> {log} 2>&1"
 
@@ -121,7 +127,8 @@ rule fig_sensitivity:
     input:
         f"{F}/table_sensitivity.csv",
     output:
-        f"{F}/sensitivity.{{ext}}",
+        report(f"{F}/sensitivity.{{ext}}", caption="../report/sensitivity.rst",
+               category="Sensitivity", subcategory="Verdict figure"),
     log:
         f"{R}/logs/fig_sensitivity/{{ext}}.log",
     benchmark:

@@ -61,30 +61,35 @@ rule theory_trace:
 rule theory_moment_table:
     """Eq. 12: max relative error of M_n(after) = (1 - alpha)^n M_n(before), n = 2, 3, 4."""
     input:
-        TH_UPDATES,
+        data=TH_UPDATES,
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_moment_scaling.md",
-        csv=f"{F}/table_moment_scaling.csv",
+        md=report(f"{F}/table_moment_scaling.md", caption="../report/theory.rst",
+                  category="Theory", subcategory="Eq. 12 moment scaling"),
+        csv=report(f"{F}/table_moment_scaling.csv", caption="../report/theory.rst",
+                   category="Theory", subcategory="Eq. 12 moment scaling"),
     params:
         floors=TH_FLOORS,
         tol=TH_TRACE["rel_tol"],
     benchmark:
         f"{R}/benchmarks/theory/moment_table.tsv"
     shell:
-        "{TPY} moment-table --updates {input} {params.floors} --rel-tol {params.tol} "
+        "{TPY} moment-table --updates {input.data} {params.floors} --rel-tol {params.tol} "
         "--csv {output.csv} --md {output.md}"
 
 
 rule theory_moment_figure:
     """Eq. 12: measured vs predicted scaling factor of the central moments."""
     input:
-        TH_UPDATES,
+        data=TH_UPDATES,
+        info=RUN_INFO,
     output:
-        f"{F}/moment_scaling.{{ext}}",
+        report(f"{F}/moment_scaling.{{ext}}", caption="../report/theory.rst", category="Theory",
+               subcategory="Eq. 12 moment scaling"),
     params:
         floors=TH_FLOORS,
     shell:
-        "{TPY} moment-figure --updates {input} {params.floors} --out {output}"
+        "{TPY} moment-figure --updates {input.data} {params.floors} --out {output}"
 
 
 rule theory_visits_table:
@@ -92,9 +97,12 @@ rule theory_visits_table:
     input:
         updates=TH_UPDATES,
         cells=TH_CELLS,
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_bonus_visits.md",
-        csv=f"{F}/table_bonus_visits.csv",
+        md=report(f"{F}/table_bonus_visits.md", caption="../report/theory.rst",
+                  category="Theory", subcategory="Bonus vs visits"),
+        csv=report(f"{F}/table_bonus_visits.csv", caption="../report/theory.rst",
+                   category="Theory", subcategory="Bonus vs visits"),
     params:
         floor=TH_TRACE["spread_floor"],
         tol=TH_TRACE["rel_tol"],
@@ -108,8 +116,10 @@ rule theory_visits_figure:
     input:
         updates=TH_UPDATES,
         cells=TH_CELLS,
+        info=RUN_INFO,
     output:
-        f"{F}/bonus_vs_visits.{{ext}}",
+        report(f"{F}/bonus_vs_visits.{{ext}}", caption="../report/theory.rst", category="Theory",
+               subcategory="Bonus vs visits"),
     shell:
         "{TPY} visits-figure --updates {input.updates} --cells {input.cells} --out {output}"
 
@@ -129,27 +139,32 @@ rule theory_taylor_data:
 rule theory_taylor_table:
     """Eq. 8: fitted leading coefficient (1/2, not the printed 1/gamma)."""
     input:
-        f"{R}/theory/bonus_taylor.csv.gz",
+        data=f"{R}/theory/bonus_taylor.csv.gz",
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_bonus_taylor.md",
-        csv=f"{F}/table_bonus_taylor.csv",
+        md=report(f"{F}/table_bonus_taylor.md", caption="../report/theory.rst",
+                  category="Theory", subcategory="Eq. 8 expansion"),
+        csv=report(f"{F}/table_bonus_taylor.csv", caption="../report/theory.rst",
+                   category="Theory", subcategory="Eq. 8 expansion"),
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "{TPY} taylor-table --data {input} --eta-fit-max {params.fit} --csv {output.csv} "
+        "{TPY} taylor-table --data {input.data} --eta-fit-max {params.fit} --csv {output.csv} "
         "--md {output.md}"
 
 
 rule theory_taylor_figure:
     """Eq. 8 figure."""
     input:
-        f"{R}/theory/bonus_taylor.csv.gz",
+        data=f"{R}/theory/bonus_taylor.csv.gz",
+        info=RUN_INFO,
     output:
-        f"{F}/bonus_taylor.{{ext}}",
+        report(f"{F}/bonus_taylor.{{ext}}", caption="../report/theory.rst", category="Theory",
+               subcategory="Eq. 8 expansion"),
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "{TPY} taylor-figure --data {input} --eta-fit-max {params.fit} --out {output}"
+        "{TPY} taylor-figure --data {input.data} --eta-fit-max {params.fit} --out {output}"
 
 
 rule theory_obe_operator:
@@ -157,9 +172,12 @@ rule theory_obe_operator:
     input:
         updates=TH_UPDATES,
         identity=TH_IDENTITY,
+        info=RUN_INFO,
     output:
-        md=f"{F}/table_obe_operator.md",
-        csv=f"{F}/table_obe_operator.csv",
+        md=report(f"{F}/table_obe_operator.md", caption="../report/theory.rst",
+                  category="Theory", subcategory="OBE operator"),
+        csv=report(f"{F}/table_obe_operator.csv", caption="../report/theory.rst",
+                   category="Theory", subcategory="OBE operator"),
     params:
         spec=canonical_json(theory_spec(config, "obe_operator")),
     log:
