@@ -316,9 +316,9 @@ rule report:
         + SENS_BENCHMARKS,
     output:
         md=report(f"{P}/report.md", caption="workflow/report/report.rst",
-                  category="Reproduction report"),
+                  category="Reproduction report", subcategory="Claims and verdicts"),
         html=report(f"{P}/report.html", caption="workflow/report/report.rst",
-                    category="Reproduction report"),
+                    category="Reproduction report", subcategory="Claims and verdicts"),
     shell:
         "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "

@@ -130,3 +130,27 @@ def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_pat
     n = len(sums)
     assert f"**{n} of {n} regenerated figures and tables are byte-identical" in check
     assert "Reproduction check" in (other / "paper" / "report.md").read_text()
+
+
+def test_snakemake_report(smoke_root, tmp_path):
+    """`snakemake --report report.zip` after a run: every figure and table (and the reproduction
+    report) is registered with report(), with its caption rendered, plus the workflow graph and
+    the jobs' runtimes."""
+    import zipfile
+
+    root, over = smoke_root
+    out = tmp_path / "report.zip"
+    smk("--report", str(out), *over)
+    assert out.stat().st_size > 0
+    with zipfile.ZipFile(out) as z:
+        names = {Path(n).name for n in z.namelist() if n.startswith("report/data/raw/")}
+        page = z.read("report/report.html").decode()
+    figures = set(_figure_files(root / "figures"))
+    assert figures and figures <= names, sorted(figures - names)
+    assert {"report.md", "report.html", "reproduction_check.md"} <= names
+    # captions (Jinja rendered with the config and wildcards), the global description, graph,
+    # runtimes
+    assert "Fig. 3, top row</strong> (taxi_deep)" in page
+    assert "Tests &quot;OQL learns faster" in page and "snakemake.config" not in page
+    assert "Reproduction of &quot;Exploration Driven by an Optimistic Bellman Equation" in page
+    assert "var rulegraph_spec" in page and "var runtimes_spec" in page
