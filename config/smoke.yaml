@@ -19,7 +19,7 @@ tabular:
     frozenlake: {steps: 2000, eval_every: 500}
 
 sensitivity:
-  selected: [baseline, alpha_lab_counter, budget_x2]  # one of each kind: reuse, override, budget
+  selected: [baseline, eta_1]  # the baseline (reuses the main runs) and one OQL-only override
 
 stats:
   bootstrap_resamples: 200

@@ -62,6 +62,9 @@ def test_checksums_tell_identical_different_and_new(tmp_path, monkeypatch):
     (tmp_path / "b.md").write_text("changed")
     (tmp_path / "c.md").write_text("c")
     assert check_against(["a.md", "b.md", "c.md"], "SUMS") == (["a.md"], ["b.md"], ["c.md"])
+    (tmp_path / "sub").mkdir()
+    write_sums([tmp_path / "a.md"], tmp_path / "sub" / "SUMS")  # names relative to its folder
+    assert set(read_sums(tmp_path / "sub" / "SUMS")) == {"../a.md"}
     (tmp_path / "SUMS").write_text("nonsense\n")
     with pytest.raises(PublishedError, match="SUMS:1: not a `sha256sum` line"):
         read_sums("SUMS")

@@ -58,7 +58,7 @@ def test_reading_touches_only_its_algorithms():
 
 
 def test_smoke_selects_a_subset():
-    assert sensitivity_readings(load_smoke()) == ["baseline", "alpha_lab_counter", "budget_x2"]
+    assert sensitivity_readings(load_smoke()) == ["baseline", "eta_1"]
 
 
 @pytest.mark.parametrize("readings, selected, where", [

@@ -141,10 +141,18 @@ def sha256(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def _name(path, sums_file) -> str:
+    """A file's name in a checksum file: relative to the checksum file's folder, so that
+    ``cd figures && sha256sum -c SHA256SUMS`` works and any output root can be checked."""
+    import os
+
+    return os.path.relpath(path, Path(sums_file).parent)
+
+
 def write_sums(paths, out) -> None:
-    """``sha256sum``-format checksum file of ``paths`` (as given, sorted)."""
-    lines = [f"{sha256(p)}  {p}" for p in sorted(map(str, paths))]
-    atomic_write_text(out, "\n".join(lines) + "\n")
+    """``sha256sum``-format checksum file of ``paths`` (names relative to its folder, sorted)."""
+    lines = sorted(f"{sha256(p)}  {_name(p, out)}" for p in paths)
+    atomic_write_text(out, "\n".join(sorted(lines, key=lambda ln: ln[66:])) + "\n")
 
 
 def read_sums(path) -> dict[str, str]:
@@ -167,12 +175,13 @@ def check_against(paths, sums_file) -> tuple[list[str], list[str], list[str]]:
     sums = read_sums(sums_file) if Path(sums_file).exists() else {}
     same, diff, new = [], [], []
     for p in sorted(map(str, paths)):
-        if p not in sums:
-            new.append(p)
-        elif sha256(p) == sums[p]:
-            same.append(p)
+        name = _name(p, sums_file)
+        if name not in sums:
+            new.append(name)
+        elif sha256(p) == sums[name]:
+            same.append(name)
         else:
-            diff.append(p)
+            diff.append(name)
     return same, diff, new
 
 
