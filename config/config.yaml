@@ -79,14 +79,14 @@ sensitivity:
       algorithms: [ql, oiql, bql, oql]
       hyper: {}
       steps_factor: 1
-    alpha_lab_counter:     # [authors] thompson q_learning/boot_q_learning.py shares one alpha object
-      source: authors      #   between the members ([deepcopy(alpha)] * n_approximators), stepped per
+    alpha_lab_counter:     # [authors] thompson q_learning/boot_q_learning.py: [deepcopy(alpha)] * M
+      source: authors      # one alpha object shared by the members, stepped per member update
       reason: "lab code: the members share one counter per cell, stepped per member update; Q_E keeps the per-visit rate (a table of its own)"
       algorithms: [bql, oql]
       hyper: {alpha_counter: member_update}
       steps_factor: 1
-    alpha_below_one:       # [ours] (n + 1)^-0.3: alpha < 1 from the first visit, so the first
-      source: ours         #   update does not collapse the members onto one target
+    alpha_below_one:       # [ours] (n + 1)^-0.3: the first update no longer collapses the members
+      source: ours         # onto one target (alpha < 1 from the first visit)
       reason: "alpha = (n + 1)^-0.3, below 1 from the first visit"
       algorithms: [ql, oiql, bql, oql]
       hyper: {alpha_offset: 1.0}
