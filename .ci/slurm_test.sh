@@ -290,7 +290,10 @@ victim=$(grep -m1 '^runs/deep/taxi/odqn/' "$LOGDIR/slurm_tables.txt" \
 rule=train_tabular; case $victim in runs/deep/*) rule=train_deep ;; esac
 echo "deleting $SLURM_ROOT/$victim (rule $rule) and rerunning; its job is cancelled mid-run"
 rm -f "$SLURM_ROOT/$victim"
-smk cancel_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --config "${SLURM_CFG[@]}" &
+# the deleted table itself is the target: Snakemake does not rebuild a missing intermediate file
+# for a target that is still up to date
+smk cancel_run "$SLURM_ROOT/$victim" --configfile config/smoke.yaml "${SLURM_ARGS[@]}" \
+  --config "${SLURM_CFG[@]}" &
 SMK_PID=$!
 job=""
 while kill -0 "$SMK_PID" 2>/dev/null; do   # until the job's trainer runs (bounded by smk's timeout)

@@ -61,26 +61,30 @@ def _spec(df: pd.DataFrame) -> dict:
     return cfg.get("spec", cfg)
 
 
+def _retrain(spec: dict, tmp_path) -> pd.DataFrame:
+    """Retrain through the command the DAG runs (`python -m obe train --threads 1`): it fixes
+    the thread counts before numba and torch load, as the committed runs had them (an
+    in-process run with the host's default thread count differs in the last bits)."""
+    out = tmp_path / "again.csv.gz"
+    subprocess.run([sys.executable, "-m", "obe", "train", "--spec", json.dumps(spec), "--out",
+                    str(out), "--threads", "1"], cwd=ROOT, check=True, capture_output=True,
+                   timeout=900)
+    return pd.read_csv(out)
+
+
 @pytest.mark.parametrize("env", ["chain", "taxi", "frozenlake"])
 @pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
-def test_retrained_tabular_seeds_are_bit_identical(env, algo):
-    from obe.train import train_tabular
-
+def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
     committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
-    spec = dict(_spec(committed), seeds=[0, 1])
-    again = train_tabular(spec)
+    again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
     cols = ["seed", "step", "metric", "value"]
     mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
     pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
 
 
-def test_retrained_deep_seeds_match():
-    from obe.train_deep import train_deep_block
-
+def test_retrained_deep_seeds_match(tmp_path):
     committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
-    spec = _spec(committed)
-    again = train_deep_block(spec["env"], spec["algo"], spec["hyper"], [0, 1], progress=False,
-                             threads=1, device=spec["device"], model=spec["model"])
+    again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
     cols = ["seed", "step", "metric", "value"]
     mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
     got = again[cols].reset_index(drop=True)
