@@ -24,7 +24,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .algorithms.tabular import (RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
+from .algorithms.tabular import (INERT, OPTIONS, RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
                                  definition1_target, init_tables, oql_targets, seed_streams)
 from .environments.tabular import TabularMDP, make_model
 from .operators import bonus, central_moment, check_eta, log_mean_exp
@@ -83,7 +83,10 @@ def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
             raise ValueError(f"unknown tabular environment {env!r}; configured: {sorted(tab['envs'])}")
         # only what OQL reads besides the alpha schedule (that is in `schedules`), so that an
         # unrelated change (say BQL's mask) reruns nothing here
-        oql_keys = sorted(RELEVANT["oql"] - {"alpha_init", "alpha_exponent"})
+        # the trace implements the baseline reading only (per-visit rate, episode head, vote):
+        # the reading options stay out of its spec and take their baseline values
+        oql_keys = sorted(RELEVANT["oql"] - {"alpha_init", "alpha_exponent"} - set(OPTIONS)
+                          - {"alpha_offset"})
         hyper = {k: tab["hyper"][k] for k in oql_keys}
         t = th["oql_trace"]
         return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),
@@ -238,7 +241,7 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
         s2, r = int(model.next_state[s, a, k]), float(model.reward[s, a, k])
         done = bool(model.terminal[s2])
         n_sa[s, a] += 1
-        alpha = hyper.alpha_init * n_sa[s, a] ** (-hyper.alpha_exponent)
+        alpha = hyper.alpha_init * (n_sa[s, a] + hyper.alpha_offset) ** (-hyper.alpha_exponent)
 
         before_t = q[:, s, a].copy()
         before_q = before_t + q_e[s, a]
@@ -292,7 +295,9 @@ def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
     model = make_model(spec["env"], **spec["model"])
     out = {"updates": [], "cells": [], "identity": []}
     for sch in spec["schedules"]:
-        h = dict(spec["hyper"], alpha_init=sch["alpha_init"], alpha_exponent=sch["alpha_exponent"])
+        baseline = {k: INERT[k] for k in (*OPTIONS, "alpha_offset")}
+        h = dict(baseline, **spec["hyper"], alpha_init=sch["alpha_init"],
+                 alpha_exponent=sch["alpha_exponent"])
         hyper = TabularHyper.from_relevant("oql", **h)
         res = oql_trace(model, hyper, spec["seed"], spec["steps"], spec["orders"],
                         spec["snapshot_every"])
