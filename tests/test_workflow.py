@@ -80,6 +80,10 @@ def test_single_figure_rebuild_touches_only_its_rule(smoke_root):
     assert not rules & {"train_tabular", "aggregate_tabular", "fig3_time_to_max"}
     smk("--cores", "1", str(target), *over)
     assert target.exists()
+    # leave the shared tree complete for the tests after this one: the rebuilt figure is newer
+    # than the report that reads it, so the report is (rightly) out of date now
+    assert "report" in smk("-n", "figures", *over, "--quiet", "rules").stdout
+    smk("--cores", "1", "figures", *over)
 
 
 @pytest.mark.parametrize("patch, key", [
@@ -108,8 +112,8 @@ def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_pat
     a results tree built from the published data alone (source=published, no training job)
     regenerates every figure and table with the same bytes, and the reproduction check says so."""
     root, over = smoke_root
-    first = smk("-n", "figures", *over).stdout
-    assert "Nothing to be done" in first  # a second run right after a full one does nothing
+    smk("--cores", "1", "figures", *over)  # complete whatever an earlier test left stale
+    assert "Nothing to be done" in smk("-n", "figures", *over).stdout
     smk("--cores", "1", "publish", *over)
     sums = (root / "figures" / "SHA256SUMS").read_text().splitlines()
     packed = sorted((root / "data").rglob("*.csv.xz"))
