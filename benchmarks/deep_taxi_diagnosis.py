@@ -63,7 +63,7 @@ import torch
 from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, MLPEnsemble, ReferenceConvHeads,
                                  UniformStream, finite_horizon_return, seed_streams,
                                  taxi_images, vote_policy)
-from obe.config import deep_hyper, deep_model, load_config
+from obe.config import deep_hyper, deep_model, load_config, with_network
 from obe.environments.tabular import TabularMDP, taxi
 from obe.theory import value_iteration
 from obe.train_deep import BatchedTabular, validate_hyper
@@ -423,6 +423,7 @@ def traced_run(variant: str, hyper: dict, seeds: list[int], model_kw: dict,
 
     Returns (evaluation returns (n_evals, P) at step 0 and every eval_every, the agent)."""
     cls, hyper = variant_setup(variant, hyper)
+    hyper = with_network(hyper, "onehot" if variant.endswith("_onehot") else "conv")
     hp, extra = validate_hyper("taxi", hyper)
     torch.set_num_threads(1)
     streams = [seed_streams(s) for s in seeds]

@@ -15,9 +15,17 @@ Prints one JSON object per line:
   per seed, looped over the seeds: per step one action forward, one target
   forward and one forward/backward/Adam step on a batch of synthetic data
   (no environment, no replay: a lower bound on its cost).
-* "sb3": stable-baselines3's DQN on Acrobot-v1 (MlpPolicy [64, 64], train_freq=1,
-  batch 32, one gradient step per step, 1 thread), if it is installed
-  (``pip install stable-baselines3==2.9.2``; optional).
+* "sb3": stable-baselines3's DQN on Acrobot-v1 with SB3's defaults (MlpPolicy [64, 64],
+  train_freq=1, batch 32, one gradient step per step, 1 thread), and "sb3_same_work": the
+  same work per step as one of our members (one hidden layer of 64, batch 100, one gradient
+  step per environment step, target update every 100, replay 5000, learning rate 1e-4, one
+  thread), if stable-baselines3 is installed (``pip install -e '.[bench]'``; optional).
+  Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s.
+* "torch": the batched population on the networks' torch path (autograd, no fused kernels:
+  ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against;
+  Taxi's conv heads have no fused kernel, so their "batched" and "torch" lines are one path.
+
+Every Taxi line names its ``network`` (``--networks``: conv, onehot).
 
 Run: ``python benchmarks/deep_throughput.py`` (``--help`` for options).
 """
@@ -32,7 +40,7 @@ import numpy as np
 import torch
 
 from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
-from obe.config import deep_hyper, load_config
+from obe.config import deep_hyper, load_config, with_network
 from obe.environments.tabular import taxi
 from obe.train_deep import keep_freed_memory, train_deep_block
 
@@ -40,23 +48,29 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
 def pinned_hyper(config: dict, env: str, algo: str, steps: int) -> dict:
-    """The final runs' hyper dict with the config's pinned (hidden, bootstrap)."""
+    """The final runs' hyper dict with the config's pinned (network, hidden, bootstrap)."""
     pin = config["deep"]["final"]["pin"][env]
-    return dict(deep_hyper(config, env, algo, steps), hidden=pin["hidden"],
-                bootstrap=pin["bootstrap"] and algo != "dqn")  # DQN never bootstraps (grid)
+    h = dict(deep_hyper(config, env, algo, steps), hidden=pin["hidden"],
+             bootstrap=pin["bootstrap"] and algo != "dqn")  # DQN never bootstraps (grid)
+    return with_network(h, pin["network"])
 
 
-def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None):
+def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=None,
+                  kernels=True):
     h = pinned_hyper(cfg, env, algo, steps)
     if hidden is not None:
         h["hidden"] = hidden
+    if network is not None:
+        h = with_network(h, network)
     # warm-up (not timed): load or compile the numba kernels, first-touch allocations
     warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
-    train_deep_block(env, algo, warm, [0], threads=1, device=device)
+    train_deep_block(env, algo, warm, [0], threads=1, device=device, kernels=kernels)
     t0 = time.perf_counter()
-    train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device)
+    train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device,
+                     kernels=kernels)
     dt = time.perf_counter() - t0
-    return {"algo": algo, "env": env, "seeds": seeds, "impl": "batched",
+    return {"algo": algo, "env": env, "network": h["network"], "seeds": seeds,
+            "impl": "batched" if kernels else "torch",
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"],
             "s_per_1000_steps": round(dt / steps * 1000, 2), "device": device}
 
@@ -99,19 +113,25 @@ def bench_reference(cfg, env, algo, seeds, steps):
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"]}
 
 
-def bench_sb3(steps):
+def bench_sb3(steps, same_work=False):
     try:
         from stable_baselines3 import DQN as SB3DQN
     except ImportError:
         print("stable-baselines3 not installed: no sb3 line", file=sys.stderr)
         return None
-    model = SB3DQN("MlpPolicy", "Acrobot-v1", train_freq=1, gradient_steps=1, batch_size=32,
-                   learning_starts=100, seed=0, device="cpu", verbose=0)
+    if same_work:  # one of our members' work per step (config/config.yaml deep.common)
+        kw = dict(policy_kwargs={"net_arch": [64]}, batch_size=100, target_update_interval=100,
+                  buffer_size=5000, learning_rate=1e-4)
+    else:  # SB3's defaults
+        kw = dict(batch_size=32)
+    model = SB3DQN("MlpPolicy", "Acrobot-v1", train_freq=1, gradient_steps=1,
+                   learning_starts=100, seed=0, device="cpu", verbose=0, **kw)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)
     dt = time.perf_counter() - t0
-    return {"algo": "dqn", "env": "acrobot", "seeds": 1, "impl": "sb3",
-            "seed_steps_per_s": round(steps / dt)}
+    return {"algo": "dqn", "env": "acrobot", "seeds": 1,
+            "impl": "sb3_same_work" if same_work else "sb3",
+            "seed_steps_per_s": round(steps / dt), **({"hidden": 64} if same_work else {})}
 
 
 def main():
@@ -122,7 +142,10 @@ def main():
     p.add_argument("--sb3-steps", type=int, default=5000)
     p.add_argument("--envs", nargs="+", default=["acrobot", "taxi"])
     p.add_argument("--algos", nargs="+", default=["dqn", "bdqn", "odqn"])
-    p.add_argument("--impls", nargs="+", default=["batched", "reference", "sb3"])
+    p.add_argument("--impls", nargs="+", default=["batched", "reference", "sb3", "sb3_same_work"],
+                   help="batched reference torch sb3 sb3_same_work")
+    p.add_argument("--networks", nargs="+", default=None,
+                   help="Taxi networks (default: the config's final pin)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--hidden", type=int, default=None,
                    help="hidden units (default: the config's deep.final.pin; the grid chose 64)")
@@ -130,19 +153,26 @@ def main():
     torch.set_num_threads(1)
     keep_freed_memory()
     cfg = load_config(CONFIG)
-    sb3 = None
-    if "sb3" in args.impls:
-        sb3 = bench_sb3(args.sb3_steps)
-        if sb3:
-            print(json.dumps(sb3), flush=True)
-    for env in args.envs:
-        for algo in args.algos:
-            if "batched" in args.impls:
-                line = bench_batched(cfg, env, algo, args.seeds, args.steps, args.device,
-                                     args.hidden)
-                if sb3 and env == "acrobot":  # per-seed speed-up over SB3 in the same run
-                    line["x_sb3"] = round(line["seed_steps_per_s"] / sb3["seed_steps_per_s"], 1)
+    sb3 = {}
+    for impl in ("sb3", "sb3_same_work"):
+        if impl in args.impls:
+            line = bench_sb3(args.sb3_steps, same_work=impl == "sb3_same_work")
+            if line:
+                sb3[impl] = line["seed_steps_per_s"]
                 print(json.dumps(line), flush=True)
+    for env in args.envs:
+        networks = (args.networks or [None]) if env == "taxi" else [None]
+        for algo in args.algos:
+            for network in networks:
+                for impl in ("batched", "torch"):
+                    if impl not in args.impls:
+                        continue
+                    line = bench_batched(cfg, env, algo, args.seeds, args.steps, args.device,
+                                         args.hidden, network, kernels=impl == "batched")
+                    if env == "acrobot":  # per-seed speed-up over SB3 in the same run
+                        for name, rate in sb3.items():
+                            line[f"x_{name}"] = round(line["seed_steps_per_s"] / rate, 1)
+                    print(json.dumps(line), flush=True)
             if "reference" in args.impls:
                 print(json.dumps(bench_reference(cfg, env, algo, args.seeds,
                                                  args.reference_steps)), flush=True)

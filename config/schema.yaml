@@ -274,7 +274,7 @@ properties:
       grid:
         type: object
         additionalProperties: false
-        required: [seeds, n_steps, algorithms, hidden, bootstrap, score]
+        required: [seeds, n_steps, algorithms, network, hidden, bootstrap, score]
         properties:
           seeds: {$ref: "#/$defs/seeds"}
           n_steps: {$ref: "#/$defs/positive_int"}
@@ -283,6 +283,12 @@ properties:
             minItems: 1
             uniqueItems: true
             items: {enum: [bdqn, dqn]}
+          network:
+            type: object
+            additionalProperties: false
+            properties:
+              taxi: {type: array, minItems: 1, uniqueItems: true, items: {enum: [conv, onehot]}}
+              acrobot: {type: array, minItems: 1, uniqueItems: true, items: {enum: [mlp]}}
           hidden:
             type: object
             additionalProperties: false
@@ -308,14 +314,22 @@ properties:
             type: object
             additionalProperties: false
             properties:
-              taxi: &pin
+              taxi:
                 type: object
                 additionalProperties: false
-                required: [hidden, bootstrap]
+                required: [network, hidden, bootstrap]
                 properties:
+                  network: {enum: [conv, onehot]}
                   hidden: {$ref: "#/$defs/positive_int"}
                   bootstrap: {type: boolean}
-              acrobot: *pin
+              acrobot:
+                type: object
+                additionalProperties: false
+                required: [network, hidden, bootstrap]
+                properties:
+                  network: {enum: [mlp]}
+                  hidden: {$ref: "#/$defs/positive_int"}
+                  bootstrap: {type: boolean}
       device: {type: string, minLength: 1}
   scaling:
     type: object

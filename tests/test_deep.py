@@ -6,8 +6,8 @@ import pandas as pd
 import pytest
 import torch
 
-from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, DeepHyper, MLPEnsemble, PopulationAdam,
-                                 ReferenceConvHeads,
+from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
+                                 PopulationAdam, ReferenceConvHeads, ReferenceOneHotHeads,
                                  ReferenceMLP, UniformStream, eta_update, finite_horizon_return,
                                  optimistic_qe_target, seed_streams, taxi_images, vote_actions,
                                  vote_policy)
@@ -23,11 +23,13 @@ TINY = dict(n_steps=240, n_members=4, hidden=8, bootstrap=True, mask_prob=2 / 3,
             initial_replay=40, replay_capacity=120, target_update=20, lr=1e-3, adam_eps=1e-8,
             gamma=0.99, eval_every=80, eps_start=1.0, eps_end=0.05, eps_decay_fraction=0.5,
             chi=0.25, iota_max=1.0, eta_init=1.0, eta_min=1e-6, eta_max=1e6, qe_init_scale=0.01)
-TINY_ENV = {"taxi": dict(conv_channels=3, conv_stride=2),
-            "acrobot": dict(eval_episodes=2, max_episode_steps=60)}
+TINY_ENV = {"taxi": dict(network="conv", conv_channels=3, conv_stride=2),
+            "taxi_onehot": dict(network="onehot"),
+            "acrobot": dict(network="mlp", eval_episodes=2, max_episode_steps=60)}
 
 
 def tiny(env, algo, **over):
+    """A tiny hyper dict; ``env`` "taxi_onehot" is Taxi on the one-hot network."""
     h = dict(TINY, **TINY_ENV[env], **over)
     if algo == "dqn":
         h["n_members"] = 1
@@ -180,7 +182,7 @@ def _mse(q_sa, y):
     return ((y - q_sa) ** 2).mean(-1).sum()
 
 
-@pytest.mark.parametrize("kind", ["mlp", "conv"])
+@pytest.mark.parametrize("kind", ["mlp", "conv", "onehot"])
 def test_batched_network_matches_per_seed_modules(kind):
     """Forward, gradients and one Adam step of the population equal plain nn.Modules per seed."""
     P, M, H, N = 3, 4, 16, 25
@@ -196,6 +198,10 @@ def test_batched_network_matches_per_seed_modules(kind):
         net = ConvHeads(images, 4, M, H, channels=5, stride=1, device=CPU)
         obs = torch.from_numpy(data.integers(0, model.n_states, (P, N)))
         make_ref = lambda: ReferenceConvHeads(images, 4, M, H, channels=5, stride=1)  # noqa: E731
+    if kind == "onehot":  # the torch path (autograd); the kernels are tested against it below
+        S = taxi().n_states
+        net = OneHotHeads(S, 4, M, H)
+        make_ref = lambda: ReferenceOneHotHeads(S, 4, M, H)  # noqa: E731
     params = net.init_params(rngs, qe_scale=0.01, device=CPU)
     for p in params.values():
         p.requires_grad_(True)
@@ -250,6 +256,55 @@ def test_fused_kernels_match_autograd(H, N):
                                    err_msg=name)
         assert not grads[name][1, 2].any(), name
         assert grads[name][0].abs().sum() > 0, name
+
+
+@pytest.mark.parametrize("H,N", [(5, 1), (16, 7), (33, 100)])
+def test_onehot_kernels_match_autograd(H, N):
+    """The one-hot kernels equal the torch path (forward) and autograd (loss gradient), also
+    on repeated calls with other states (only the rows the last call wrote are cleared)."""
+    P, M, S = 3, 4, 264
+    net = OneHotHeads(S, 4, M, H)
+    params = net.init_params([np.random.default_rng(k) for k in range(P)], 0.01, CPU)
+    data = np.random.default_rng(1)
+    for p in params.values():
+        p += torch.from_numpy(data.normal(0.0, 0.1, p.shape).astype(np.float32))
+    states = torch.from_numpy(data.integers(0, S, (P, N)))
+    states[0, 0] = states[0, -1]  # a repeated state
+    action = torch.from_numpy(data.integers(0, 4, (P, N)))
+    y = torch.from_numpy(data.normal(size=(P, M, N)).astype(np.float32))
+    mask = torch.from_numpy((data.random((P, M, N)) < 0.6).astype(np.float32))
+    mask[1, 2] = 0.0  # a member that sees none of the batch: zero gradient
+    assert net.uses_kernels(params)
+    with torch.no_grad():
+        q_fused = net.forward(params, states)
+        np.testing.assert_allclose(q_fused.numpy(), net.forward_torch(params, states).numpy(),
+                                   rtol=1e-5, atol=1e-6)
+    for p in params.values():
+        p.requires_grad_(True)
+    q = net.forward(params, states)  # autograd: the torch path
+    q_sa = torch.gather(q, 3, action.view(P, 1, N, 1).expand(-1, M, -1, 1)).squeeze(-1)
+    (mask * (y - q_sa) ** 2).mean(dim=2).sum().backward()
+    other = torch.from_numpy(data.integers(0, S, (P, N)))
+    net.loss_grad(params, other, action, y, mask)  # writes other rows first
+    grads = net.loss_grad(params, states, action, y, mask)
+    for name, p in params.items():
+        np.testing.assert_allclose(grads[name].numpy(), p.grad.numpy(), rtol=1e-4, atol=1e-7,
+                                   err_msg=name)
+        assert not grads[name][1, 2].any(), name
+        assert grads[name][0].abs().sum() > 0, name
+    untouched = np.setdiff1d(np.arange(S), states[0].numpy())
+    assert not grads["emb"][0][:, untouched].any()
+
+
+def test_onehot_init_is_mlp_ensembles_on_one_hot_inputs():
+    """OneHotHeads draws MLPEnsemble(S, ...)'s weights (stored state-major) and computes the
+    same function on one-hot rows."""
+    P, M, H, S = 2, 3, 8, 264
+    rngs = lambda: [np.random.default_rng(5 + k) for k in range(P)]  # noqa: E731
+    oh = OneHotHeads(S, 4, M, H).init_params(rngs(), 0.01, CPU)
+    mlp = MLPEnsemble(S, 4, M, H).init_params(rngs(), 0.01, CPU)
+    assert torch.equal(oh["emb"][:, :, :S], mlp["l1"][..., :S].transpose(2, 3))
+    assert torch.equal(oh["w2"], mlp["w2"]) and not oh["emb"][:, :, S].any()
 
 
 def test_mlp_falls_back_to_bmm_for_other_shapes():
@@ -383,11 +438,12 @@ def test_batched_tabular_transitions_follow_the_model():
 
 
 # ============================================================================ whole runs
-@pytest.mark.parametrize("env", ["taxi", "acrobot"])
+@pytest.mark.parametrize("env", ["taxi", "taxi_onehot", "acrobot"])
 @pytest.mark.parametrize("algo", ["dqn", "bdqn", "odqn"])
 def test_seed_results_identical_alone_or_in_a_block(env, algo):
     """Seed 3 alone and as the middle seed of a block: same table, bit-identical weights."""
     h = tiny(env, algo)
+    env = env.split("_")[0]
     alone, agent1 = run_deep_block(env, algo, h, [3])
     block, agent3 = run_deep_block(env, algo, h, [1, 3, 8])
     pd.testing.assert_frame_equal(alone, block[block.seed == 3].reset_index(drop=True))
@@ -442,3 +498,9 @@ def test_validate_hyper_is_strict():
         train_deep_block("taxi", "dqn", h, [0])
     with pytest.raises(ValueError, match="batch_size"):
         validate_hyper("taxi", dict(h, batch_size=0))
+    with pytest.raises(ValueError, match="network"):
+        validate_hyper("taxi", dict(h, network="mlp"))
+    with pytest.raises(ValueError, match="conv_channels"):  # a conv setting on the one-hot net
+        validate_hyper("taxi", dict(h, network="onehot"))
+    hp, extra = validate_hyper("taxi", tiny("taxi_onehot", "bdqn"))
+    assert extra == {"network": "onehot"}

@@ -22,7 +22,7 @@ TINY = dict(n_steps=400, n_members=4, hidden=8, bootstrap=True, mask_prob=2 / 3,
             initial_replay=40, replay_capacity=200, target_update=20, lr=1e-3, adam_eps=1e-8,
             gamma=0.99, eval_every=100, eps_start=1.0, eps_end=0.05, eps_decay_fraction=0.5,
             chi=0.25, iota_max=1.0, eta_init=1.0, eta_min=1e-6, eta_max=1e6, qe_init_scale=0.01,
-            conv_channels=3, conv_stride=2)
+            network="conv", conv_channels=3, conv_stride=2)
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_hand_targets_catch_a_wrong_normalisation(diag):
 def test_qe_detached_ablation_keeps_qe_out_of_the_torso(diag):
     """QEDetachedODQN: the conv torso's gradient is exactly that of the unbiased heads' loss;
     Q_E's head still gets its gradient."""
-    hp = DeepHyper(**{k: v for k, v in TINY.items() if not k.startswith("conv")})
+    hp = DeepHyper(**{k: v for k, v in TINY.items() if not k.startswith("conv") and k != "network"})
     model = taxi()
     streams = [seed_streams(s) for s in (0, 1)]
 

@@ -10,8 +10,9 @@ from obe.grid import choose, merge_choice, score_grid
 
 def _runs(points):
     rows = []
-    for (algo, hidden, boot), curve in points.items():
-        cfg = json.dumps({"hyper": {"hidden": hidden, "bootstrap": boot}})
+    for (algo, hidden, boot, *net), curve in points.items():
+        network = net[0] if net else "conv"
+        cfg = json.dumps({"hyper": {"network": network, "hidden": hidden, "bootstrap": boot}})
         for seed in (0, 1):
             for step, v in enumerate(curve):
                 rows.append(dict(env="taxi", algo=algo, seed=seed, step=step, metric="eval_return",
@@ -27,28 +28,51 @@ def test_score_is_mean_over_whole_curve_and_choice_is_best():
     assert scores.loc[("bdqn", 32, True), "score"] == pytest.approx(1.05)
     choice = choose(score_grid(runs, 0.95))
     # tie on the score -> smaller network; ODQN takes BDQN's setting
-    assert choice["bdqn"] == {"hidden": 16, "bootstrap": False} == choice["odqn"]
-    assert choice["dqn"] == {"hidden": 16, "bootstrap": False}
+    conv = {"network": "conv", "hidden": 16, "bootstrap": False}
+    assert choice["bdqn"] == conv == choice["odqn"]
+    assert choice["dqn"] == conv
+
+
+def test_choice_includes_the_network_and_ties_go_to_the_first_listed():
+    runs = _runs({("bdqn", 16, False, "onehot"): [0, 0, 3], ("bdqn", 32, True, "conv"): [1, 1, 1],
+                  ("dqn", 16, False, "onehot"): [0, 2, 3], ("dqn", 16, False, "conv"): [0, 2, 2]})
+    choice = choose(score_grid(runs, 0.95))
+    # bdqn: equal scores (1.05), conv is listed first for taxi although its width is larger
+    assert choice["bdqn"] == {"network": "conv", "hidden": 32, "bootstrap": True}
+    assert choice["dqn"] == {"network": "onehot", "hidden": 16, "bootstrap": False}
 
 
 def test_final_spec_reads_setting_from_choice_only():
     cfg = load_smoke()
     spec = deep_final_spec(cfg, "taxi", "odqn", 0)
     assert "hidden" not in spec["hyper"] and "bootstrap" not in spec["hyper"]
-    merged = merge_choice(spec["hyper"], {"odqn": {"hidden": 64, "bootstrap": True}}, "odqn")
-    assert merged["hidden"] == 64 and merged["bootstrap"] is True
+    assert "network" not in spec["hyper"]
+    merged = merge_choice(spec["hyper"], {"odqn": {"network": "conv", "hidden": 64,
+                                                   "bootstrap": True}}, "odqn")
+    assert merged["hidden"] == 64 and merged["bootstrap"] is True and merged["network"] == "conv"
+    assert merged["conv_channels"] == cfg["deep"]["envs"]["taxi"]["conv_channels"]
+    onehot = merge_choice(spec["hyper"], {"odqn": {"network": "onehot", "hidden": 64,
+                                                   "bootstrap": True}}, "odqn")
+    assert onehot["network"] == "onehot" and "conv_channels" not in onehot  # not read by it
     with pytest.raises(ValueError, match="no setting for 'odqn'"):
-        merge_choice(spec["hyper"], {"bdqn": {"hidden": 1, "bootstrap": True}}, "odqn")
+        merge_choice(spec["hyper"], {"bdqn": {"network": "conv", "hidden": 1,
+                                              "bootstrap": True}}, "odqn")
 
 
 def test_grid_points_and_pin():
     cfg = load_config(REPO / "config" / "config.yaml")
     pts = grid_points(cfg, "acrobot")
-    assert {"algo": "dqn", "hidden": 16, "bootstrap": True} not in pts  # DQN: no bootstrap
-    assert len(pts) == 3 * 2 + 3
-    spec = deep_grid_spec(cfg, "acrobot", "bdqn", 32, True)
+    assert {"algo": "dqn", "network": "mlp", "hidden": 16, "bootstrap": True} not in pts  # no boot
+    n_hidden = len(cfg["deep"]["grid"]["hidden"]["acrobot"])
+    assert len(pts) == n_hidden * 2 + n_hidden
+    taxi_pts = grid_points(cfg, "taxi")
+    assert {p["network"] for p in taxi_pts} == {"conv", "onehot"}
+    onehot = deep_grid_spec(cfg, "taxi", "bdqn", "onehot", 16, True)
+    assert onehot["hyper"]["network"] == "onehot" and "conv_stride" not in onehot["hyper"]
+    spec = deep_grid_spec(cfg, "acrobot", "bdqn", "mlp", 32, True)
     assert len(spec["seeds"]) == 20 and spec["hyper"]["n_steps"] == cfg["deep"]["grid"]["n_steps"]
     assert set(spec["seeds"]).isdisjoint(range(cfg["deep"]["final"]["seeds"]["count"]))
     cfg["deep"]["final"]["use_grid"] = False
     pinned = deep_final_spec(cfg, "acrobot", "bdqn", 0)
     assert pinned["hyper"]["hidden"] == cfg["deep"]["final"]["pin"]["acrobot"]["hidden"]
+    assert pinned["hyper"]["network"] == "mlp"

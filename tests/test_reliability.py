@@ -270,7 +270,8 @@ CASES["train-spec-budget-not-multiple"] = Case("cli", _train(_tab_spec(steps=200
                                                ("--spec", "multiple of eval_every"))
 CASES["train-spec-deep-bad-hyper"] = Case(
     "cli", _train(lambda: dict(deep_spec("dqn"), hyper=dict(deep_spec("dqn")["hyper"], lr=-1.0,
-                                                             hidden=16, bootstrap=False))),
+                                                             network="mlp", hidden=16,
+                                                             bootstrap=False))),
     ("--spec", "lr=-1.0"))
 CASES["train-threads-zero"] = Case("cli", lambda m, t: ["train", "--spec", "{}", "--out",
                                                         t / "o.csv.gz", "--threads", "0"],
@@ -298,7 +299,8 @@ def _(mini, tmp):
 
 @case("train-choice-lacks-algo", "cli", "has no setting for 'odqn'")
 def _(mini, tmp):
-    (tmp / "choice.json").write_text('{"dqn": {"hidden": 16, "bootstrap": false}}')
+    (tmp / "choice.json").write_text('{"dqn": {"network": "mlp", "hidden": 16, '
+                                     '"bootstrap": false}}')
     return _train(deep_spec(), "--choice", tmp / "choice.json")(mini, tmp)
 
 
@@ -650,7 +652,8 @@ def test_oql_stays_finite_for_eta_1e_6_to_1e3(eta):
 
 def _tiny_odqn(eta: float) -> dict:
     """A tiny ODQN hyper dict with eta pinned (eta_min = eta_init = eta_max = eta)."""
-    h = dict(deep_spec()["hyper"], hidden=8, bootstrap=True, n_steps=400, batch_size=32,
+    h = dict(deep_spec()["hyper"], network="mlp", hidden=8, bootstrap=True, n_steps=400,
+             batch_size=32,
              initial_replay=64, replay_capacity=400, target_update=50, n_members=4)
     return dict(h, eta_init=eta, eta_min=eta, eta_max=eta, eval_episodes=1,
                 max_episode_steps=100)

@@ -480,17 +480,24 @@ def check_grid_scores(df: pd.DataFrame, path, env: str | None = None) -> None:
 
 
 def read_choice(path, algos=None) -> dict:
-    """The grid's choice file ``{algo: {"hidden": int, "bootstrap": bool}}``, checked."""
+    """The grid's choice file ``{algo: {"network": str, "hidden": int, "bootstrap": bool}}``,
+    checked."""
+    from .config import DEEP_NETWORKS
+
+    networks = sorted({n for nets in DEEP_NETWORKS.values() for n in nets})
     choice = read_json(path, "grid choice file")
     if not isinstance(choice, dict) or not choice:
-        _fail(path, "a grid choice file must be a JSON object {algo: {hidden, bootstrap}}")
+        _fail(path, "a grid choice file must be a JSON object {algo: {network, hidden, "
+                    "bootstrap}}")
     for algo, c in choice.items():
-        ok = (isinstance(c, dict) and set(c) == {"hidden", "bootstrap"}
+        ok = (isinstance(c, dict) and set(c) == {"network", "hidden", "bootstrap"}
+              and c["network"] in networks
               and isinstance(c["hidden"], int) and not isinstance(c["hidden"], bool)
               and c["hidden"] >= 1 and isinstance(c["bootstrap"], bool))
         if not ok:
-            _fail(path, f"entry {algo!r} must be {{\"hidden\": positive int, \"bootstrap\": "
-                        f"true|false}}, got {_short(c)}")
+            _fail(path, f"entry {algo!r} must be {{\"network\": {'|'.join(networks)}, "
+                        f"\"hidden\": positive int, \"bootstrap\": true|false}}, got "
+                        f"{_short(c)}")
     for algo in algos or []:
         if algo not in choice:
             _fail(path, f"has no setting for {algo!r} (has {sorted(choice)})")
@@ -654,6 +661,9 @@ def check_config(config: dict, source: str = "config") -> None:
             if env not in grid["hidden"]:
                 bad("deep/grid/hidden", f"no entry for deep env {env!r}; add "
                                         f"deep/grid/hidden/{env}: [sizes]")
+            if env not in grid["network"]:
+                bad("deep/grid/network", f"no entry for deep env {env!r}; add "
+                                         f"deep/grid/network/{env}: [networks]")
         needs = {"dqn": "dqn", "bdqn": "bdqn", "odqn": "bdqn"}
         for algo in deep["algos"]:
             if needs[algo] not in grid["algorithms"]:

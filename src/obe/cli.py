@@ -50,7 +50,7 @@ def _threads(n: int) -> None:
 
 
 def _with_choice(spec: dict, choice_path: str | None) -> dict:
-    """A deep spec with the grid choice file's (hidden, bootstrap) merged into its hyper."""
+    """A deep spec with the grid choice file's (network, hidden, bootstrap) merged into its hyper."""
     from . import checks
 
     if not choice_path:
@@ -335,7 +335,7 @@ def main(argv=None) -> None:
     a.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
                                     "file, in order (obe.checks.check_run_table)")
     a.add_argument("--choice", help="deep finals: the grid choice file the expected specs "
-                                    "take (hidden, bootstrap) from")
+                                    "take (network, hidden, bootstrap) from")
     a.set_defaults(func=cmd_aggregate)
 
     g = sub.add_parser("grid", help="grid-search tables -> scores, choice file, grid table")
@@ -344,7 +344,7 @@ def main(argv=None) -> None:
     g.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
                                     "file, in order")
     g.add_argument("--scores", required=True, help="output .csv.gz of per-point scores")
-    g.add_argument("--choice", required=True, help="output JSON {algo: {hidden, bootstrap}}")
+    g.add_argument("--choice", required=True, help="output JSON {algo: {network, hidden, bootstrap}}")
     g.set_defaults(func=cmd_grid)
 
     gt = sub.add_parser("grid-table", help="per-env grid scores + choices -> grid table")

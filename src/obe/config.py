@@ -249,15 +249,42 @@ def deep_envs(config: dict) -> list[str]:
     return list(config["deep"]["envs"])
 
 
+#: The networks a deep env can run on (the grid's ``network`` values): Taxi's conv torso with
+#: heads or one-hot heads (``obe.algorithms.deep.ConvHeads`` / ``OneHotHeads``), Acrobot's MLPs.
+DEEP_NETWORKS = {"taxi": ("conv", "onehot"), "acrobot": ("mlp",)}
+#: Env settings read by one network only: dropped from the other networks' specs, so that
+#: changing them reruns only the runs that read them.
+NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}
+
+
+def with_network(hyper: dict, network: str) -> dict:
+    """``hyper`` with its ``network`` set and the other networks' settings dropped."""
+    out = dict(hyper, network=network)
+    for net, keys in NETWORK_KEYS.items():
+        if net != network:
+            for k in keys:
+                out.pop(k, None)
+    return out
+
+
 def grid_points(config: dict, env: str) -> list[dict]:
-    """Every (algo, hidden, bootstrap) of the grid search on ``env``; DQN has no bootstrap."""
+    """Every (algo, network, hidden, bootstrap) of the grid search on ``env``; DQN has no
+    bootstrap."""
     g = config["deep"]["grid"]
     points = []
     for algo in g["algorithms"]:
-        for hidden in g["hidden"][env]:
-            for boot in (g["bootstrap"] if algo != "dqn" else [False]):
-                points.append({"algo": algo, "hidden": int(hidden), "bootstrap": bool(boot)})
+        for network in g["network"][env]:
+            for hidden in g["hidden"][env]:
+                for boot in (g["bootstrap"] if algo != "dqn" else [False]):
+                    points.append({"algo": algo, "network": network, "hidden": int(hidden),
+                                   "bootstrap": bool(boot)})
     return points
+
+
+def grid_tag(point: dict) -> str:
+    """The file stem of a grid point: ``{algo}_{network}_h{hidden}_{boot|noboot}``."""
+    return (f"{point['algo']}_{point['network']}_h{point['hidden']}_"
+            f"{boot_tag(point['bootstrap'])}")
 
 
 def boot_tag(bootstrap: bool) -> str:
@@ -285,15 +312,16 @@ def deep_model(config: dict, env: str) -> dict:
     return dict(tab_envs["taxi"]["model"])
 
 
-def deep_grid_spec(config: dict, env: str, algo: str, hidden: int, bootstrap: bool) -> dict:
-    """One grid-search job: all grid seeds of one (env, algo, hidden, bootstrap)."""
+def deep_grid_spec(config: dict, env: str, algo: str, network: str, hidden: int,
+                   bootstrap: bool) -> dict:
+    """One grid-search job: all grid seeds of one (env, algo, network, hidden, bootstrap)."""
     g = config["deep"]["grid"]
-    point = {"algo": algo, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
+    point = {"algo": algo, "network": network, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
     if point not in grid_points(config, env):
         raise ConfigError(f"{point} is not a point of the grid for {env}")
     hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
                  bootstrap=bool(bootstrap))
-    return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+    return {"kind": "deep", "env": env, "algo": algo, "hyper": with_network(hyper, network),
             "model": deep_model(config, env),
             "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
 
@@ -313,7 +341,8 @@ def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
     if not f["use_grid"]:
         if env not in f["pin"]:
             raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
-        hyper.update(f["pin"][env])
+        pin = dict(f["pin"][env])
+        hyper = with_network(dict(hyper, **pin), pin["network"])
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env),
             "seeds": seeds, "device": config["deep"]["device"]}

@@ -38,9 +38,10 @@ import numpy as np
 import pandas as pd
 import torch
 
-from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, UniformStream,
-                              finite_horizon_return, make_agent, seed_streams, taxi_images,
-                              vote_actions, vote_policy)
+from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
+                              UniformStream, finite_horizon_return, make_agent, seed_streams,
+                              taxi_images, vote_actions, vote_policy)
+from .config import DEEP_NETWORKS, NETWORK_KEYS
 from .environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
 from .checks import check_finite_tensors
 from .environments.tabular import TabularMDP, taxi
@@ -57,7 +58,8 @@ ACROBOT_MAX_REWARD = 0.0
 #: A reward counts as the maximum if within this of it (as the tabular learners).
 MAX_REWARD_TOL = 1e-9
 
-#: Environment-specific keys of a deep hyper dict, beside the DeepHyper fields.
+#: Environment-specific integer keys of a deep hyper dict, beside the DeepHyper fields and
+#: ``network``; keys of one network only (NETWORK_KEYS) are required for that network alone.
 ENV_KEYS = {
     "taxi": {"conv_channels": int, "conv_stride": int},
     "acrobot": {"eval_episodes": int, "max_episode_steps": int},
@@ -72,8 +74,13 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if env_name not in ENVS:
         raise ValueError(f"unknown deep environment {env_name!r}; known: {list(ENVS)}")
     fields = {f.name: f.type for f in dataclasses.fields(DeepHyper)}
-    env_keys = ENV_KEYS[env_name]
-    known = set(fields) | set(env_keys)
+    network = hyper.get("network")
+    if network not in DEEP_NETWORKS[env_name]:
+        raise ValueError(f"deep hyper-parameter network for {env_name} must be one of "
+                         f"{list(DEEP_NETWORKS[env_name])}, got {network!r}")
+    other = {k for net, keys in NETWORK_KEYS.items() if net != network for k in keys}
+    env_keys = {k: t for k, t in ENV_KEYS[env_name].items() if k not in other}
+    known = set(fields) | set(env_keys) | {"network"}
     unknown = sorted(set(hyper) - known)
     if unknown:
         raise ValueError(f"unknown deep hyper-parameter(s) for {env_name}: {', '.join(unknown)}")
@@ -90,13 +97,13 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
         if want is int and (isinstance(v, bool) or float(v) != int(v)):
             raise TypeError(f"deep hyper-parameter {name} must be an integer, got {v!r}")
         core[name] = want(v)
-    extra = {}
+    extra = {"network": network}
     for name, want in env_keys.items():
         v = hyper[name]
         if isinstance(v, bool) or float(v) != int(v) or int(v) < 1:
             raise TypeError(f"deep hyper-parameter {name} must be a positive integer, got {v!r}")
         extra[name] = want(v)
-    if env_name == "taxi" and extra["conv_stride"] not in (1, 2):
+    if "conv_stride" in extra and extra["conv_stride"] not in (1, 2):
         raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
     return DeepHyper(**core), extra
 
@@ -211,22 +218,25 @@ def check_finite_agent(agent, step: int, seeds, eval_return=None) -> None:
 # =============================================================================== training
 def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                      progress: bool = False, *, threads: int = 1,
-                     device: str = "cpu", model: dict | None = None) -> pd.DataFrame:
+                     device: str = "cpu", model: dict | None = None,
+                     kernels: bool = True) -> pd.DataFrame:
     """Train ``algo`` on ``env_name`` for every seed of ``seeds`` at once; return the tidy table.
 
     ``threads`` is passed to ``torch.set_num_threads`` and ``numba.set_num_threads``
     (the fused CPU kernels' ``prange`` over seeds; results are reproducible
     at a fixed thread count); ``device`` is ``"cpu"`` or a CUDA device. ``model``: Taxi's
     keyword arguments of :func:`obe.environments.tabular.taxi` (the config's
-    ``tabular.envs.taxi.model``; ``None``: its defaults); Acrobot takes none.
+    ``tabular.envs.taxi.model``; ``None``: its defaults); Acrobot takes none. ``kernels``:
+    the fused CPU kernels where the network has them (``False``: its torch path, the
+    benchmarks' baseline; the two agree to float32 rounding, not bit for bit).
     """
     return run_deep_block(env_name, algo, hyper, seeds, progress, threads=threads,
-                          device=device, model=model)[0]
+                          device=device, model=model, kernels=kernels)[0]
 
 
 def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                    progress: bool = False, *, threads: int = 1, device: str = "cpu",
-                   model: dict | None = None):
+                   model: dict | None = None, kernels: bool = True):
     """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
@@ -249,8 +259,12 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         raise ValueError(f"acrobot takes no model parameters, got {sorted(model)}")
     if env_name == "taxi":
         model = taxi(**(model or {}))
-        net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
-                        extra["conv_channels"], extra["conv_stride"], dev)
+        if extra["network"] == "onehot":
+            net = OneHotHeads(model.n_states, model.n_actions, hp.n_members, hp.hidden,
+                              use_kernels=kernels)
+        else:
+            net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
+                            extra["conv_channels"], extra["conv_stride"], dev)
         env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
         agent = make_agent(algo, net, hp, streams, (), torch.int64, dev)
         max_reward = model.max_reward

@@ -45,8 +45,10 @@ Package layout (one concept per module; every name is re-exported here, so
 ------------------------------------------------------------------------------
 * :mod:`.hyper`      -- ``ALGOS``, :class:`DeepHyper` (validated settings)
 * :mod:`.streams`    -- per-seed random streams (:func:`seed_streams`, :class:`UniformStream`)
-* :mod:`.networks`   -- :class:`MLPEnsemble` (Acrobot), :func:`taxi_images`, :class:`ConvHeads`
-* :mod:`.kernels`    -- the fused numba CPU kernels (MLP forward, loss gradient, Adam)
+* :mod:`.networks`   -- :class:`MLPEnsemble` (Acrobot), :func:`taxi_images`, :class:`ConvHeads`,
+  :class:`OneHotHeads` (Taxi)
+* :mod:`.kernels`    -- the fused numba CPU kernels (MLP and one-hot forward and loss gradient,
+  Adam)
 * :mod:`.reference`  -- per-seed ``nn.Module`` references of the two networks
 * :mod:`.optim`      -- :class:`PopulationAdam`
 * :mod:`.replay`     -- :class:`Batch`, :class:`PopulationReplay`
@@ -61,9 +63,9 @@ from .agents import AGENTS, BDQN, DQN, ODQN, PopulationAgent, make_agent
 from .evaluation import (VOTE_TIE_TOL, finite_horizon_return, vote_actions, vote_counts,
                          vote_policy)
 from .hyper import ALGOS, DeepHyper
-from .networks import ConvHeads, MLPEnsemble, taxi_images
+from .networks import TAXI_NETWORKS, ConvHeads, MLPEnsemble, OneHotHeads, taxi_images
 from .optim import SQRT_FLOOR, PopulationAdam
-from .reference import ReferenceConvHeads, ReferenceMLP
+from .reference import ReferenceConvHeads, ReferenceMLP, ReferenceOneHotHeads
 from .replay import Batch, PopulationReplay
 from .streams import NOISE_CHUNK, STREAMS, UniformStream, seed_streams
 from .targets import bootstrap_target, eta_update, optimistic_qe_target
@@ -76,9 +78,12 @@ __all__ = [
     "UniformStream",
     "MLPEnsemble",
     "ConvHeads",
+    "OneHotHeads",
+    "TAXI_NETWORKS",
     "taxi_images",
     "ReferenceMLP",
     "ReferenceConvHeads",
+    "ReferenceOneHotHeads",
     "PopulationAdam",
     "PopulationReplay",
     "bootstrap_target",

@@ -1,4 +1,5 @@
-"""Fused CPU kernels (numba) for the Acrobot ensemble :class:`obe.algorithms.deep.MLPEnsemble`.
+"""Fused CPU kernels (numba): the Acrobot ensemble :class:`obe.algorithms.deep.MLPEnsemble`, the
+one-hot Taxi heads :class:`obe.algorithms.deep.OneHotHeads` and the population's Adam step.
 
 Why: at the paper's sizes (P = 100 seeds, M = 10 members, H = 32-64 hidden
 units, batch B = 100, D = 6 inputs, A = 3 actions) torch's batched ``bmm``
@@ -37,7 +38,8 @@ import numba
 import numpy as np
 from numba import prange
 
-__all__ = ["D", "A", "mlp_forward", "mlp_loss_grad", "adam_update"]
+__all__ = ["D", "A", "mlp_forward", "mlp_loss_grad", "onehot_forward", "onehot_loss_grad",
+           "adam_update"]
 
 #: LLVM fast-math flags: reassociation (vectorised reductions) and FMA contraction only.
 _FASTMATH = {"reassoc", "contract"}
@@ -187,6 +189,104 @@ def mlp_loss_grad(l1, w2, b2, x, action, y, mask, grads) -> None:
                np.ascontiguousarray(action, np.int64), _f32(y, "y"), _f32(mask, "mask"), scale,
                _f32(g_l1, "g_l1"), _f32(g_w2, "g_w2"), _f32(g_b2, "g_b2"))
 
+
+
+# =============================================================================== one-hot heads
+# OneHotHeads (Taxi on a one-hot state input): member m of seed p is Linear(S, H) + ReLU +
+# Linear(H, A). Its first layer on a one-hot input is a row lookup, so the parameters are
+# stored state-major, ``emb`` (P, M, S+1, H): row s = the hidden pre-activation contribution
+# W1[:, s] of state s, row S = the bias b1. A sample costs O(H * A) instead of O(H * S).
+# Every sum over samples is accumulated in sample order (vectorised over the hidden units),
+# and the only sums over hidden units are the A-action output dots, whose order depends on H
+# alone: a seed's results do not depend on the block it runs in.
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH)
+def _onehot_hidden(emb_m, s, h):
+    """h (H,) = relu(W1[:, s] + b1) for one member and one state."""
+    S = emb_m.shape[0] - 1
+    row, bias = emb_m[s], emb_m[S]
+    for j in range(h.shape[0]):
+        h[j] = max(row[j] + bias[j], np.float32(0.0))
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
+def _onehot_forward(emb, w2, b2, states, out):
+    P, M, _, H = emb.shape
+    N = states.shape[1]
+    n_act = w2.shape[2]
+    for p in prange(P):
+        h = np.empty(H, np.float32)
+        for m in range(M):
+            for n in range(N):
+                _onehot_hidden(emb[p, m], states[p, n], h)
+                for a in range(n_act):
+                    acc = np.float32(0.0)
+                    for j in range(H):
+                        acc += w2[p, m, a, j] * h[j]
+                    out[p, m, n, a] = acc + b2[p, m, a]
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, parallel=True)
+def _onehot_loss_grad(emb, w2, b2, states, action, y, mask, scale, prev_states, g_emb, g_w2,
+                      g_b2):
+    P, M, S1, H = emb.shape
+    N = states.shape[1]
+    n_act = w2.shape[2]
+    for p in prange(P):
+        h = np.empty(H, np.float32)
+        for m in range(M):
+            ge = g_emb[p, m]
+            # g_emb is kept all-zero between calls except the rows the last call wrote
+            for n in range(prev_states.shape[1]):
+                ge[prev_states[p, n]] = 0.0
+            ge[S1 - 1] = 0.0
+            g_w2[p, m] = 0.0
+            g_b2[p, m] = 0.0
+            for n in range(N):
+                if mask[p, m, n] == 0.0:
+                    continue  # masked out: its gradient is exactly zero
+                s, a = states[p, n], action[p, n]
+                _onehot_hidden(emb[p, m], s, h)
+                q = np.float32(0.0)
+                for j in range(H):
+                    q += w2[p, m, a, j] * h[j]
+                q += b2[p, m, a]
+                g = scale * mask[p, m, n] * (q - y[p, m, n])  # dL/dQ(s_n, a_n)
+                g_b2[p, m, a] += g
+                for j in range(H):
+                    g_w2[p, m, a, j] += g * h[j]
+                    dh = w2[p, m, a, j] * g if h[j] > 0.0 else np.float32(0.0)  # ReLU'
+                    ge[s, j] += dh
+                    ge[S1 - 1, j] += dh
+
+
+def onehot_forward(emb: np.ndarray, w2: np.ndarray, b2: np.ndarray,
+                   states: np.ndarray) -> np.ndarray:
+    """Q of every member: ``emb`` (P, M, S+1, H), ``w2`` (P, M, A, H), ``b2`` (P, M, A),
+    ``states`` (P, N) int64 -> (P, M, N, A) float32."""
+    P, M = emb.shape[:2]
+    out = np.empty((P, M, states.shape[1], w2.shape[2]), np.float32)
+    _onehot_forward(_f32(emb, "emb"), _f32(w2, "w2"), _f32(b2, "b2"),
+                    np.ascontiguousarray(states, np.int64), out)
+    return out
+
+
+def onehot_loss_grad(emb, w2, b2, states, action, y, mask, prev_states, grads) -> None:
+    """Gradient of ``L = sum_p sum_m mean_b mask (y - Q_m(s_b, action_b))^2`` into ``grads``.
+
+    ``grads`` = (``g_emb``, ``g_w2``, ``g_b2``) shaped like the parameters, where ``g_emb``
+    must be all zero except the rows of ``prev_states`` (P, N') and the bias row: the rows
+    the previous call wrote (a fresh zero array and an empty (P, 0) ``prev_states`` at
+    first). Only those rows are cleared, instead of the whole (P, M, S+1, H) array.
+    """
+    g_emb, g_w2, g_b2 = grads
+    scale = np.float32(2.0 / states.shape[1])
+    _onehot_loss_grad(_f32(emb, "emb"), _f32(w2, "w2"), _f32(b2, "b2"),
+                      np.ascontiguousarray(states, np.int64),
+                      np.ascontiguousarray(action, np.int64), _f32(y, "y"), _f32(mask, "mask"),
+                      scale, np.ascontiguousarray(prev_states, np.int64), _f32(g_emb, "g_emb"),
+                      _f32(g_w2, "g_w2"), _f32(g_b2, "g_b2"))
 
 
 # =============================================================================== Adam

@@ -1,4 +1,4 @@
-"""The population networks: Acrobot's MLP ensemble, Taxi's state images and conv heads."""
+"""The population networks: Acrobot's MLP ensemble; Taxi's state images, conv heads and one-hot heads."""
 from __future__ import annotations
 
 import math
@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from . import kernels
 from ...environments.tabular import TabularMDP
 
-__all__ = ["MLPEnsemble", "taxi_images", "ConvHeads"]
+__all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS"]
 
 
 def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
@@ -251,3 +251,101 @@ class ConvHeads:
         P = params["conv"].shape[0]
         states = torch.arange(self.S, device=self.phi.device).expand(P, self.S)
         return self.forward(params, states)
+
+
+class OneHotHeads:
+    """Taxi on a one-hot state input: M independent heads, each Linear(S, H) + ReLU +
+    Linear(H, A), no shared layer (the authors' lab code also feeds Taxi a one-hot state;
+    the reading ``deep.envs.taxi.network: onehot``, see config/config.yaml).
+
+    A one-hot row times the first layer is a column lookup, ``h = relu(W1[:, s] + b1)``, so
+    the first layer is stored state-major::
+
+        emb (P, M, S+1, H): emb[..., s, :] = W1[:, s], emb[..., S, :] = b1
+        w2 (P, M, A, H)     b2 (P, M, A)
+
+    Initialisation: the draws of :class:`MLPEnsemble` with D = S inputs (Glorot weights in
+    (out, in) order, then stored transposed; zero biases; Q_E's output layer scaled), so a
+    seed starts from the same function as ``MLPEnsemble(S, A, M, H)`` on one-hot inputs.
+
+    Compute: on CPU the fused numba kernels (:func:`kernels.onehot_forward`,
+    :func:`kernels.onehot_loss_grad`: O(H A) per member and sample, masked-out samples skipped,
+    and only the gradient rows of the batch's states written); ``use_kernels=False`` or a
+    CUDA device: the torch path :meth:`forward_torch` with autograd (the benchmarks'
+    baseline). The two agree to float32 rounding.
+    """
+
+    def __init__(self, n_states: int, n_actions: int, n_members: int, hidden: int,
+                 use_kernels: bool = True):
+        self.S, self.A, self.M, self.H = int(n_states), int(n_actions), int(n_members), int(hidden)
+        self.use_kernels = bool(use_kernels)
+        self._grads = None
+        self._prev = None  # the states whose gradient rows the last loss_grad wrote
+
+    def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
+                    device: torch.device) -> dict[str, torch.Tensor]:
+        S, A, M, H = self.S, self.A, self.M, self.H
+        emb, w2 = [], []
+        for rng in rngs:
+            w1 = _glorot(rng, (M, H, S), S, H)  # MLPEnsemble's draw order
+            emb.append(np.concatenate([w1.transpose(0, 2, 1), np.zeros((M, 1, H), np.float32)],
+                                      axis=1))
+            w2_k = _glorot(rng, (M, A, H), H, A)
+            if qe_scale is not None:
+                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
+            w2.append(w2_k)
+        P = len(rngs)
+        p = {"emb": np.ascontiguousarray(np.stack(emb)), "w2": np.stack(w2),
+             "b2": np.zeros((P, M, A), np.float32)}
+        return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
+
+    def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
+        """The fused kernels compute this population: on CPU unless ``use_kernels=False``."""
+        return self.use_kernels and params["emb"].device.type == "cpu"
+
+    def forward(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
+        """``states`` (P, N) int64 -> Q (P, M, N, A)."""
+        needs_grad = torch.is_grad_enabled() and any(p.requires_grad for p in params.values())
+        if needs_grad or not self.uses_kernels(params):
+            return self.forward_torch(params, states)
+        emb, w2, b2 = (params[k].detach().numpy() for k in ("emb", "w2", "b2"))
+        return torch.from_numpy(kernels.onehot_forward(emb, w2, b2, states.contiguous().numpy()))
+
+    def forward_torch(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
+        """The torch path (differentiable): two gathers (state row, bias row), ReLU, one
+        ``baddbmm`` for the output layer."""
+        P, N = states.shape
+        M, H, A, S = self.M, self.H, self.A, self.S
+        emb = params["emb"]
+        idx = states.view(P, 1, N, 1).expand(P, M, N, H)
+        bias = torch.full_like(idx, S)
+        h = (torch.gather(emb, 2, idx) + torch.gather(emb, 2, bias)).relu()  # (P, M, N, H)
+        q_t = torch.baddbmm(params["b2"].reshape(P * M, A, 1), params["w2"].reshape(P * M, A, H),
+                            h.view(P * M, N, H).transpose(1, 2))  # (P*M, A, N)
+        return q_t.view(P, M, A, N).transpose(2, 3)
+
+    def loss_grad(self, params: dict[str, torch.Tensor], states: torch.Tensor,
+                  action: torch.Tensor, y: torch.Tensor, mask: torch.Tensor
+                  ) -> dict[str, torch.Tensor]:
+        """Gradients of ``sum_p sum_m mean_b mask (y - Q_m(s_b, a_b))^2`` by the fused kernel.
+        The returned tensors are reused (and their rows cleared) by the next call."""
+        names = ("emb", "w2", "b2")
+        arrays = [params[k].detach().numpy() for k in names]
+        if self._grads is None or self._grads[0].shape != arrays[0].shape:
+            self._grads = tuple(np.zeros_like(a) for a in arrays)
+            self._prev = np.zeros((arrays[0].shape[0], 0), np.int64)
+        st = states.contiguous().numpy()
+        kernels.onehot_loss_grad(*arrays, st, action.numpy(), y.contiguous().numpy(),
+                                 mask.contiguous().numpy(), self._prev, self._grads)
+        self._prev = st.copy()
+        return {k: torch.from_numpy(g) for k, g in zip(names, self._grads)}
+
+    def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Q of every state: (P, M, S, A)."""
+        P = params["emb"].shape[0]
+        states = torch.arange(self.S, device=params["emb"].device).expand(P, self.S).contiguous()
+        return self.forward(params, states)
+
+
+#: The Taxi network readings (``deep.envs.taxi.network``).
+TAXI_NETWORKS = ("conv", "onehot")

@@ -5,7 +5,7 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["ReferenceMLP", "ReferenceConvHeads"]
+__all__ = ["ReferenceMLP", "ReferenceConvHeads", "ReferenceOneHotHeads"]
 
 
 class ReferenceMLP(nn.Module):
@@ -63,3 +63,25 @@ class ReferenceConvHeads(nn.Module):
         z = torch.relu(self.conv(self.images[states]))  # (N, C, h, w)
         feat = z.permute(0, 2, 3, 1).flatten(1)  # (N, h*w*C), position-major
         return torch.stack([head(feat) for head in self.heads])
+
+
+class ReferenceOneHotHeads(ReferenceMLP):
+    """One seed's one-hot Taxi heads as plain ``nn.Linear`` modules on one-hot state rows
+    (the reference for :class:`obe.algorithms.deep.OneHotHeads`)."""
+
+    def __init__(self, n_states: int, n_actions: int, n_members: int, hidden: int):
+        super().__init__(n_states, n_actions, n_members, hidden)
+        self.register_buffer("eye", torch.eye(n_states))
+
+    @torch.no_grad()
+    def load_population(self, params: dict[str, torch.Tensor], k: int) -> "ReferenceOneHotHeads":
+        for m, net in enumerate(self.members):
+            net[0].weight.copy_(params["emb"][k, m, :-1].T)
+            net[0].bias.copy_(params["emb"][k, m, -1])
+            net[2].weight.copy_(params["w2"][k, m])
+            net[2].bias.copy_(params["b2"][k, m])
+        return self
+
+    def forward(self, states: torch.Tensor) -> torch.Tensor:
+        """(N,) state indices -> (M, N, A)."""
+        return super().forward(self.eye[states])

@@ -52,7 +52,12 @@ class PopulationReplay:
         """``u`` (P, B) uniforms -> the batch at indices ``floor(u * size)`` (with replacement)."""
         idx = torch.from_numpy(np.minimum((u * self.size).astype(np.int64), self.size - 1))
         idx = idx.to(self.data.device)  # (P, B)
-        rows = torch.gather(self.data, 1, idx.unsqueeze(-1).expand(-1, -1, self.width))  # (P, B, W)
+        # row copies: index_select on the flattened (P * capacity, W) memory (a plain copy of
+        # whole rows, ~10x faster than an elementwise gather with an expanded index)
+        P, B = idx.shape
+        offsets = torch.arange(P, device=idx.device).unsqueeze(1) * self.capacity
+        rows = torch.index_select(self.data.view(P * self.capacity, self.width), 0,
+                                  (idx + offsets).view(-1)).view(P, B, self.width)  # (P, B, W)
         D = self.D
         obs, next_obs = rows[..., :D], rows[..., D:2 * D]
         if self.obs_dtype != torch.float32:  # state indices: (P, B)
