@@ -7,6 +7,7 @@
 # Each file has exactly one producing rule. Figure and table rules read summary
 # tables only, so changing a plot never retrains anything. Training params are
 # the canonical JSON run spec of the job: an unchanged config means nothing to do.
+import os
 import sys
 
 from snakemake.utils import validate
@@ -15,17 +16,23 @@ sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 from obe.checks import expected_scores  # noqa: E402
 from obe.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
 from obe.config import validate as obe_validate  # noqa: E402
+from obe.dag import both, training_benchmarks  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 
 
 configfile: "config/config.yaml"
 
+
 # `snakemake --report report.html` (or .zip) after a run: every figure and table below is
 # registered with report() and a caption from workflow/report/ (the claim it tests, its config).
 report: "workflow/report/workflow.rst"
 
-# Every rule runs in this environment under `--sdm conda` (same pins as pyproject.toml).
-conda: "envs/obe.yaml"
+
+# Every rule names its software environment with `conda:` (used under `--sdm conda`):
+# envs/obe.yaml, the same pins as pyproject.toml; rules in workflow/rules/ name it as
+# ../../envs/obe.yaml (a rule's paths are relative to its own file). Helper functions of the
+# rule files live in obe.dag; shell commands read only their rule's own input, output, params,
+# log and threads (`snakemake --lint` and `snakefmt --check .` are clean: tests/test_lint.py).
 
 
 try:  # one line per problem naming the key path, e.g. tabular/seeds/count; no traceback
@@ -42,7 +49,6 @@ TAB_ENVS = list(TAB["envs"])
 TAB_ALGOS = TAB["algorithms"]
 TAB_BLOCKS = tabular_blocks(config)
 STATS = config["stats"]
-PY = "python -m obe"
 #: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, so
 #: a results tree without it (a fresh clone) regenerates every figure from seeded training,
 #: even though the committed figures are present; a second run then does nothing.
@@ -60,10 +66,6 @@ wildcard_constraints:
     ext="pdf|png",
 
 
-def both(path):
-    return [path.replace("{ext}", e) for e in ("pdf", "png")]
-
-
 FIGURES = (
     both(f"{F}/fig1_entropic_map.{{ext}}")
     + [p for env in TAB_ENVS for p in both(f"{F}/fig3_returns_{env}.{{ext}}")]
@@ -74,37 +76,62 @@ FIGURES = (
 
 # Every benchmark file the report's claims -> commands -> resources table reads.
 TAB_BENCHMARKS = (
-    expand(f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
-           env=TAB_ENVS, algo=TAB_ALGOS, block=TAB_BLOCKS)
+    expand(
+        f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv",
+        env=TAB_ENVS,
+        algo=TAB_ALGOS,
+        block=TAB_BLOCKS,
+    )
     + expand(f"{R}/benchmarks/aggregate_tabular/{{env}}.tsv", env=TAB_ENVS)
     + [f"{R}/benchmarks/table_tabular_summary.tsv"]
-    + expand(f"{R}/benchmarks/{{fig}}/{{env}}_{{ext}}.tsv",
-             fig=["fig3_returns", "fig3_time_to_max"],
-             env=TAB_ENVS, ext=["pdf", "png"])
+    + expand(
+        f"{R}/benchmarks/{{fig}}/{{env}}_{{ext}}.tsv",
+        fig=["fig3_returns", "fig3_time_to_max"],
+        env=TAB_ENVS,
+        ext=["pdf", "png"],
+    )
     + expand(f"{R}/benchmarks/fig1_entropic_map/{{ext}}.tsv", ext=["pdf", "png"])
 )
+
 
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
 include: "workflow/rules/sensitivity.smk"
 include: "workflow/rules/scaling.smk"
 
+
 #: Every committed figure and table (not the report, which includes the check of these).
-PUBLISHED_FIGURES = (FIGURES + THEORY_FIGURES + DEEP_FIGURES + SENS_FIGURES + SCALING_FIGURES
-                     + both(f"{F}/fig3.{{ext}}"))
+PUBLISHED_FIGURES = (
+    FIGURES
+    + THEORY_FIGURES
+    + DEEP_FIGURES
+    + SENS_FIGURES
+    + SCALING_FIGURES
+    + both(f"{F}/fig3.{{ext}}")
+)
 #: Every per-seed table the figures are computed from (published under data/).
-PUBLISHED_RUNS = sorted(set(
-    expand(f"{R}/runs/tabular/{{env}}/{{algo}}/block{{block}}.csv.gz", env=TAB_ENVS,
-           algo=TAB_ALGOS, block=TAB_BLOCKS)
-    + DEEP_RUNS + SENS_RUNS + SC_RUNS + TH_UPDATES + TH_CELLS + TH_IDENTITY
-    + [f"{R}/theory/bonus_taylor.csv.gz"]))
+PUBLISHED_RUNS = sorted(
+    set(
+        expand(
+            f"{R}/runs/tabular/{{env}}/{{algo}}/block{{block}}.csv.gz",
+            env=TAB_ENVS,
+            algo=TAB_ALGOS,
+            block=TAB_BLOCKS,
+        )
+        + DEEP_RUNS
+        + SENS_RUNS
+        + SC_RUNS
+        + TH_UPDATES
+        + TH_CELLS
+        + TH_IDENTITY
+        + [f"{R}/theory/bonus_taylor.csv.gz"]
+    )
+)
 #: The training jobs' own benchmark files (the resources table's training rows), published
 #: beside the tables they belong to.
-PUBLISHED_BENCH = sorted(
-    b for b in TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS
-    + SENS_BENCHMARKS
-    if "/benchmarks/train_" in b or "/benchmarks/theory/trace_" in b
-    or b.endswith("/benchmarks/theory/taylor.tsv"))
+PUBLISHED_BENCH = training_benchmarks(
+    TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS + SENS_BENCHMARKS
+)
 CHECK = f"{R}/reproduction_check.md"
 
 if SOURCE == "published":
@@ -149,8 +176,12 @@ rule run_info:
         RUN_INFO,
     log:
         f"{R}/logs/run_info.log",
+    conda:
+        "envs/obe.yaml"
+    params:
+        source=SOURCE,
     shell:
-        "{PY} run-info --source {SOURCE} --out {output} > {log} 2>&1"
+        "python -m obe run-info --source {params.source} --out {output} > {log} 2>&1"
 
 
 rule reproduction_check:
@@ -159,14 +190,20 @@ rule reproduction_check:
         figures=PUBLISHED_FIGURES,
         info=RUN_INFO,
     output:
-        report(CHECK, caption="workflow/report/check.rst", category="Reproduction report",
-               subcategory="Reproduction check"),
-    params:
-        sums=SUMS,
+        report(
+            CHECK,
+            caption="workflow/report/check.rst",
+            category="Reproduction report",
+            subcategory="Reproduction check",
+        ),
     log:
         f"{R}/logs/reproduction_check.log",
+    conda:
+        "envs/obe.yaml"
+    params:
+        sums=SUMS,
     shell:
-        "{PY} check --sums {params.sums} --out {output} {input.figures} > {log} 2>&1 "
+        "python -m obe check --sums {params.sums} --out {output} {input.figures} > {log} 2>&1 "
         "&& cat {log}"
 
 
@@ -174,18 +211,24 @@ rule publish:
     """After a full run: pack the per-seed tables into data/ and record the figures' checksums
     (commit both; `snakemake --cores 2 publish`)."""
     input:
-        runs=PUBLISHED_RUNS + PUBLISHED_BENCH + [RUN_INFO],
+        runs=PUBLISHED_RUNS + PUBLISHED_BENCH,
+        info=RUN_INFO,
         figures=PUBLISHED_FIGURES,
     output:
         sums=SUMS,
-    params:
-        data=DATA,
-        results=R,
     log:
         f"{R}/logs/publish.log",
+    conda:
+        "envs/obe.yaml"
+    params:
+        data=DATA,
+        # the results root R, read off an input (RUN_INFO is R/run_info.json), not a hardcoded
+        # prefix of the inputs
+        results=lambda w, input: os.path.dirname(input.info),
     shell:
-        "{PY} publish --results {params.results} --data {params.data} --runs {input.runs} "
-        "> {log} 2>&1 && {PY} sums --out {output.sums} {input.figures} >> {log} 2>&1"
+        "python -m obe publish --results {params.results} --data {params.data} "
+        "--runs {input.runs} {input.info} "
+        "> {log} 2>&1 && python -m obe sums --out {output.sums} {input.figures} >> {log} 2>&1"
 
 
 # --------------------------------------------------------------------------- training
@@ -193,18 +236,20 @@ rule train_tabular:
     """One tabular (env, algo) over one block of seeds."""
     output:
         f"{R}/runs/tabular/{{env}}/{{algo}}/block{{block}}.csv.gz",
-    params:
-        spec=lambda w: canonical_json(tabular_spec(config, w.env, w.algo, int(w.block))),
     log:
         f"{R}/logs/train_tabular/{{env}}_{{algo}}_block{{block}}.log",
     benchmark:
         f"{R}/benchmarks/train_tabular/{{env}}_{{algo}}_block{{block}}.tsv"
+    conda:
+        "envs/obe.yaml"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=30,
+    params:
+        spec=lambda w: canonical_json(tabular_spec(config, w.env, w.algo, int(w.block))),
     shell:
-        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
 
 
 # --------------------------------------------------------------------------- aggregation
@@ -212,20 +257,26 @@ rule aggregate_tabular:
     """All seed blocks of one tabular env -> learning curves + per-seed scores. Each run table
     is checked against the spec this config gives its path (`--expect`, same order)."""
     input:
-        lambda w: [f"{R}/runs/tabular/{w.env}/{a}/block{b}.csv.gz"
-                   for a in TAB_ALGOS for b in TAB_BLOCKS],
+        lambda w: [
+            f"{R}/runs/tabular/{w.env}/{a}/block{b}.csv.gz" for a in TAB_ALGOS for b in TAB_BLOCKS
+        ],
     output:
         curves=f"{R}/summary/tabular/{{env}}_curves.csv.gz",
         scores=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
-    params:
-        ci=STATS["ci"],
-        expect=lambda w: canonical_json([tabular_spec(config, w.env, a, b)
-                                         for a in TAB_ALGOS for b in TAB_BLOCKS]),
+    log:
+        f"{R}/logs/aggregate_tabular/{{env}}.log",
     benchmark:
         f"{R}/benchmarks/aggregate_tabular/{{env}}.tsv"
+    conda:
+        "envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        expect=lambda w: canonical_json(
+            [tabular_spec(config, w.env, a, b) for a in TAB_ALGOS for b in TAB_BLOCKS]
+        ),
     shell:
-        "{PY} aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
-        "--ci {params.ci} --expect {params.expect:q}"
+        "python -m obe aggregate --runs {input} --curves {output.curves} --scores {output.scores} "
+        "--ci {params.ci} --expect {params.expect:q} > {log} 2>&1"
 
 
 # --------------------------------------------------------------------------- figures / tables
@@ -234,12 +285,20 @@ rule fig1_entropic_map:
     input:
         info=RUN_INFO,
     output:
-        report(f"{F}/fig1_entropic_map.{{ext}}", caption="workflow/report/fig1.rst",
-               category="Fig. 1", subcategory="Entropic map"),
+        report(
+            f"{F}/fig1_entropic_map.{{ext}}",
+            caption="workflow/report/fig1.rst",
+            category="Fig. 1",
+            subcategory="Entropic map",
+        ),
+    log:
+        f"{R}/logs/fig1_entropic_map/{{ext}}.log",
     benchmark:
         f"{R}/benchmarks/fig1_entropic_map/{{ext}}.tsv"
+    conda:
+        "envs/obe.yaml"
     shell:
-        "{PY} plot entropic_map --out {output}"
+        "python -m obe plot entropic_map --out {output} > {log} 2>&1"
 
 
 rule fig3_returns:
@@ -248,12 +307,21 @@ rule fig3_returns:
         data=f"{R}/summary/tabular/{{env}}_curves.csv.gz",
         info=RUN_INFO,
     output:
-        report(f"{F}/fig3_returns_{{env}}.{{ext}}", caption="workflow/report/fig3_returns.rst",
-               category="Fig. 3", subcategory="Returns"),
+        report(
+            f"{F}/fig3_returns_{{env}}.{{ext}}",
+            caption="workflow/report/fig3_returns.rst",
+            category="Fig. 3",
+            subcategory="Returns",
+        ),
+    log:
+        f"{R}/logs/fig3_returns/{{env}}_{{ext}}.log",
     benchmark:
         f"{R}/benchmarks/fig3_returns/{{env}}_{{ext}}.tsv"
+    conda:
+        "envs/obe.yaml"
     shell:
-        "{PY} plot returns --env {wildcards.env} --curves {input.data} --out {output}"
+        "python -m obe plot returns --env {wildcards.env} --curves {input.data} --out {output} "
+        "> {log} 2>&1"
 
 
 rule fig3_time_to_max:
@@ -262,13 +330,21 @@ rule fig3_time_to_max:
         data=f"{R}/summary/tabular/{{env}}_scores.csv.gz",
         info=RUN_INFO,
     output:
-        report(f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
-               caption="workflow/report/fig3_time_to_max.rst", category="Fig. 3",
-               subcategory="Steps to max reward"),
+        report(
+            f"{F}/fig3_time_to_max_{{env}}.{{ext}}",
+            caption="workflow/report/fig3_time_to_max.rst",
+            category="Fig. 3",
+            subcategory="Steps to max reward",
+        ),
+    log:
+        f"{R}/logs/fig3_time_to_max/{{env}}_{{ext}}.log",
     benchmark:
         f"{R}/benchmarks/fig3_time_to_max/{{env}}_{{ext}}.tsv"
+    conda:
+        "envs/obe.yaml"
     shell:
-        "{PY} plot time_to_max --env {wildcards.env} --scores {input.data} --out {output}"
+        "python -m obe plot time_to_max --env {wildcards.env} --scores {input.data} "
+        "--out {output} > {log} 2>&1"
 
 
 rule table_tabular_summary:
@@ -277,21 +353,33 @@ rule table_tabular_summary:
         data=expand(f"{R}/summary/tabular/{{env}}_scores.csv.gz", env=TAB_ENVS),
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_tabular_summary.md", caption="workflow/report/summary_table.rst",
-                  category="Tables", subcategory="Tabular summary"),
-        csv=report(f"{F}/table_tabular_summary.csv",
-                   caption="workflow/report/summary_table.rst", category="Tables",
-                   subcategory="Tabular summary"),
+        md=report(
+            f"{F}/table_tabular_summary.md",
+            caption="workflow/report/summary_table.rst",
+            category="Tables",
+            subcategory="Tabular summary",
+        ),
+        csv=report(
+            f"{F}/table_tabular_summary.csv",
+            caption="workflow/report/summary_table.rst",
+            category="Tables",
+            subcategory="Tabular summary",
+        ),
+    log:
+        f"{R}/logs/table_tabular_summary.log",
+    benchmark:
+        f"{R}/benchmarks/table_tabular_summary.tsv"
+    conda:
+        "envs/obe.yaml"
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
         seed=STATS["bootstrap_seed"],
         expect=canonical_json([expected_scores(config, "tabular", e) for e in TAB_ENVS]),
-    benchmark:
-        f"{R}/benchmarks/table_tabular_summary.tsv"
     shell:
-        "{PY} table --half tabular --scores {input.data} --ci {params.ci} --reps {params.reps} "
-        "--seed {params.seed} --csv {output.csv} --md {output.md} --expect {params.expect:q}"
+        "python -m obe table --half tabular --scores {input.data} --ci {params.ci} "
+        "--reps {params.reps} --seed {params.seed} --csv {output.csv} --md {output.md} "
+        "--expect {params.expect:q} > {log} 2>&1"
 
 
 # --------------------------------------------------------------------------- report
@@ -302,29 +390,59 @@ rule report:
         tabular_md=f"{F}/table_tabular_summary.md",
         config="config/config.yaml",
         deviations="paper/deviations.md",
-        figures=[p for p in FIGURES + DEEP_FIGURES + both(f"{F}/fig3.{{ext}}") + THEORY_FIGURES
-                 if p.endswith(".png")],
+        figures=[
+            p
+            for p in FIGURES + DEEP_FIGURES + both(f"{F}/fig3.{{ext}}") + THEORY_FIGURES
+            if p.endswith(".png")
+        ],
         deep_csv=f"{F}/table_deep_summary.csv",
         deep_md=f"{F}/table_deep_summary.md",
         grid_md=[f"{F}/table_grid_search.md"] if USE_GRID else [],
-        theory=[f"{F}/{n}.csv" for n in ("table_moment_scaling", "table_bonus_visits",
-                                          "table_bonus_taylor", "table_obe_operator")],
+        theory=[
+            f"{F}/{n}.csv"
+            for n in (
+                "table_moment_scaling",
+                "table_bonus_visits",
+                "table_bonus_taylor",
+                "table_obe_operator",
+            )
+        ],
         scaling=SC_SECTION,
         sensitivity=SENS_SECTION,
         check=CHECK,
-        benchmarks=TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS
+        benchmarks=TAB_BENCHMARKS
+        + DEEP_BENCHMARKS
+        + THEORY_BENCHMARKS
+        + SCALING_BENCHMARKS
         + SENS_BENCHMARKS,
     output:
-        md=report(f"{P}/report.md", caption="workflow/report/report.rst",
-                  category="Reproduction report", subcategory="Claims and verdicts"),
-        html=report(f"{P}/report.html", caption="workflow/report/report.rst",
-                    category="Reproduction report", subcategory="Claims and verdicts"),
+        md=report(
+            f"{P}/report.md",
+            caption="workflow/report/report.rst",
+            category="Reproduction report",
+            subcategory="Claims and verdicts",
+        ),
+        html=report(
+            f"{P}/report.html",
+            caption="workflow/report/report.rst",
+            category="Reproduction report",
+            subcategory="Claims and verdicts",
+        ),
+    log:
+        f"{R}/logs/report.log",
+    conda:
+        "envs/obe.yaml"
+    params:
+        # the figures directory F, read off an input (not a hardcoded prefix of the inputs)
+        figures_dir=lambda w, input: os.path.dirname(input.tabular_csv),
+        sens_title=SENS_TITLE,
+        sc_title=SC_TITLE,
+        grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
     shell:
-        "{PY} report --out {output.md} --tabular-csv {input.tabular_csv} "
+        "python -m obe report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
-        "--figures-dir {F} --benchmarks {input.benchmarks} --figures {input.figures} "
-        "--theory {input.theory} --deep-csv {input.deep_csv} --deep-md {input.deep_md} "
-        f"--section '{SENS_TITLE}={{input.sensitivity}}' "
+        "--figures-dir {params.figures_dir} --benchmarks {input.benchmarks} "
+        "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
+        "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
         "--section 'Reproduction check={input.check}' "
-        f"--section '{SC_TITLE}={{input.scaling}}' "
-        + ("--grid-md {input.grid_md}" if USE_GRID else "")
+        "--section '{params.sc_title}={input.scaling}' {params.grid_md} > {log} 2>&1"

@@ -1,9 +1,10 @@
 # Deep half (Sec. III): grid search on the grid seeds -> choice file -> final runs on the final
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
-# Included from the Snakefile; uses its globals R, F, STATS, PY, both(), canonical_json,
-# expected_scores.
-from obe.config import (DEEP_ENV_LABEL, boot_tag, deep_envs, deep_final_blocks,  # noqa: E402
-                        deep_final_spec, deep_grid_spec, grid_points)
+# Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
+# expected_scores. The path helpers (both, grid_runs) are in obe.dag.
+from obe.config import DEEP_ENV_LABEL, boot_tag, deep_envs, deep_final_blocks  # noqa: E402
+from obe.config import deep_final_spec, deep_grid_spec, grid_points  # noqa: E402
+from obe.dag import both, grid_runs  # noqa: E402
 
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)
@@ -14,16 +15,12 @@ LABEL_TO_ENV = {DEEP_ENV_LABEL[e]: e for e in DEEP_ENVS}
 USE_GRID = DEEP["final"]["use_grid"]
 
 
-def grid_runs(env):
-    return [f"{R}/grid/{env}/{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.csv.gz"
-            for p in grid_points(config, env)]
-
-
 #: Every deep run table: the grid points and the final blocks.
-DEEP_RUNS = (
-    [p for e in DEEP_ENVS for p in (grid_runs(e) if USE_GRID else [])]
-    + expand(f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz", denv=DEEP_ENVS,
-             dalgo=DEEP_ALGOS, block=DEEP_BLOCKS)
+DEEP_RUNS = [p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])] + expand(
+    f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
+    denv=DEEP_ENVS,
+    dalgo=DEEP_ALGOS,
+    block=DEEP_BLOCKS,
 )
 
 DEEP_FIGURES = (
@@ -36,10 +33,17 @@ DEEP_FIGURES = (
 
 
 DEEP_BENCHMARKS = (
-    [f"{R}/benchmarks/train_deep_grid/{e}_{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.tsv"
-     for e in DEEP_ENVS for p in (grid_points(config, e) if USE_GRID else [])]
-    + expand(f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv",
-             denv=DEEP_ENVS, dalgo=DEEP_ALGOS, block=DEEP_BLOCKS)
+    [
+        f"{R}/benchmarks/train_deep_grid/{e}_{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.tsv"
+        for e in DEEP_ENVS
+        for p in (grid_points(config, e) if USE_GRID else [])
+    ]
+    + expand(
+        f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv",
+        denv=DEEP_ENVS,
+        dalgo=DEEP_ALGOS,
+        block=DEEP_BLOCKS,
+    )
     + expand(f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv", dlabel=DEEP_LABELS)
 )
 
@@ -48,44 +52,54 @@ rule train_deep_grid:
     """One grid point (algo, hidden units, bootstrapping) of one deep env, all grid seeds."""
     output:
         f"{R}/grid/{{denv}}/{{dalgo}}_h{{hidden}}_{{boot}}.csv.gz",
+    log:
+        f"{R}/logs/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.tsv"
     wildcard_constraints:
         denv="|".join(DEEP_ENVS),
         dalgo="|".join(DEEP_ALGOS),
         hidden=r"\d+",
         boot="boot|noboot",
-    params:
-        spec=lambda w: canonical_json(deep_grid_spec(config, w.denv, w.dalgo, int(w.hidden),
-                                                     w.boot == "boot")),
-    log:
-        f"{R}/logs/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.log",
-    benchmark:
-        f"{R}/benchmarks/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.tsv"
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
     resources:
         mem_mb=2000,
         runtime=120,
+    params:
+        spec=lambda w: canonical_json(
+            deep_grid_spec(config, w.denv, w.dalgo, int(w.hidden), w.boot == "boot")
+        ),
     shell:
-        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
 
 
 rule grid_select:
     """The paper's protocol: score every grid point on the grid seeds, pick BDQN's and DQN's
     best setting; ODQN takes BDQN's."""
     input:
-        lambda w: grid_runs(w.denv),
+        lambda w: grid_runs(config, w.denv),
     output:
         scores=f"{R}/grid/{{denv}}_scores.csv.gz",
         choice=f"{R}/grid/{{denv}}_choice.json",
+    log:
+        f"{R}/logs/grid_select/{{denv}}.log",
     wildcard_constraints:
         denv="|".join(DEEP_ENVS),
+    conda:
+        "../../envs/obe.yaml"
     params:
         ci=STATS["ci"],
-        expect=lambda w: canonical_json([deep_grid_spec(config, w.denv, p["algo"], p["hidden"],
-                                                        p["bootstrap"])
-                                         for p in grid_points(config, w.denv)]),
+        expect=lambda w: canonical_json(
+            [
+                deep_grid_spec(config, w.denv, p["algo"], p["hidden"], p["bootstrap"])
+                for p in grid_points(config, w.denv)
+            ]
+        ),
     shell:
-        "{PY} grid --runs {input} --ci {params.ci} --scores {output.scores} "
-        "--choice {output.choice} --expect {params.expect:q}"
+        "python -m obe grid --runs {input} --ci {params.ci} --scores {output.scores} "
+        "--choice {output.choice} --expect {params.expect:q} > {log} 2>&1"
 
 
 rule table_grid_search:
@@ -95,15 +109,27 @@ rule table_grid_search:
         choices=expand(f"{R}/grid/{{denv}}_choice.json", denv=DEEP_ENVS),
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_grid_search.md", caption="../report/grid.rst", category="Tables",
-                  subcategory="Grid search (deep)"),
-        csv=report(f"{F}/table_grid_search.csv", caption="../report/grid.rst", category="Tables",
-                   subcategory="Grid search (deep)"),
+        md=report(
+            f"{F}/table_grid_search.md",
+            caption="../report/grid.rst",
+            category="Tables",
+            subcategory="Grid search (deep)",
+        ),
+        csv=report(
+            f"{F}/table_grid_search.csv",
+            caption="../report/grid.rst",
+            category="Tables",
+            subcategory="Grid search (deep)",
+        ),
+    log:
+        f"{R}/logs/table_grid_search.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         ci=STATS["ci"],
     shell:
-        "{PY} grid-table --scores {input.scores} --choices {input.choices} --ci {params.ci} "
-        "--csv {output.csv} --md {output.md}"
+        "python -m obe grid-table --scores {input.scores} --choices {input.choices} "
+        "--ci {params.ci} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule train_deep:
@@ -113,48 +139,62 @@ rule train_deep:
         choice=(lambda w: f"{R}/grid/{w.denv}_choice.json") if USE_GRID else [],
     output:
         f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
-    wildcard_constraints:
-        denv="|".join(DEEP_ENVS),
-        dalgo="|".join(DEEP_ALGOS),
-    params:
-        spec=lambda w: canonical_json(deep_final_spec(config, w.denv, w.dalgo, int(w.block))),
-        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
     log:
         f"{R}/logs/train_deep/{{denv}}_{{dalgo}}_block{{block}}.log",
     benchmark:
         f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv"
+    wildcard_constraints:
+        denv="|".join(DEEP_ENVS),
+        dalgo="|".join(DEEP_ALGOS),
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
     resources:
         mem_mb=3000,
         runtime=240,
+    params:
+        spec=lambda w: canonical_json(deep_final_spec(config, w.denv, w.dalgo, int(w.block))),
+        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
     shell:
-        "{PY} train --spec '{params.spec}' {params.choice} --out {output} --threads {threads} "
-        "> {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' {params.choice} --out {output} "
+        "--threads {threads} > {log} 2>&1"
 
 
 rule aggregate_deep:
     """All final blocks of one deep env -> learning curves + per-seed scores. Each run table
     is checked against the spec this config (and the grid's choice) gives its path."""
     input:
-        runs=lambda w: [f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{a}/block{b}.csv.gz"
-                        for a in DEEP_ALGOS for b in DEEP_BLOCKS],
+        runs=lambda w: [
+            f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{a}/block{b}.csv.gz"
+            for a in DEEP_ALGOS
+            for b in DEEP_BLOCKS
+        ],
         choice=(lambda w: f"{R}/grid/{LABEL_TO_ENV[w.dlabel]}_choice.json") if USE_GRID else [],
     output:
         curves=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
         scores=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
-    wildcard_constraints:
-        dlabel="|".join(DEEP_LABELS),
-    params:
-        ci=STATS["ci"],
-        expect=lambda w: canonical_json([deep_final_spec(config, LABEL_TO_ENV[w.dlabel], a, b)
-                                         for a in DEEP_ALGOS for b in DEEP_BLOCKS]),
-        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
+    log:
+        f"{R}/logs/aggregate_deep/{{dlabel}}.log",
     benchmark:
         f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv"
+    wildcard_constraints:
+        dlabel="|".join(DEEP_LABELS),
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        expect=lambda w: canonical_json(
+            [
+                deep_final_spec(config, LABEL_TO_ENV[w.dlabel], a, b)
+                for a in DEEP_ALGOS
+                for b in DEEP_BLOCKS
+            ]
+        ),
+        choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
     shell:
-        "{PY} aggregate --runs {input.runs} --curves {output.curves} --scores {output.scores} "
-        "--ci {params.ci} --env-label {wildcards.dlabel} --expect {params.expect:q} "
-        "{params.choice}"
+        "python -m obe aggregate --runs {input.runs} --curves {output.curves} "
+        "--scores {output.scores} --ci {params.ci} --env-label {wildcards.dlabel} "
+        "--expect {params.expect:q} {params.choice} > {log} 2>&1"
 
 
 rule fig3_returns_deep:
@@ -163,12 +203,21 @@ rule fig3_returns_deep:
         data=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
         info=RUN_INFO,
     output:
-        report(f"{F}/fig3_returns_{{dlabel}}.{{ext}}", caption="../report/fig3_returns.rst",
-               category="Fig. 3", subcategory="Returns"),
+        report(
+            f"{F}/fig3_returns_{{dlabel}}.{{ext}}",
+            caption="../report/fig3_returns.rst",
+            category="Fig. 3",
+            subcategory="Returns",
+        ),
+    log:
+        f"{R}/logs/fig3_returns_deep/{{dlabel}}_{{ext}}.log",
     wildcard_constraints:
         dlabel="|".join(DEEP_LABELS),
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{PY} plot returns --env {wildcards.dlabel} --curves {input.data} --out {output}"
+        "python -m obe plot returns --env {wildcards.dlabel} --curves {input.data} "
+        "--out {output} > {log} 2>&1"
 
 
 rule fig3_time_to_max_deep:
@@ -177,13 +226,21 @@ rule fig3_time_to_max_deep:
         data=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
         info=RUN_INFO,
     output:
-        report(f"{F}/fig3_time_to_max_{{dlabel}}.{{ext}}",
-               caption="../report/fig3_time_to_max.rst", category="Fig. 3",
-               subcategory="Steps to max reward"),
+        report(
+            f"{F}/fig3_time_to_max_{{dlabel}}.{{ext}}",
+            caption="../report/fig3_time_to_max.rst",
+            category="Fig. 3",
+            subcategory="Steps to max reward",
+        ),
+    log:
+        f"{R}/logs/fig3_time_to_max_deep/{{dlabel}}_{{ext}}.log",
     wildcard_constraints:
         dlabel="|".join(DEEP_LABELS),
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{PY} plot time_to_max --env {wildcards.dlabel} --scores {input.data} --out {output}"
+        "python -m obe plot time_to_max --env {wildcards.dlabel} --scores {input.data} "
+        "--out {output} > {log} 2>&1"
 
 
 rule table_deep_summary:
@@ -192,18 +249,31 @@ rule table_deep_summary:
         data=expand(f"{R}/summary/deep/{{dlabel}}_scores.csv.gz", dlabel=DEEP_LABELS),
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_deep_summary.md", caption="../report/summary_table.rst",
-                  category="Tables", subcategory="Deep summary"),
-        csv=report(f"{F}/table_deep_summary.csv", caption="../report/summary_table.rst",
-                   category="Tables", subcategory="Deep summary"),
+        md=report(
+            f"{F}/table_deep_summary.md",
+            caption="../report/summary_table.rst",
+            category="Tables",
+            subcategory="Deep summary",
+        ),
+        csv=report(
+            f"{F}/table_deep_summary.csv",
+            caption="../report/summary_table.rst",
+            category="Tables",
+            subcategory="Deep summary",
+        ),
+    log:
+        f"{R}/logs/table_deep_summary.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
         seed=STATS["bootstrap_seed"],
         expect=canonical_json([expected_scores(config, "deep", e) for e in DEEP_ENVS]),
     shell:
-        "{PY} table --half deep --scores {input.data} --ci {params.ci} --reps {params.reps} "
-        "--seed {params.seed} --csv {output.csv} --md {output.md} --expect {params.expect:q}"
+        "python -m obe table --half deep --scores {input.data} --ci {params.ci} "
+        "--reps {params.reps} --seed {params.seed} --csv {output.csv} --md {output.md} "
+        "--expect {params.expect:q} > {log} 2>&1"
 
 
 rule table_summary:
@@ -213,16 +283,28 @@ rule table_summary:
         tabular=f"{F}/table_tabular_summary.csv",
         deep=f"{F}/table_deep_summary.csv",
     output:
-        md=report(f"{F}/table_summary.md", caption="../report/summary_table.rst",
-                  category="Tables", subcategory="Summary (both halves)"),
-        csv=report(f"{F}/table_summary.csv", caption="../report/summary_table.rst",
-                   category="Tables", subcategory="Summary (both halves)"),
+        md=report(
+            f"{F}/table_summary.md",
+            caption="../report/summary_table.rst",
+            category="Tables",
+            subcategory="Summary (both halves)",
+        ),
+        csv=report(
+            f"{F}/table_summary.csv",
+            caption="../report/summary_table.rst",
+            category="Tables",
+            subcategory="Summary (both halves)",
+        ),
+    log:
+        f"{R}/logs/table_summary.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         ci=STATS["ci"],
         reps=STATS["bootstrap_resamples"],
     shell:
-        "{PY} table-join --tabular {input.tabular} --deep {input.deep} --ci {params.ci} "
-        "--reps {params.reps} --csv {output.csv} --md {output.md}"
+        "python -m obe table-join --tabular {input.tabular} --deep {input.deep} --ci {params.ci} "
+        "--reps {params.reps} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule fig3:
@@ -234,10 +316,18 @@ rule fig3:
         scores=[f"{R}/summary/tabular/{e}_scores.csv.gz" for e in TAB_ENVS]
         + [f"{R}/summary/deep/{lab}_scores.csv.gz" for lab in DEEP_LABELS],
     output:
-        report(f"{F}/fig3.{{ext}}", caption="../report/fig3.rst", category="Fig. 3",
-               subcategory="Whole figure (2 x 5 panels)"),
+        report(
+            f"{F}/fig3.{{ext}}",
+            caption="../report/fig3.rst",
+            category="Fig. 3",
+            subcategory="Whole figure (2 x 5 panels)",
+        ),
+    log:
+        f"{R}/logs/fig3/{{ext}}.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         envs=TAB_ENVS + DEEP_LABELS,
     shell:
-        "{PY} plot fig3 --envs {params.envs} --curves {input.curves} --scores {input.scores} "
-        "--out {output}"
+        "python -m obe plot fig3 --envs {params.envs} --curves {input.curves} "
+        "--scores {input.scores} --out {output} > {log} 2>&1"

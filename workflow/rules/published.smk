@@ -1,7 +1,7 @@
 # Published mode (`--config source=published`): every per-seed table the figures are computed
 # from is restored from the committed data/ tree instead of trained, so any figure or table
 # regenerates in seconds, byte-identical to the committed one. Included from the Snakefile after
-# PUBLISHED_RUNS is known; uses its globals R, DATA, PY.
+# PUBLISHED_RUNS is known; uses its globals R, DATA, PUBLISHED_RUNS, PUBLISHED_BENCH.
 import os
 import re
 
@@ -15,7 +15,9 @@ if _MISSING:
     raise WorkflowError(
         f"source=published: {len(_MISSING)} published tables missing under {DATA}/ (first: "
         f"{_MISSING[0]}); restore them with `git checkout -- {DATA}`, or train with "
-        "--config source=train")
+        "--config source=train"
+    )
+
 
 ruleorder: restore_published > train_tabular
 ruleorder: restore_published > train_sensitivity
@@ -33,12 +35,14 @@ rule restore_published:
         lambda w: PACKED[f"{R}/{w.path}"],
     output:
         f"{R}/{{path}}",
-    wildcard_constraints:
-        path="|".join(re.escape(p[len(R) + 1:]) for p in PACKED),
     log:
         f"{R}/logs/restore_published/{{path}}.log",
+    wildcard_constraints:
+        path="|".join(re.escape(p[len(R) + 1 :]) for p in PACKED),
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{PY} restore --packed {input} --out {output} > {log} 2>&1"
+        "python -m obe restore --packed {input} --out {output} > {log} 2>&1"
 
 
 localrules:

@@ -1,37 +1,48 @@
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N.
-# Included from the Snakefile; uses its globals R, F, P, PY, STATS, TAB_ALGOS, TAB_BLOCKS, both(),
-# canonical_json. Every job is a main chain job with another n_states (obe.config.scaling_spec),
-# trained by the same `python -m obe train` as the main runs; a job whose spec equals the main
-# chain job's (N = 50 at the main budget) reads the main run's file, so nothing is trained twice.
+# Included from the Snakefile; uses its globals R, F, P, STATS, RUN_INFO, TAB_ALGOS, TAB_BLOCKS,
+# canonical_json; the path helpers (both, scaling_run) are in obe.dag. Every job is a main chain
+# job with another n_states (obe.config.scaling_spec), trained by the same `python -m obe train`
+# as the main runs; a job whose spec equals the main chain job's (N = 50 at the main budget)
+# reads the main run's file, so nothing is trained twice.
 from obe.config import scaling_lengths, scaling_reuses_main, scaling_spec  # noqa: E402
+from obe.dag import both, scaling_run  # noqa: E402
 
 SC = config["scaling"]
 SC_LENGTHS = scaling_lengths(config)
-SC_REUSED = {(n, a, b) for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS
-             if scaling_reuses_main(config, n, a, b)}
-SC_TRAINED = sorted({n for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS
-                     if (n, a, b) not in SC_REUSED})
+SC_REUSED = {
+    (n, a, b)
+    for n in SC_LENGTHS
+    for a in TAB_ALGOS
+    for b in TAB_BLOCKS
+    if scaling_reuses_main(config, n, a, b)
+}
+SC_TRAINED = sorted(
+    {n for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS if (n, a, b) not in SC_REUSED}
+)
 SC_SECTION = f"{R}/report/section_scaling.md"
 SC_TITLE = "Beyond the paper: scaling with chain length"
 
 
-def scaling_run(n, algo, block):
-    """The run table of (N, algo, block): the main chain run where the specs agree."""
-    if (n, algo, block) in SC_REUSED:
-        return f"{R}/runs/tabular/chain/{algo}/block{block}.csv.gz"
-    return f"{R}/runs/scaling/chain{n}/{algo}/block{block}.csv.gz"
+SC_RUNS = [scaling_run(config, n, a, b) for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS]
 
-
-SC_RUNS = [scaling_run(n, a, b) for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS]
-
-SCALING_FIGURES = both(f"{F}/chain_scaling.{{ext}}") + [f"{F}/table_chain_scaling.md",
-                                                         f"{F}/table_chain_scaling.csv"]
+SCALING_FIGURES = both(f"{F}/chain_scaling.{{ext}}") + [
+    f"{F}/table_chain_scaling.md",
+    f"{F}/table_chain_scaling.csv",
+]
 
 SCALING_BENCHMARKS = (
-    [f"{R}/benchmarks/train_scaling/chain{n}_{a}_block{b}.tsv"
-     for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS if (n, a, b) not in SC_REUSED]
-    + [f"{R}/benchmarks/scaling_scores/chain.tsv", f"{R}/benchmarks/table_chain_scaling/table.tsv",
-       f"{R}/benchmarks/section_scaling/section.tsv"]
+    [
+        f"{R}/benchmarks/train_scaling/chain{n}_{a}_block{b}.tsv"
+        for n in SC_LENGTHS
+        for a in TAB_ALGOS
+        for b in TAB_BLOCKS
+        if (n, a, b) not in SC_REUSED
+    ]
+    + [
+        f"{R}/benchmarks/scaling_scores/chain.tsv",
+        f"{R}/benchmarks/table_chain_scaling/table.tsv",
+        f"{R}/benchmarks/section_scaling/section.tsv",
+    ]
     + expand(f"{R}/benchmarks/fig_chain_scaling/{{ext}}.tsv", ext=["pdf", "png"])
 )
 
@@ -40,20 +51,22 @@ rule train_scaling:
     """One chain length N != the main runs', one tabular algorithm, one block of seeds."""
     output:
         f"{R}/runs/scaling/chain{{n}}/{{algo}}/block{{block}}.csv.gz",
-    wildcard_constraints:
-        n="|".join(map(str, SC_TRAINED)) or "no-length-to-train",
-    params:
-        spec=lambda w: canonical_json(scaling_spec(config, int(w.n), w.algo, int(w.block))),
     log:
         f"{R}/logs/train_scaling/chain{{n}}_{{algo}}_block{{block}}.log",
     benchmark:
         f"{R}/benchmarks/train_scaling/chain{{n}}_{{algo}}_block{{block}}.tsv"
+    wildcard_constraints:
+        n="|".join(map(str, SC_TRAINED)) or "no-length-to-train",
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=30,
+    params:
+        spec=lambda w: canonical_json(scaling_spec(config, int(w.n), w.algo, int(w.block))),
     shell:
-        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
 
 
 rule scaling_scores:
@@ -66,8 +79,10 @@ rule scaling_scores:
         f"{R}/logs/scaling_scores/chain.log",
     benchmark:
         f"{R}/benchmarks/scaling_scores/chain.tsv"
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{PY} scaling-scores --runs {input} --out {output} > {log} 2>&1"
+        "python -m obe scaling-scores --runs {input} --out {output} > {log} 2>&1"
 
 
 rule table_chain_scaling:
@@ -76,20 +91,30 @@ rule table_chain_scaling:
         data=f"{R}/summary/scaling/chain_scores.csv.gz",
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_chain_scaling.md", caption="../report/scaling.rst",
-                  category="Beyond the paper", subcategory="Chain scaling"),
-        csv=report(f"{F}/table_chain_scaling.csv", caption="../report/scaling.rst",
-                   category="Beyond the paper", subcategory="Chain scaling"),
-    params:
-        ci=STATS["ci"],
-        min_fit=SC["fit_min_lengths"],
+        md=report(
+            f"{F}/table_chain_scaling.md",
+            caption="../report/scaling.rst",
+            category="Beyond the paper",
+            subcategory="Chain scaling",
+        ),
+        csv=report(
+            f"{F}/table_chain_scaling.csv",
+            caption="../report/scaling.rst",
+            category="Beyond the paper",
+            subcategory="Chain scaling",
+        ),
     log:
         f"{R}/logs/table_chain_scaling/table.log",
     benchmark:
         f"{R}/benchmarks/table_chain_scaling/table.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        min_fit=SC["fit_min_lengths"],
     shell:
-        "{PY} scaling-table --scores {input.data} --ci {params.ci} --min-fit {params.min_fit} "
-        "--csv {output.csv} --md {output.md} > {log} 2>&1"
+        "python -m obe scaling-table --scores {input.data} --ci {params.ci} "
+        "--min-fit {params.min_fit} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule fig_chain_scaling:
@@ -97,16 +122,22 @@ rule fig_chain_scaling:
     input:
         f"{F}/table_chain_scaling.csv",
     output:
-        report(f"{F}/chain_scaling.{{ext}}", caption="../report/scaling.rst",
-               category="Beyond the paper", subcategory="Chain scaling"),
-    params:
-        ci=STATS["ci"],
+        report(
+            f"{F}/chain_scaling.{{ext}}",
+            caption="../report/scaling.rst",
+            category="Beyond the paper",
+            subcategory="Chain scaling",
+        ),
     log:
         f"{R}/logs/fig_chain_scaling/{{ext}}.log",
     benchmark:
         f"{R}/benchmarks/fig_chain_scaling/{{ext}}.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
     shell:
-        "{PY} scaling-plot --table {input} --ci {params.ci} --out {output} > {log} 2>&1"
+        "python -m obe scaling-plot --table {input} --ci {params.ci} --out {output} > {log} 2>&1"
 
 
 rule section_scaling:
@@ -117,18 +148,21 @@ rule section_scaling:
         png=f"{F}/chain_scaling.png",
     output:
         SC_SECTION,
-    params:
-        ci=STATS["ci"],
-        floor=SC["budget"]["floor"],
-        per_n2=SC["budget"]["per_n2"],
     log:
         f"{R}/logs/section_scaling/section.log",
     benchmark:
         f"{R}/benchmarks/section_scaling/section.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        report_dir=P,
+        ci=STATS["ci"],
+        floor=SC["budget"]["floor"],
+        per_n2=SC["budget"]["per_n2"],
     shell:
-        "{PY} scaling-section --table {input.csv} --table-md {input.md} --figure {input.png} "
-        "--report-dir {P} --floor {params.floor} --per-n2 {params.per_n2} --ci {params.ci} "
-        "--out {output} > {log} 2>&1"
+        "python -m obe scaling-section --table {input.csv} --table-md {input.md} "
+        "--figure {input.png} --report-dir {params.report_dir} --floor {params.floor} "
+        "--per-n2 {params.per_n2} --ci {params.ci} --out {output} > {log} 2>&1"
 
 
 # drawing and text only: run where Snakemake runs (as the Snakefile's other plot rules)

@@ -1,51 +1,39 @@
 # Sensitivity of the tabular verdicts (config `sensitivity:`): each reading's runs -> one summary
 # table per reading -> the sensitivity table, figure and report section.
-# Included from the Snakefile; uses its globals R, F, TAB, TAB_ENVS, TAB_ALGOS, TAB_BLOCKS, STATS,
-# PY, both(), canonical_json. A run whose spec under a reading equals the main run's spec *is*
-# the main run (same path), so nothing is trained twice and the baseline retrains nothing.
+# Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, canonical_json; the path
+# helpers (both, sens_jobs, sens_runs, sens_summary) are in obe.dag. A run whose spec under a
+# reading equals the main run's spec *is* the main run (same path), so nothing is trained twice
+# and the baseline retrains nothing.
 import os
 import re
 import shlex
 
-from obe.config import reading_spec, sensitivity_readings, tabular_spec  # noqa: E402
+from obe.config import reading_spec, sensitivity_readings  # noqa: E402
+from obe.dag import both, sens_jobs, sens_runs, sens_summary  # noqa: E402
 
 SENS = config["sensitivity"]
 SENS_READINGS = sensitivity_readings(config)
 
 
-def sens_jobs(reading):
-    """The (env, algo, block) that ``reading`` retrains: those whose spec differs from the
-    main run's."""
-    return [(e, a, b) for e in TAB_ENVS for a in TAB_ALGOS for b in TAB_BLOCKS
-            if reading_spec(config, reading, e, a, b) != tabular_spec(config, e, a, b)]
-
-
-def sens_runs(reading):
-    """Every run table of ``reading``: its own where it retrains, else the main run's."""
-    own = set(sens_jobs(reading))
-    return [f"{R}/runs/sensitivity/{reading}/{e}/{a}/block{b}.csv.gz" if (e, a, b) in own
-            else f"{R}/runs/tabular/{e}/{a}/block{b}.csv.gz"
-            for e in TAB_ENVS for a in TAB_ALGOS for b in TAB_BLOCKS]
-
-
-def sens_summary(reading):
-    """A reading that retrains nothing (the baseline) is the main summary table itself."""
-    if not sens_jobs(reading):
-        return f"{F}/table_tabular_summary.csv"
-    return f"{R}/sensitivity/{reading}/table_tabular_summary.csv"
-
-
-SENS_OWN = [r for r in SENS_READINGS if sens_jobs(r)]
+SENS_OWN = [r for r in SENS_READINGS if sens_jobs(config, r)]
 #: The run tables the readings train themselves (the others are the main runs).
-SENS_RUNS = [f"{R}/runs/sensitivity/{r}/{e}/{a}/block{b}.csv.gz"
-             for r in SENS_OWN for e, a, b in sens_jobs(r)]
-SENS_FIGURES = (both(f"{F}/sensitivity.{{ext}}")
-                + [f"{F}/table_sensitivity.md", f"{F}/table_sensitivity.csv"])
+SENS_RUNS = [
+    f"{R}/runs/sensitivity/{r}/{e}/{a}/block{b}.csv.gz"
+    for r in SENS_OWN
+    for e, a, b in sens_jobs(config, r)
+]
+SENS_FIGURES = both(f"{F}/sensitivity.{{ext}}") + [
+    f"{F}/table_sensitivity.md",
+    f"{F}/table_sensitivity.csv",
+]
 SENS_SECTION = f"{R}/sensitivity/section.md"
 SENS_TITLE = "Does any reading reproduce the tabular claims?"
 SENS_BENCHMARKS = (
-    [f"{R}/benchmarks/train_sensitivity/{r}_{e}_{a}_block{b}.tsv"
-     for r in SENS_OWN for e, a, b in sens_jobs(r)]
+    [
+        f"{R}/benchmarks/train_sensitivity/{r}_{e}_{a}_block{b}.tsv"
+        for r in SENS_OWN
+        for e, a, b in sens_jobs(config, r)
+    ]
     + [f"{R}/benchmarks/summary_sensitivity/{r}.tsv" for r in SENS_OWN]
     + [f"{R}/benchmarks/table_sensitivity.tsv"]
     + [f"{R}/benchmarks/fig_sensitivity/{e}.tsv" for e in ("pdf", "png")]
@@ -57,66 +45,79 @@ rule train_sensitivity:
     """One tabular (env, algo, seed block) under one reading (same command as train_tabular)."""
     output:
         f"{R}/runs/sensitivity/{{reading}}/{{env}}/{{algo}}/block{{block}}.csv.gz",
-    wildcard_constraints:
-        reading=_READING_RE,
-    params:
-        spec=lambda w: canonical_json(reading_spec(config, w.reading, w.env, w.algo,
-                                                   int(w.block))),
     log:
         f"{R}/logs/train_sensitivity/{{reading}}_{{env}}_{{algo}}_block{{block}}.log",
     benchmark:
         f"{R}/benchmarks/train_sensitivity/{{reading}}_{{env}}_{{algo}}_block{{block}}.tsv"
+    wildcard_constraints:
+        reading=_READING_RE,
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=30,
+    params:
+        spec=lambda w: canonical_json(reading_spec(config, w.reading, w.env, w.algo, int(w.block))),
     shell:
-        "{PY} train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
 
 
 rule summary_sensitivity:
     """All runs of one reading (every env and algorithm) -> its tabular summary table."""
     input:
-        lambda w: sens_runs(w.reading),
+        lambda w: sens_runs(config, w.reading),
     output:
         csv=f"{R}/sensitivity/{{reading}}/table_tabular_summary.csv",
         md=f"{R}/sensitivity/{{reading}}/table_tabular_summary.md",
-    wildcard_constraints:
-        reading=_READING_RE,
-    params:
-        ci=STATS["ci"],
-        reps=STATS["bootstrap_resamples"],
-        seed=STATS["bootstrap_seed"],
     log:
         f"{R}/logs/summary_sensitivity/{{reading}}.log",
     benchmark:
         f"{R}/benchmarks/summary_sensitivity/{{reading}}.tsv"
+    wildcard_constraints:
+        reading=_READING_RE,
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        reps=STATS["bootstrap_resamples"],
+        seed=STATS["bootstrap_seed"],
     shell:
-        "{PY} runs-summary --half tabular --runs {input} --ci {params.ci} --reps {params.reps} "
-        "--seed {params.seed} --csv {output.csv} --md {output.md} > {log} 2>&1"
+        "python -m obe runs-summary --half tabular --runs {input} --ci {params.ci} "
+        "--reps {params.reps} --seed {params.seed} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule table_sensitivity:
     """Readings x claims: the verdict table and the report section's text."""
     input:
-        data=[sens_summary(r) for r in SENS_READINGS],
+        data=[sens_summary(config, r) for r in SENS_READINGS],
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_sensitivity.md", caption="../report/sensitivity.rst",
-                  category="Sensitivity", subcategory="Verdict table"),
-        csv=report(f"{F}/table_sensitivity.csv", caption="../report/sensitivity.rst",
-                   category="Sensitivity", subcategory="Verdict table"),
+        md=report(
+            f"{F}/table_sensitivity.md",
+            caption="../report/sensitivity.rst",
+            category="Sensitivity",
+            subcategory="Verdict table",
+        ),
+        csv=report(
+            f"{F}/table_sensitivity.csv",
+            caption="../report/sensitivity.rst",
+            category="Sensitivity",
+            subcategory="Verdict table",
+        ),
         section=SENS_SECTION,
-    params:
-        readings=shlex.quote(canonical_json({r: SENS["readings"][r] for r in SENS_READINGS})),
-        names=SENS_READINGS,
-        figure=os.path.relpath(f"{F}/sensitivity.png", config["report_dir"]),
     log:
         f"{R}/logs/table_sensitivity.log",
     benchmark:
         f"{R}/benchmarks/table_sensitivity.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        readings=shlex.quote(canonical_json({r: SENS["readings"][r] for r in SENS_READINGS})),
+        names=SENS_READINGS,
+        figure=os.path.relpath(f"{F}/sensitivity.png", config["report_dir"]),
     shell:
-        "{PY} sensitivity --readings {params.readings} --names {params.names} "
+        "python -m obe sensitivity --readings {params.readings} --names {params.names} "
         "--summaries {input.data} --csv {output.csv} --md {output.md} --section {output.section} "
         "--figure {params.figure} "
         "> {log} 2>&1"
@@ -127,11 +128,17 @@ rule fig_sensitivity:
     input:
         f"{F}/table_sensitivity.csv",
     output:
-        report(f"{F}/sensitivity.{{ext}}", caption="../report/sensitivity.rst",
-               category="Sensitivity", subcategory="Verdict figure"),
+        report(
+            f"{F}/sensitivity.{{ext}}",
+            caption="../report/sensitivity.rst",
+            category="Sensitivity",
+            subcategory="Verdict figure",
+        ),
     log:
         f"{R}/logs/fig_sensitivity/{{ext}}.log",
     benchmark:
         f"{R}/benchmarks/fig_sensitivity/{{ext}}.tsv"
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{PY} plot sensitivity --table {input} --out {output} > {log} 2>&1"
+        "python -m obe plot sensitivity --table {input} --out {output} > {log} 2>&1"

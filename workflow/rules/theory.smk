@@ -1,19 +1,21 @@
 # Theory checks of Sec. II (issue 5): eq. 12, bonus vs visits, eq. 8, the OBE operator and the
-# eqs. 9-11 identity. Included from the Snakefile (after R, F, TAB_ENVS, both() are defined and
+# eqs. 9-11 identity. Included from the Snakefile (after R, F, TAB_ENVS, RUN_INFO are defined and
 # before `rule figures`, whose input should add THEORY_FIGURES):
 #
 #   include: "workflow/rules/theory.smk"
 #
 # Needs the `theory:` block of config/theory_fragment.yaml in the config. Every check is cheap
 # (< 30 s on one core); data rules write results/theory/*, table and figure rules only read them.
+from obe.dag import both  # noqa: E402
 from obe.theory import theory_spec  # noqa: E402
 
 TH = config["theory"]
 TH_TRACE = TH["oql_trace"]
-TPY = "python -m obe.theory_cli"
-TH_FLOORS = (f"--orders {' '.join(str(n) for n in TH_TRACE['orders'])} "
-             f"--spread-floor {TH_TRACE['spread_floor']} "
-             f"--standardized-floor {TH_TRACE['standardized_floor']}")
+TH_FLOORS = (
+    f"--orders {' '.join(str(n) for n in TH_TRACE['orders'])} "
+    f"--spread-floor {TH_TRACE['spread_floor']} "
+    f"--standardized-floor {TH_TRACE['standardized_floor']}"
+)
 TH_UPDATES = expand(f"{R}/theory/oql_trace/{{env}}_updates.csv.gz", env=TAB_ENVS)
 TH_CELLS = expand(f"{R}/theory/oql_trace/{{env}}_cells.csv.gz", env=TAB_ENVS)
 TH_IDENTITY = expand(f"{R}/theory/oql_trace/{{env}}_identity.csv.gz", env=TAB_ENVS)
@@ -22,16 +24,22 @@ THEORY_FIGURES = (
     both(f"{F}/moment_scaling.{{ext}}")
     + both(f"{F}/bonus_vs_visits.{{ext}}")
     + both(f"{F}/bonus_taylor.{{ext}}")
-    + [f"{F}/{name}.{ext}" for name in ("table_moment_scaling", "table_bonus_visits",
-                                         "table_bonus_taylor", "table_obe_operator")
-       for ext in ("md", "csv")]
+    + [
+        f"{F}/{name}.{ext}"
+        for name in (
+            "table_moment_scaling",
+            "table_bonus_visits",
+            "table_bonus_taylor",
+            "table_obe_operator",
+        )
+        for ext in ("md", "csv")
+    ]
 )
 
 
-THEORY_BENCHMARKS = (
-    expand(f"{R}/benchmarks/theory/trace_{{env}}.tsv", env=TAB_ENVS)
-    + [f"{R}/benchmarks/theory/{n}.tsv" for n in ("moment_table", "taylor", "obe_operator")]
-)
+THEORY_BENCHMARKS = expand(f"{R}/benchmarks/theory/trace_{{env}}.tsv", env=TAB_ENVS) + [
+    f"{R}/benchmarks/theory/{n}.tsv" for n in ("moment_table", "taylor", "obe_operator")
+]
 
 
 rule theory:
@@ -46,16 +54,18 @@ rule theory_trace:
         updates=f"{R}/theory/oql_trace/{{env}}_updates.csv.gz",
         cells=f"{R}/theory/oql_trace/{{env}}_cells.csv.gz",
         identity=f"{R}/theory/oql_trace/{{env}}_identity.csv.gz",
-    params:
-        spec=lambda w: canonical_json(theory_spec(config, "oql_trace", w.env)),
     log:
         f"{R}/logs/theory/trace_{{env}}.log",
     benchmark:
         f"{R}/benchmarks/theory/trace_{{env}}.tsv"
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
+    params:
+        spec=lambda w: canonical_json(theory_spec(config, "oql_trace", w.env)),
     shell:
-        "{TPY} trace --spec '{params.spec}' --updates {output.updates} --cells {output.cells} "
-        "--identity {output.identity} > {log} 2>&1"
+        "python -m obe.theory_cli trace --spec '{params.spec}' --updates {output.updates} "
+        "--cells {output.cells} --identity {output.identity} > {log} 2>&1"
 
 
 rule theory_moment_table:
@@ -64,18 +74,30 @@ rule theory_moment_table:
         data=TH_UPDATES,
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_moment_scaling.md", caption="../report/theory.rst",
-                  category="Theory", subcategory="Eq. 12 moment scaling"),
-        csv=report(f"{F}/table_moment_scaling.csv", caption="../report/theory.rst",
-                   category="Theory", subcategory="Eq. 12 moment scaling"),
+        md=report(
+            f"{F}/table_moment_scaling.md",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 12 moment scaling",
+        ),
+        csv=report(
+            f"{F}/table_moment_scaling.csv",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 12 moment scaling",
+        ),
+    log:
+        f"{R}/logs/theory/moment_table.log",
+    benchmark:
+        f"{R}/benchmarks/theory/moment_table.tsv"
+    conda:
+        "../../envs/obe.yaml"
     params:
         floors=TH_FLOORS,
         tol=TH_TRACE["rel_tol"],
-    benchmark:
-        f"{R}/benchmarks/theory/moment_table.tsv"
     shell:
-        "{TPY} moment-table --updates {input.data} {params.floors} --rel-tol {params.tol} "
-        "--csv {output.csv} --md {output.md}"
+        "python -m obe.theory_cli moment-table --updates {input.data} {params.floors} "
+        "--rel-tol {params.tol} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule theory_moment_figure:
@@ -84,12 +106,21 @@ rule theory_moment_figure:
         data=TH_UPDATES,
         info=RUN_INFO,
     output:
-        report(f"{F}/moment_scaling.{{ext}}", caption="../report/theory.rst", category="Theory",
-               subcategory="Eq. 12 moment scaling"),
+        report(
+            f"{F}/moment_scaling.{{ext}}",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 12 moment scaling",
+        ),
+    log:
+        f"{R}/logs/theory/moment_figure_{{ext}}.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         floors=TH_FLOORS,
     shell:
-        "{TPY} moment-figure --updates {input.data} {params.floors} --out {output}"
+        "python -m obe.theory_cli moment-figure --updates {input.data} {params.floors} "
+        "--out {output} > {log} 2>&1"
 
 
 rule theory_visits_table:
@@ -99,16 +130,29 @@ rule theory_visits_table:
         cells=TH_CELLS,
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_bonus_visits.md", caption="../report/theory.rst",
-                  category="Theory", subcategory="Bonus vs visits"),
-        csv=report(f"{F}/table_bonus_visits.csv", caption="../report/theory.rst",
-                   category="Theory", subcategory="Bonus vs visits"),
+        md=report(
+            f"{F}/table_bonus_visits.md",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Bonus vs visits",
+        ),
+        csv=report(
+            f"{F}/table_bonus_visits.csv",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Bonus vs visits",
+        ),
+    log:
+        f"{R}/logs/theory/visits_table.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         floor=TH_TRACE["spread_floor"],
         tol=TH_TRACE["rel_tol"],
     shell:
-        "{TPY} visits-table --updates {input.updates} --cells {input.cells} "
-        "--spread-floor {params.floor} --rel-tol {params.tol} --csv {output.csv} --md {output.md}"
+        "python -m obe.theory_cli visits-table --updates {input.updates} --cells {input.cells} "
+        "--spread-floor {params.floor} --rel-tol {params.tol} --csv {output.csv} --md {output.md} "
+        "> {log} 2>&1"
 
 
 rule theory_visits_figure:
@@ -118,22 +162,35 @@ rule theory_visits_figure:
         cells=TH_CELLS,
         info=RUN_INFO,
     output:
-        report(f"{F}/bonus_vs_visits.{{ext}}", caption="../report/theory.rst", category="Theory",
-               subcategory="Bonus vs visits"),
+        report(
+            f"{F}/bonus_vs_visits.{{ext}}",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Bonus vs visits",
+        ),
+    log:
+        f"{R}/logs/theory/visits_figure_{{ext}}.log",
+    conda:
+        "../../envs/obe.yaml"
     shell:
-        "{TPY} visits-figure --updates {input.updates} --cells {input.cells} --out {output}"
+        "python -m obe.theory_cli visits-figure --updates {input.updates} --cells {input.cells} "
+        "--out {output} > {log} 2>&1"
 
 
 rule theory_taylor_data:
     """Eq. 8: U on random ensembles over a grid of eta and gamma."""
     output:
         f"{R}/theory/bonus_taylor.csv.gz",
-    params:
-        spec=canonical_json(theory_spec(config, "bonus_taylor")),
+    log:
+        f"{R}/logs/theory/taylor.log",
     benchmark:
         f"{R}/benchmarks/theory/taylor.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        spec=canonical_json(theory_spec(config, "bonus_taylor")),
     shell:
-        "{TPY} taylor --spec '{params.spec}' --data {output}"
+        "python -m obe.theory_cli taylor --spec '{params.spec}' --data {output} > {log} 2>&1"
 
 
 rule theory_taylor_table:
@@ -142,15 +199,27 @@ rule theory_taylor_table:
         data=f"{R}/theory/bonus_taylor.csv.gz",
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_bonus_taylor.md", caption="../report/theory.rst",
-                  category="Theory", subcategory="Eq. 8 expansion"),
-        csv=report(f"{F}/table_bonus_taylor.csv", caption="../report/theory.rst",
-                   category="Theory", subcategory="Eq. 8 expansion"),
+        md=report(
+            f"{F}/table_bonus_taylor.md",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 8 expansion",
+        ),
+        csv=report(
+            f"{F}/table_bonus_taylor.csv",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 8 expansion",
+        ),
+    log:
+        f"{R}/logs/theory/taylor_table.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "{TPY} taylor-table --data {input.data} --eta-fit-max {params.fit} --csv {output.csv} "
-        "--md {output.md}"
+        "python -m obe.theory_cli taylor-table --data {input.data} --eta-fit-max {params.fit} "
+        "--csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule theory_taylor_figure:
@@ -159,12 +228,21 @@ rule theory_taylor_figure:
         data=f"{R}/theory/bonus_taylor.csv.gz",
         info=RUN_INFO,
     output:
-        report(f"{F}/bonus_taylor.{{ext}}", caption="../report/theory.rst", category="Theory",
-               subcategory="Eq. 8 expansion"),
+        report(
+            f"{F}/bonus_taylor.{{ext}}",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="Eq. 8 expansion",
+        ),
+    log:
+        f"{R}/logs/theory/taylor_figure_{{ext}}.log",
+    conda:
+        "../../envs/obe.yaml"
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "{TPY} taylor-figure --data {input.data} --eta-fit-max {params.fit} --out {output}"
+        "python -m obe.theory_cli taylor-figure --data {input.data} --eta-fit-max {params.fit} "
+        "--out {output} > {log} 2>&1"
 
 
 rule theory_obe_operator:
@@ -174,17 +252,27 @@ rule theory_obe_operator:
         identity=TH_IDENTITY,
         info=RUN_INFO,
     output:
-        md=report(f"{F}/table_obe_operator.md", caption="../report/theory.rst",
-                  category="Theory", subcategory="OBE operator"),
-        csv=report(f"{F}/table_obe_operator.csv", caption="../report/theory.rst",
-                   category="Theory", subcategory="OBE operator"),
-    params:
-        spec=canonical_json(theory_spec(config, "obe_operator")),
+        md=report(
+            f"{F}/table_obe_operator.md",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="OBE operator",
+        ),
+        csv=report(
+            f"{F}/table_obe_operator.csv",
+            caption="../report/theory.rst",
+            category="Theory",
+            subcategory="OBE operator",
+        ),
     log:
         f"{R}/logs/theory/obe_operator.log",
     benchmark:
         f"{R}/benchmarks/theory/obe_operator.tsv"
+    conda:
+        "../../envs/obe.yaml"
     threads: 1
+    params:
+        spec=canonical_json(theory_spec(config, "obe_operator")),
     shell:
-        "{TPY} obe-operator --spec '{params.spec}' --updates {input.updates} "
+        "python -m obe.theory_cli obe-operator --spec '{params.spec}' --updates {input.updates} "
         "--identity {input.identity} --csv {output.csv} --md {output.md} > {log} 2>&1"

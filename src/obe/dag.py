@@ -1,0 +1,73 @@
+"""Path helpers of the Snakemake workflow (the Snakefile and workflow/rules/*.smk import them).
+
+Plain functions of the Snakemake ``config`` (the merged config dict), kept out of the rule files
+so that those hold rules only (`snakemake --lint`: "Mixed rules and functions in same
+snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
+``config["figures_dir"]`` (figures and tables), as the rules' own patterns do.
+"""
+from __future__ import annotations
+
+from .config import (boot_tag, grid_points, reading_spec, scaling_reuses_main, tabular_blocks,
+                     tabular_spec)
+
+
+def both(path: str) -> list[str]:
+    """``path`` with its ``{ext}`` placeholder as the PDF and the PNG figure."""
+    return [path.replace("{ext}", e) for e in ("pdf", "png")]
+
+
+# --------------------------------------------------------------------------- deep half
+def grid_runs(config: dict, env: str) -> list[str]:
+    """The run table of every grid point of deep ``env`` (rule train_deep_grid's output)."""
+    root = config["output_root"]
+    return [f"{root}/grid/{env}/{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.csv.gz"
+            for p in grid_points(config, env)]
+
+
+# --------------------------------------------------------------------------- sensitivity
+def _tabular_jobs(config: dict) -> list[tuple[str, str, int]]:
+    """Every (env, algo, block) of the main tabular runs, in the DAG's order."""
+    tab = config["tabular"]
+    return [(e, a, b) for e in tab["envs"] for a in tab["algorithms"]
+            for b in tabular_blocks(config)]
+
+
+def sens_jobs(config: dict, reading: str) -> list[tuple[str, str, int]]:
+    """The (env, algo, block) that ``reading`` retrains: those whose spec differs from the
+    main run's."""
+    return [(e, a, b) for e, a, b in _tabular_jobs(config)
+            if reading_spec(config, reading, e, a, b) != tabular_spec(config, e, a, b)]
+
+
+def sens_runs(config: dict, reading: str) -> list[str]:
+    """Every run table of ``reading``: its own where it retrains, else the main run's."""
+    root = config["output_root"]
+    own = set(sens_jobs(config, reading))
+    return [f"{root}/runs/sensitivity/{reading}/{e}/{a}/block{b}.csv.gz" if (e, a, b) in own
+            else f"{root}/runs/tabular/{e}/{a}/block{b}.csv.gz"
+            for e, a, b in _tabular_jobs(config)]
+
+
+def sens_summary(config: dict, reading: str) -> str:
+    """A reading that retrains nothing (the baseline) is the main summary table itself."""
+    if not sens_jobs(config, reading):
+        return f"{config['figures_dir']}/table_tabular_summary.csv"
+    return f"{config['output_root']}/sensitivity/{reading}/table_tabular_summary.csv"
+
+
+# --------------------------------------------------------------------------- chain scaling
+def scaling_run(config: dict, n: int, algo: str, block: int) -> str:
+    """The run table of (N, algo, block): the main chain run where the specs agree."""
+    root = config["output_root"]
+    if scaling_reuses_main(config, n, algo, block):
+        return f"{root}/runs/tabular/chain/{algo}/block{block}.csv.gz"
+    return f"{root}/runs/scaling/chain{n}/{algo}/block{block}.csv.gz"
+
+
+# --------------------------------------------------------------------------- published data
+def training_benchmarks(benchmarks: list[str]) -> list[str]:
+    """The training jobs' own benchmark files among ``benchmarks`` (the resources table's
+    training rows, published beside the run tables they belong to), sorted."""
+    return sorted(b for b in benchmarks
+                  if "/benchmarks/train_" in b or "/benchmarks/theory/trace_" in b
+                  or b.endswith("/benchmarks/theory/taylor.tsv"))

@@ -1,0 +1,93 @@
+"""Snakemake's own conventions, as the Snakemake workflow catalog checks them: `snakemake --lint`
+reports nothing and `snakefmt --check .` passes (the Snakefile and workflow/rules/*.smk), and the
+rule files' path helpers (obe.dag) give the paths the rules produce."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from obe import dag
+from obe.config import load_config, reading_spec, tabular_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+ENV = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ['PATH']}")
+CLEAN = "Congratulations, your workflow is in a good condition!"
+
+
+def _tool(name: str) -> str:
+    return shutil.which(name, path=ENV["PATH"]) or str(BIN / name)
+
+
+def _run(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(list(args), cwd=ROOT, capture_output=True, text=True, env=ENV,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("extra", [[], ["--config", "source=published"]],
+                         ids=["train", "published"])
+def test_snakemake_lint_reports_nothing(extra):
+    """Every rule file, with the published-mode rules (workflow/rules/published.smk) included."""
+    proc = _run(_tool("snakemake"), "--lint", *extra)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and CLEAN in out and "Lints for" not in out, out
+
+
+def test_snakefmt_check_passes():
+    """`snakefmt --check .` with the settings of pyproject.toml's [tool.snakefmt]."""
+    proc = _run(_tool("snakefmt"), "--check", ".")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, f"run `snakefmt Snakefile workflow/rules/`:\n{out}"
+    assert "6 file(s) would be left unchanged" in out, out  # Snakefile and the five .smk
+
+
+# ---- obe.dag: the helpers the rule files import
+@pytest.fixture(scope="module")
+def smoke():
+    return load_config(ROOT / "config" / "config.yaml", ROOT / "config" / "smoke.yaml")
+
+
+def test_both_names_the_pdf_and_the_png():
+    assert dag.both("figures/fig3_{env}.{ext}") == ["figures/fig3_{env}.pdf",
+                                                    "figures/fig3_{env}.png"]
+
+
+def test_grid_runs_are_under_the_output_root(smoke):
+    runs = dag.grid_runs(smoke, "taxi")
+    assert runs and all(r.startswith(f"{smoke['output_root']}/grid/taxi/") for r in runs)
+    assert len(set(runs)) == len(runs)
+
+
+def test_sensitivity_readings_reuse_the_main_runs_where_the_spec_agrees(smoke):
+    root, tab = smoke["output_root"], smoke["tabular"]
+    assert dag.sens_jobs(smoke, "baseline") == []
+    assert dag.sens_summary(smoke, "baseline") == f"{smoke['figures_dir']}/table_tabular_summary.csv"
+    own = dag.sens_jobs(smoke, "eta_1")
+    assert own and all(reading_spec(smoke, "eta_1", e, a, b) != tabular_spec(smoke, e, a, b)
+                       for e, a, b in own)
+    runs = dag.sens_runs(smoke, "eta_1")
+    assert len(runs) == len(tab["envs"]) * len(tab["algorithms"]) * len(
+        {b for _, _, b in dag._tabular_jobs(smoke)})
+    for e, a, b in own:
+        assert f"{root}/runs/sensitivity/eta_1/{e}/{a}/block{b}.csv.gz" in runs
+    assert dag.sens_summary(smoke, "eta_1") == \
+        f"{root}/sensitivity/eta_1/table_tabular_summary.csv"
+
+
+def test_scaling_run_reads_the_main_chain_run_where_the_spec_agrees(smoke):
+    root = smoke["output_root"]
+    # config/smoke.yaml: N = 50 is the main chain's length and budget, N = 10 is trained
+    assert dag.scaling_run(smoke, 50, "ql", 0) == f"{root}/runs/tabular/chain/ql/block0.csv.gz"
+    assert dag.scaling_run(smoke, 10, "ql", 0) == f"{root}/runs/scaling/chain10/ql/block0.csv.gz"
+
+
+def test_training_benchmarks_keep_the_training_jobs_only():
+    got = dag.training_benchmarks(["r/benchmarks/train_tabular/a.tsv", "r/benchmarks/fig3/b.tsv",
+                                   "r/benchmarks/theory/trace_chain.tsv",
+                                   "r/benchmarks/theory/taylor.tsv",
+                                   "r/benchmarks/theory/moment_table.tsv"])
+    assert got == ["r/benchmarks/theory/taylor.tsv", "r/benchmarks/theory/trace_chain.tsv",
+                   "r/benchmarks/train_tabular/a.tsv"]
