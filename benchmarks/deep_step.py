@@ -62,12 +62,12 @@ def main():
     torch.set_num_threads(1)
     keep_freed_memory()
     cfg = load_config(CONFIG)
-    kernels = MLPEnsemble.__dict__["uses_kernels"]  # the staticmethod object itself
+    kernels = MLPEnsemble.uses_kernels
     for hidden in args.hidden:
         for algo in args.algos:
             for path in ("kernels", "bmm"):
                 MLPEnsemble.uses_kernels = (kernels if path == "kernels"
-                                            else staticmethod(lambda params: False))
+                                            else (lambda self, params: False))
                 ms = time_steps(agent_for(cfg, algo, args.seeds, hidden), args.steps)
                 print(json.dumps({"algo": algo, "seeds": args.seeds, "hidden": hidden,
                                   "path": path, "ms_per_train_step": round(ms, 2)}), flush=True)

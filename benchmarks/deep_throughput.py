@@ -23,7 +23,7 @@ Prints one JSON object per line:
   Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s.
 * "torch": the batched population on the networks' torch path (autograd, no fused kernels:
   ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against;
-  Taxi's conv heads have no fused kernel, so their "batched" and "torch" lines are one path.
+  Taxi's conv heads have no fused kernel, so they have a "batched" line only (their torch path).
 
 Every Taxi line names its ``network`` (``--networks``: conv, onehot).
 
@@ -165,8 +165,8 @@ def main():
         for algo in args.algos:
             for network in networks:
                 for impl in ("batched", "torch"):
-                    if impl not in args.impls:
-                        continue
+                    if impl not in args.impls or (impl == "torch" and network == "conv"):
+                        continue  # the conv heads have no fused kernel: one path
                     line = bench_batched(cfg, env, algo, args.seeds, args.steps, args.device,
                                          args.hidden, network, kernels=impl == "batched")
                     if env == "acrobot":  # per-seed speed-up over SB3 in the same run

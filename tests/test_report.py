@@ -7,9 +7,11 @@ from obe.report import _verdict, hyper_table, resources_table
 
 
 def _bench(path: Path, seconds: float, rss: float) -> Path:
+    """A Snakemake benchmark file whose job ran at half a core: wall = 2 x CPU."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("s\th:m:s\tmax_rss\tmax_vms\n"
-                    f"{seconds}\t0:00:01\t{rss}\t100.0\n")
+    path.write_text("s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load"
+                    "\tcpu_time\n"
+                    f"{2 * seconds}\t0:00:01\t{rss}\t100.0\t1\t1\t0\t0\t50\t{seconds}\n")
     return path
 
 
@@ -24,10 +26,10 @@ def test_resources_table_groups_jobs_by_claim(tmp_path):
     cells = [[c.strip() for c in line.strip("|").split("|")] for line in md.splitlines()]
     rows = {c[0]: c for c in cells}
     tab = rows["Tabular claims (Fig. 3 tabular panels, summary table)"]
-    # jobs 3, CPU 44, longest 30, wall >= max(44 / 2, 30) = 30, peak 240
-    assert tab[2:7] == ["3", "44", "30", "30", "240"]
+    # jobs 3, CPU 44, longest 30, wall >= max(44 / 2, 30) = 30, measured wall 88, peak 240
+    assert tab[2:8] == ["3", "44", "30", "30", "88", "240"]
     deep = rows["Deep claims (grid search, Fig. 3 deep panels, deep summary)"]
-    assert deep[2:7] == ["2", "150", "100", "100", "900"]
+    assert deep[2:8] == ["2", "150", "100", "100", "300", "900"]
     everything = rows["**everything**"]
     assert everything[2:5] == ["5", "194", "100"] and everything[5] == "100"
     assert "Theory claims" not in md  # no benchmark files, no row
@@ -62,7 +64,7 @@ def _deep_summary(taxi_final):
             rows.append(dict(env=env, algo=algo, auc=auc, auc_ci_low=auc - 0.1,
                              auc_ci_high=auc + 0.1, final_return=taxi_final if env == "taxi_deep"
                              else auc, p_improve=0.9, p_improve_ci_low=0.8,
-                             p_improve_ci_high=1.0))
+                             p_improve_ci_high=1.0, fraction_reached=shift / 4))
     return pd.DataFrame(rows)
 
 
@@ -72,6 +74,7 @@ def test_deep_taxi_claim_is_inconclusive_when_nothing_learned():
     taxi = deep_claims(_deep_summary(taxi_final=0.2))[0]
     assert taxi["verdict"] == "reproduced (inconclusive: budget)"
     assert "none learned Taxi" in taxi["measured"]
+    assert "saw the maximum reward 15: BDQN 25%, DQN 0%, ODQN 50%" in taxi["measured"]
     taxi = deep_claims(_deep_summary(taxi_final=5.0))[0]
     assert taxi["verdict"] == "reproduced" and "none learned" not in taxi["measured"]
     acrobot = deep_claims(_deep_summary(taxi_final=5.0))[1]

@@ -7,7 +7,7 @@ snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
 """
 from __future__ import annotations
 
-from .config import (boot_tag, grid_points, reading_spec, scaling_reuses_main, tabular_blocks,
+from .config import (grid_points, grid_tag, reading_spec, scaling_reuses_main, tabular_blocks,
                      tabular_spec)
 
 
@@ -20,8 +20,7 @@ def both(path: str) -> list[str]:
 def grid_runs(config: dict, env: str) -> list[str]:
     """The run table of every grid point of deep ``env`` (rule train_deep_grid's output)."""
     root = config["output_root"]
-    return [f"{root}/grid/{env}/{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.csv.gz"
-            for p in grid_points(config, env)]
+    return [f"{root}/grid/{env}/{grid_tag(p)}.csv.gz" for p in grid_points(config, env)]
 
 
 # --------------------------------------------------------------------------- sensitivity

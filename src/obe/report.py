@@ -126,6 +126,9 @@ def deep_claims(summary: pd.DataFrame) -> list[dict]:
                     f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
                     f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]")
         verdict = _verdict([o.auc_ci_low > b.auc_ci_high])
+        rows = summary[summary.env == "taxi_deep"].sort_values("algo")
+        measured += "; seeds that ever saw the maximum reward 15: " + ", ".join(
+            f"{r.algo.upper()} {r.fraction_reached:.0%}" for r in rows.itertuples())
         if best < TAXI_LEARNED:
             measured += (f"; best final return of any deep algorithm {best:.3f} < "
                          f"{TAXI_LEARNED:g} (one passenger delivered): none learned Taxi within "
@@ -252,22 +255,29 @@ CLAIM_TARGETS = (
 )
 
 
-def _bench_rows(bench_files) -> list[tuple[str, str, float, float]]:
-    """(rule, job, wall s, peak RSS MB) of every benchmark file ``.../<rule>/<job>.tsv``."""
+def _bench_rows(bench_files) -> list[tuple[str, str, float, float, float]]:
+    """(rule, job, CPU s, wall s, peak RSS MB) of every benchmark file ``.../<rule>/<job>.tsv``.
+
+    CPU s is Snakemake's ``cpu_time`` (user + system of the job's processes): for the
+    one-thread jobs of this DAG it is the time the job needs on an idle core, whatever else
+    shared the machine; the wall time ``s`` grows with the machine's load."""
     rows = []
     for f in sorted(map(Path, bench_files)):
         b = pd.read_csv(f, sep="\t")
         rule = f.stem if f.parent.name == "benchmarks" else f.parent.name  # top-level: <rule>.tsv
-        rows.append((rule, f.stem, float(b.s.iloc[0]), float(b.max_rss.iloc[0])))
+        rows.append((rule, f.stem, float(b.cpu_time.iloc[0]), float(b.s.iloc[0]),
+                     float(b.max_rss.iloc[0])))
     return rows
 
 
 def resources_table(bench_files, cores: int = 2) -> str:
     """Claims -> command -> resources (ACM artifact-evaluation style), from benchmark files.
 
-    Per claim group: the target that checks it, its jobs, the sum of their wall times (each
-    job runs on one core), the longest job, and the wall time it needs on ``cores`` cores at
-    best, ``max(sum / cores, longest)`` (a lower bound: Snakemake may not pack perfectly).
+    Per claim group: the target that checks it, its jobs, the sum of their CPU times (each
+    job runs on one core), the longest job's, the wall time it needs on ``cores`` idle cores
+    at best, ``max(sum / cores, longest)`` (a lower bound: Snakemake may not pack perfectly),
+    the measured wall times' sum (inflated by whatever else ran on the machine) and the
+    peak memory.
     """
     rows = _bench_rows(bench_files)
     if not rows:
@@ -275,19 +285,23 @@ def resources_table(bench_files, cores: int = 2) -> str:
 
     def row(title, target, group):
         total, longest = sum(r[2] for r in group), max(r[2] for r in group)
+        wall = sum(r[3] for r in group)
         return (f"| {title} | `{target}` | {len(group)} | {total:.0f} | {longest:.0f} | "
-                f"{max(total / cores, longest):.0f} | {max(r[3] for r in group):.0f} |")
+                f"{max(total / cores, longest):.0f} | {wall:.0f} | "
+                f"{max(r[4] for r in group):.0f} |")
 
     lines = [f"| claims | command (`snakemake --cores {cores} ...`) | jobs | CPU s (sum) | "
-             f"longest job s | wall on {cores} cores, s (>=) | peak RSS MB |",
-             "|---|---|---|---|---|---|---|"]
+             f"longest job, CPU s | wall on {cores} idle cores, s (>=) | measured wall s (sum) "
+             "| peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|"]
     for title, target, rules in CLAIM_TARGETS:
         group = [r for r in rows if r[0] in rules]
         if group:
             lines.append(row(title, target, group))
     lines.append(row("**everything**", "figures", rows))
-    lines += ["", "Per job:", "", "| rule | job | wall s | peak RSS MB |", "|---|---|---|---|"]
-    lines += [f"| {r} | {j} | {w:.1f} | {m:.0f} |" for r, j, w, m in rows]
+    lines += ["", "Per job:", "", "| rule | job | CPU s | wall s | peak RSS MB |",
+              "|---|---|---|---|---|"]
+    lines += [f"| {r} | {j} | {c:.1f} | {w:.1f} | {m:.0f} |" for r, j, c, w, m in rows]
     return "\n".join(lines) + "\n"
 
 

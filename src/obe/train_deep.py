@@ -270,7 +270,7 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         max_reward = model.max_reward
         evaluate = lambda: _eval_taxi(agent, model)  # noqa: E731
     else:
-        net = MLPEnsemble(OBS_DIM, N_ACTIONS, hp.n_members, hp.hidden)
+        net = MLPEnsemble(OBS_DIM, N_ACTIONS, hp.n_members, hp.hidden, use_kernels=kernels)
         env = BatchedAcrobot([s["env"] for s in streams], extra["max_episode_steps"])
         agent = make_agent(algo, net, hp, streams, (OBS_DIM,), torch.float32, dev)
         max_reward = ACROBOT_MAX_REWARD

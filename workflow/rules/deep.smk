@@ -2,8 +2,8 @@
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
 # expected_scores. The path helpers (both, grid_runs) are in obe.dag.
-from obe.config import DEEP_ENV_LABEL, boot_tag, deep_envs, deep_final_blocks  # noqa: E402
-from obe.config import deep_final_spec, deep_grid_spec, grid_points  # noqa: E402
+from obe.config import DEEP_ENV_LABEL, DEEP_NETWORKS, deep_envs, deep_final_blocks  # noqa: E402
+from obe.config import deep_final_spec, deep_grid_spec, grid_points, grid_tag  # noqa: E402
 from obe.dag import both, grid_runs  # noqa: E402
 
 DEEP = config["deep"]
@@ -34,7 +34,7 @@ DEEP_FIGURES = (
 
 DEEP_BENCHMARKS = (
     [
-        f"{R}/benchmarks/train_deep_grid/{e}_{p['algo']}_h{p['hidden']}_{boot_tag(p['bootstrap'])}.tsv"
+        f"{R}/benchmarks/train_deep_grid/{e}_{grid_tag(p)}.tsv"
         for e in DEEP_ENVS
         for p in (grid_points(config, e) if USE_GRID else [])
     ]
@@ -49,16 +49,18 @@ DEEP_BENCHMARKS = (
 
 
 rule train_deep_grid:
-    """One grid point (algo, hidden units, bootstrapping) of one deep env, all grid seeds."""
+    """One grid point (algo, network, hidden units, bootstrapping) of one deep env, all grid
+    seeds."""
     output:
-        f"{R}/grid/{{denv}}/{{dalgo}}_h{{hidden}}_{{boot}}.csv.gz",
+        f"{R}/grid/{{denv}}/{{dalgo}}_{{net}}_h{{hidden}}_{{boot}}.csv.gz",
     log:
-        f"{R}/logs/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.log",
+        f"{R}/logs/train_deep_grid/{{denv}}_{{dalgo}}_{{net}}_h{{hidden}}_{{boot}}.log",
     benchmark:
-        f"{R}/benchmarks/train_deep_grid/{{denv}}_{{dalgo}}_h{{hidden}}_{{boot}}.tsv"
+        f"{R}/benchmarks/train_deep_grid/{{denv}}_{{dalgo}}_{{net}}_h{{hidden}}_{{boot}}.tsv"
     wildcard_constraints:
         denv="|".join(DEEP_ENVS),
         dalgo="|".join(DEEP_ALGOS),
+        net="|".join(sorted({n for nets in DEEP_NETWORKS.values() for n in nets})),
         hidden=r"\d+",
         boot="boot|noboot",
     conda:
@@ -69,7 +71,7 @@ rule train_deep_grid:
         runtime=120,
     params:
         spec=lambda w: canonical_json(
-            deep_grid_spec(config, w.denv, w.dalgo, int(w.hidden), w.boot == "boot")
+            deep_grid_spec(config, w.denv, w.dalgo, w.net, int(w.hidden), w.boot == "boot")
         ),
     shell:
         "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
@@ -93,7 +95,9 @@ rule grid_select:
         ci=STATS["ci"],
         expect=lambda w: canonical_json(
             [
-                deep_grid_spec(config, w.denv, p["algo"], p["hidden"], p["bootstrap"])
+                deep_grid_spec(
+                    config, w.denv, p["algo"], p["network"], p["hidden"], p["bootstrap"]
+                )
                 for p in grid_points(config, w.denv)
             ]
         ),

@@ -62,8 +62,10 @@ class MLPEnsemble:
     (Measured here: ~3x faster than the (N, H) layout at P = 100, M = 10.)
     """
 
-    def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int):
+    def __init__(self, obs_dim: int, n_actions: int, n_members: int, hidden: int,
+                 use_kernels: bool = True):
         self.D, self.A, self.M, self.H = obs_dim, n_actions, n_members, hidden
+        self.use_kernels = bool(use_kernels)  # False: always the bmm path (benchmark baseline)
         self._grads = None  # loss_grad's output arrays, allocated on first use
 
     def init_params(self, rngs: list[np.random.Generator], qe_scale: float | None,
@@ -81,13 +83,12 @@ class MLPEnsemble:
         p = {"l1": np.stack(l1), "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
-    @staticmethod
-    def uses_kernels(params: dict[str, torch.Tensor]) -> bool:
+    def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
         """Whether the fused numba kernels (:mod:`obe.algorithms.deep.kernels`) compute this
-        population: on CPU with the kernels' (inputs, actions) = Acrobot's (6, 3); otherwise
-        the ``bmm`` path (:meth:`forward_bmm`)."""
+        population: on CPU with the kernels' (inputs, actions) = Acrobot's (6, 3), unless
+        ``use_kernels=False``; otherwise the ``bmm`` path (:meth:`forward_bmm`)."""
         l1, w2 = params["l1"], params["w2"]
-        return (l1.device.type == "cpu" and l1.shape[3] - 1 == kernels.D
+        return (self.use_kernels and l1.device.type == "cpu" and l1.shape[3] - 1 == kernels.D
                 and w2.shape[2] == kernels.A)
 
     def forward(self, params: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
