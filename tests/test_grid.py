@@ -12,7 +12,7 @@ def _runs(points):
     rows = []
     for (algo, hidden, boot, *net), curve in points.items():
         network = net[0] if net else "conv"
-        cfg = json.dumps({"hyper": {"network": network, "hidden": hidden, "bootstrap": boot}})
+        cfg = json.dumps({"hyper": {"hidden": hidden, "bootstrap": boot}, "network": network})
         for seed in (0, 1):
             for step, v in enumerate(curve):
                 rows.append(dict(env="taxi", algo=algo, seed=seed, step=step, metric="eval_return",
@@ -65,8 +65,10 @@ def test_grid_points_and_pin():
     assert {"algo": "dqn", "network": "mlp", "hidden": 16, "bootstrap": True} not in pts  # no boot
     n_hidden = len(cfg["deep"]["grid"]["hidden"]["acrobot"])
     assert len(pts) == n_hidden * 2 + n_hidden
+    cfg["deep"]["grid"]["network"]["taxi"] = ["conv", "onehot"]
     taxi_pts = grid_points(cfg, "taxi")
     assert {p["network"] for p in taxi_pts} == {"conv", "onehot"}
+    assert len(taxi_pts) == 2 * len(grid_points(cfg, "acrobot"))
     onehot = deep_grid_spec(cfg, "taxi", "bdqn", "onehot", 16, True)
     assert onehot["hyper"]["network"] == "onehot" and "conv_stride" not in onehot["hyper"]
     spec = deep_grid_spec(cfg, "acrobot", "bdqn", "mlp", 32, True)

@@ -375,7 +375,8 @@ def read_run_tables(paths, specs=None, unique=PER_ALGO_SEED) -> pd.DataFrame:
 SCORES_COLUMNS = ["env", "algo", "seed", "final_return", "auc", "steps_to_max", "budget",
                   "reached"]
 CURVES_COLUMNS = ["env", "algo", "metric", "step", "n", "mean", "ci_low", "ci_high"]
-GRID_COLUMNS = ["env", "algo", "hidden", "bootstrap", "n", "score", "ci_low", "ci_high"]
+GRID_COLUMNS = ["env", "algo", "network", "hidden", "bootstrap", "n", "score", "ci_low",
+                "ci_high"]
 
 
 def _columns(df: pd.DataFrame, path, want: list[str]) -> None:

@@ -26,7 +26,10 @@ def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
     """One row per grid point: mean of the per-seed curve means, with a Student-t CI."""
     ev = runs[runs.metric == results.EVAL_RETURN].copy()
     cfg = ev.config.map(json.loads)
-    for key in SETTING:
+    # a deep run table's config: the hyper-parameters under "hyper", the env's settings (the
+    # network among them) at the top level (obe.train_deep.run_deep_block)
+    ev["network"] = cfg.map(lambda c: c["network"])
+    for key in ("hidden", "bootstrap"):
         ev[key] = cfg.map(lambda c, k=key: c["hyper"][k])
     per_seed = ev.groupby(["env", "algo", *SETTING, "seed"]).value.mean()
     rows = []
