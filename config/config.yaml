@@ -262,15 +262,17 @@ deep:
   # Measured at 10k steps (results/benchmarks/, `snakemake --cores 2 figures --forcerun
   # train_deep_grid train_deep` on an otherwise idle machine): grid 18 jobs, 1420 job-s; finals
   # with the grid's choice (hidden 64), 12 jobs, 3265 job-s; the whole deep half 40.2 min wall.
-  # The authors' 50k would take ~3.5 h. The budget below is the cost-driven compromise; raise
-  # both n_steps for longer curves.
+  # At the authors' 50k (measured 2026-12-15 on 8 of the 27 grid points with both Taxi
+  # networks, 20 seeds: 90-570 CPU-s per grid job, `cpu_time` in results/benchmarks/) the
+  # whole deep half needs an estimated 17,000-23,000 CPU-s, 2.4-3.2 h on 2 cores. The budget
+  # below is the cost-driven compromise; raise both n_steps for longer curves.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
     n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for cost: the committed
                            #        runs (data/) are at 10k; 50k comes with the next full deep
-                           #        regeneration (issue 13; cost note above, ~2.5 h on 2 cores)
+                           #        regeneration (issue 13; cost note above: 2.4-3.2 h on 2 cores)
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     network:               # [ours] the representation is a grid dimension (issue 13): the paper's
       taxi: [conv]         #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot

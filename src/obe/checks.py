@@ -476,8 +476,8 @@ def check_grid_scores(df: pd.DataFrame, path, env: str | None = None) -> None:
     _columns(df, path, GRID_COLUMNS)
     _single_env(df, path, env)
     _finite(df, path, ["hidden", "n", "score", "ci_low", "ci_high"])
-    if df.duplicated(["algo", "hidden", "bootstrap"]).any():
-        _fail(path, "duplicate grid points (algo, hidden, bootstrap)")
+    if df.duplicated(["algo", "network", "hidden", "bootstrap"]).any():
+        _fail(path, "duplicate grid points (algo, network, hidden, bootstrap)")
 
 
 def read_choice(path, algos=None) -> dict:
@@ -678,4 +678,4 @@ def check_config(config: dict, source: str = "config") -> None:
         for env in deep["envs"]:
             if env not in final["pin"]:
                 bad("deep/final/pin", f"no entry for deep env {env!r} (use_grid is false); "
-                                      f"add deep/final/pin/{env}: {{hidden, bootstrap}}")
+                                      f"add deep/final/pin/{env}: {{network, hidden, bootstrap}}")

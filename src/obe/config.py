@@ -332,8 +332,8 @@ def deep_final_blocks(config: dict) -> list[int]:
 
 
 def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
-    """One final-run job. With ``use_grid`` the (hidden, bootstrap) are *not* in the spec: the
-    job reads them from the grid rule's choice file (its input), so the DAG carries
+    """One final-run job. With ``use_grid`` the (network, hidden, bootstrap) are *not* in the
+    spec: the job reads them from the grid rule's choice file (its input), so the DAG carries
     "pick on the grid seeds, run on the final seeds"."""
     f = config["deep"]["final"]
     seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")

@@ -27,6 +27,16 @@ def _append_ones(x: torch.Tensor, dim: int) -> torch.Tensor:
     return torch.cat([x, torch.ones(shape, dtype=x.dtype, device=x.device)], dim=dim)
 
 
+def _output_layer(rng: np.random.Generator, M: int, A: int, H: int,
+                  qe_scale: float | None) -> np.ndarray:
+    """The members' output weights (M, A, H), Glorot; member 0's times ``qe_scale`` (ODQN's
+    Q_E, "initialized to small values", section III.a)."""
+    w2 = _glorot(rng, (M, A, H), H, A)
+    if qe_scale is not None:
+        w2[0] *= np.float32(qe_scale)
+    return w2
+
+
 def _weights_with_bias(w: np.ndarray) -> np.ndarray:
     """(..., out, in) weights -> (..., out, in + 1) with a zero bias column appended.
 
@@ -75,10 +85,7 @@ class MLPEnsemble:
         l1, w2 = [], []
         for rng in rngs:
             l1.append(_weights_with_bias(_glorot(rng, (M, H, D), D, H)))
-            w2_k = _glorot(rng, (M, A, H), H, A)
-            if qe_scale is not None:
-                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
-            w2.append(w2_k)
+            w2.append(_output_layer(rng, M, A, H, qe_scale))
         P = len(rngs)
         p = {"l1": np.stack(l1), "w2": np.stack(w2), "b2": np.zeros((P, M, A), np.float32)}
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
@@ -223,10 +230,7 @@ class ConvHeads:
         for rng in rngs:
             conv.append(_weights_with_bias(_glorot(rng, (C, K), K, 9 * C)))  # TF fans 9Cin, 9C
             l1.append(_weights_with_bias(_glorot(rng, (M, H, Fd), Fd, H)))
-            w2_k = _glorot(rng, (M, A, H), H, A)
-            if qe_scale is not None:
-                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
-            w2.append(w2_k)
+            w2.append(_output_layer(rng, M, A, H, qe_scale))
         P = len(rngs)
         p = {"conv": np.stack(conv), "l1": np.stack(l1), "w2": np.stack(w2),
              "b2": np.zeros((P, M, A), np.float32)}
@@ -291,10 +295,7 @@ class OneHotHeads:
             w1 = _glorot(rng, (M, H, S), S, H)  # MLPEnsemble's draw order
             emb.append(np.concatenate([w1.transpose(0, 2, 1), np.zeros((M, 1, H), np.float32)],
                                       axis=1))
-            w2_k = _glorot(rng, (M, A, H), H, A)
-            if qe_scale is not None:
-                w2_k[0] *= np.float32(qe_scale)  # Q_E ~ 0 at init (section III.a)
-            w2.append(w2_k)
+            w2.append(_output_layer(rng, M, A, H, qe_scale))
         P = len(rngs)
         p = {"emb": np.ascontiguousarray(np.stack(emb)), "w2": np.stack(w2),
              "b2": np.zeros((P, M, A), np.float32)}
