@@ -52,8 +52,8 @@ class PopulationReplay:
         """``u`` (P, B) uniforms -> the batch at indices ``floor(u * size)`` (with replacement)."""
         idx = torch.from_numpy(np.minimum((u * self.size).astype(np.int64), self.size - 1))
         idx = idx.to(self.data.device)  # (P, B)
-        # row copies: index_select on the flattened (P * capacity, W) memory (a plain copy of
-        # whole rows, ~10x faster than an elementwise gather with an expanded index)
+        # row copies: index_select on the flattened (P * capacity, W) memory, a plain copy of
+        # whole rows instead of an elementwise gather with an expanded index (same values)
         P, B = idx.shape
         offsets = torch.arange(P, device=idx.device).unsqueeze(1) * self.capacity
         rows = torch.index_select(self.data.view(P * self.capacity, self.width), 0,
