@@ -483,9 +483,8 @@ def check_grid_scores(df: pd.DataFrame, path, env: str | None = None) -> None:
 def read_choice(path, algos=None) -> dict:
     """The grid's choice file ``{algo: {"network": str, "hidden": int, "bootstrap": bool}}``,
     checked."""
-    from .config import DEEP_NETWORKS
+    from .config import ALL_NETWORKS as networks
 
-    networks = sorted({n for nets in DEEP_NETWORKS.values() for n in nets})
     choice = read_json(path, "grid choice file")
     if not isinstance(choice, dict) or not choice:
         _fail(path, "a grid choice file must be a JSON object {algo: {network, hidden, "

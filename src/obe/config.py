@@ -252,6 +252,8 @@ def deep_envs(config: dict) -> list[str]:
 #: The networks a deep env can run on (the grid's ``network`` values): Taxi's conv torso with
 #: heads or one-hot heads (``obe.algorithms.deep.ConvHeads`` / ``OneHotHeads``), Acrobot's MLPs.
 DEEP_NETWORKS = {"taxi": ("conv", "onehot"), "acrobot": ("mlp",)}
+#: Every network name of any deep env (choice files, the grid rule's wildcard).
+ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}))
 #: Env settings read by one network only: dropped from the other networks' specs, so that
 #: changing them reruns only the runs that read them.
 NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}

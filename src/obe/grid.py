@@ -41,16 +41,18 @@ def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _network_rank(env: str, network: str) -> int:
-    return DEEP_NETWORKS[env].index(network)
+def _ranked(scores: pd.DataFrame) -> pd.DataFrame:
+    """``scores`` with ``net_rank``: the network's position in its env's list (ties go to the
+    first)."""
+    return scores.assign(net_rank=[DEEP_NETWORKS[e].index(n)
+                                   for e, n in zip(scores.env, scores.network)])
 
 
 def choose(scores: pd.DataFrame) -> dict:
     """{algo: {network, hidden, bootstrap}} for bdqn, dqn (best score), and odqn (= bdqn's)."""
     choice = {}
     for algo, g in scores.groupby("algo"):
-        g = g.assign(net_rank=[_network_rank(e, n) for e, n in zip(g.env, g.network)])
-        g = g.sort_values(["score", "net_rank", "hidden", "bootstrap"],
+        g = _ranked(g).sort_values(["score", "net_rank", "hidden", "bootstrap"],
                           ascending=[False, True, True, True])
         best = g.iloc[0]
         choice[algo] = {"network": str(best.network), "hidden": int(best.hidden),
@@ -65,9 +67,8 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
     lines = [f"| env | algo | network | hidden units | bootstrapping | n | score [{pct}% CI] "
              "| chosen |",
              "|---|---|---|---|---|---|---|---|"]
-    order = scores.assign(net_rank=[_network_rank(e, n) for e, n in zip(scores.env,
-                                                                        scores.network)])
-    for r in order.sort_values(["env", "algo", "net_rank", "hidden", "bootstrap"]).itertuples():
+    order = _ranked(scores).sort_values(["env", "algo", "net_rank", "hidden", "bootstrap"])
+    for r in order.itertuples():
         ch = choices[r.env].get(r.algo, {})
         point = {"network": r.network, "hidden": r.hidden, "bootstrap": r.bootstrap}
         mark = "**yes**" if ch == point else ""

@@ -2,7 +2,7 @@
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
 # expected_scores. The path helpers (both, grid_runs) are in obe.dag.
-from obe.config import DEEP_ENV_LABEL, DEEP_NETWORKS, deep_envs, deep_final_blocks  # noqa: E402
+from obe.config import ALL_NETWORKS, DEEP_ENV_LABEL, deep_envs, deep_final_blocks  # noqa: E402
 from obe.config import deep_final_spec, deep_grid_spec, grid_points, grid_tag  # noqa: E402
 from obe.dag import both, grid_runs  # noqa: E402
 
@@ -60,7 +60,7 @@ rule train_deep_grid:
     wildcard_constraints:
         denv="|".join(DEEP_ENVS),
         dalgo="|".join(DEEP_ALGOS),
-        net="|".join(sorted({n for nets in DEEP_NETWORKS.values() for n in nets})),
+        net="|".join(ALL_NETWORKS),
         hidden=r"\d+",
         boot="boot|noboot",
     conda:
