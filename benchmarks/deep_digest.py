@@ -22,7 +22,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
 
-from obe.config import deep_model, load_config  # noqa: E402
+from obe.config import deep_model, load_config, with_network  # noqa: E402
 from obe.train_deep import run_deep_block  # noqa: E402
 
 
@@ -34,18 +34,20 @@ def _sha(chunks) -> str:
 
 
 def digest(env: str, algo: str, seeds: int, steps: int, hidden: int | None,
-           eval_every: int) -> dict:
+           eval_every: int, network: str | None = None) -> dict:
     cfg = load_config(CONFIG)
     h = pinned_hyper(cfg, env, algo, steps)
     if hidden is not None:
         h["hidden"] = hidden
+    if network is not None:
+        h = with_network(h, network)
     h["eval_every"] = eval_every
     table, agent = run_deep_block(env, algo, h, list(range(seeds)), threads=1,
                                   model=deep_model(cfg, env))
     csv = table.to_csv(index=False, float_format=None).encode()  # floats via repr: exact
     weights = [agent.params[k].detach().numpy().tobytes() for k in sorted(agent.params)]
     target = [agent.target[k].numpy().tobytes() for k in sorted(agent.target)]
-    out = {"env": env, "algo": algo, "seeds": seeds, "steps": steps, "hidden": h["hidden"],
+    out = {"env": env, "algo": algo, "network": h["network"], "seeds": seeds, "steps": steps, "hidden": h["hidden"],
            "rows": len(table), "table_sha256": _sha([csv]), "weights_sha256": _sha(weights),
            "target_sha256": _sha(target),
            "final_eval_mean": float(table[(table.metric == "eval_return")
@@ -63,12 +65,15 @@ def main():
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--hidden", type=int, default=None)
     p.add_argument("--eval-every", type=int, default=100)
+    p.add_argument("--taxi-network", default=None, choices=["conv", "onehot"],
+                   help="Taxi's network (default: the config's pin)")
     args = p.parse_args()
     torch.manual_seed(0)  # nothing should read torch's global generator; fixed anyway
     for env in args.envs:
         for algo in args.algos:
+            net = args.taxi_network if env == "taxi" else None
             print(json.dumps(digest(env, algo, args.seeds, args.steps, args.hidden,
-                                    args.eval_every)), flush=True)
+                                    args.eval_every, net)), flush=True)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,14 @@ $defs:
       first: {type: integer, minimum: 0}
       count: {type: integer, minimum: 1}
   positive_int: {type: integer, minimum: 1}
+  grid_extension:
+    type: object
+    additionalProperties: false
+    required: [algo, network, hidden]
+    properties:
+      algo: {enum: [bdqn, dqn]}
+      network: {enum: [conv, onehot, mlp]}
+      hidden: {type: integer, minimum: 1}
   gamma: {type: number, minimum: 0, exclusiveMaximum: 1}
   tabular_env_common: &env_common
     oiql_init: {type: number}
@@ -274,7 +282,7 @@ properties:
       grid:
         type: object
         additionalProperties: false
-        required: [seeds, n_steps, algorithms, network, hidden, bootstrap, score]
+        required: [seeds, n_steps, algorithms, network, hidden, extend, bootstrap, score]
         properties:
           seeds: {$ref: "#/$defs/seeds"}
           n_steps: {$ref: "#/$defs/positive_int"}
@@ -295,6 +303,12 @@ properties:
             properties:
               taxi: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/$defs/positive_int"}}
               acrobot: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/$defs/positive_int"}}
+          extend:
+            type: object
+            additionalProperties: false
+            properties:
+              taxi: {type: array, uniqueItems: true, items: {$ref: "#/$defs/grid_extension"}}
+              acrobot: {type: array, uniqueItems: true, items: {$ref: "#/$defs/grid_extension"}}
           bootstrap:
             type: array
             minItems: 1

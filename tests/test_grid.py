@@ -4,7 +4,9 @@ import json
 import pandas as pd
 import pytest
 
-from obe.config import REPO, deep_final_spec, deep_grid_spec, grid_points, load_config, load_smoke
+from obe.checks import check_config
+from obe.config import (REPO, ConfigError, deep_final_spec, deep_grid_spec, grid_points,
+                        load_config, load_smoke)
 from obe.grid import choose, merge_choice, score_grid
 
 
@@ -61,6 +63,7 @@ def test_final_spec_reads_setting_from_choice_only():
 
 def test_grid_points_and_pin():
     cfg = load_config(REPO / "config" / "config.yaml")
+    cfg["deep"]["grid"]["extend"] = {}  # the product alone (extensions: test below)
     pts = grid_points(cfg, "acrobot")
     assert {"algo": "dqn", "network": "mlp", "hidden": 16, "bootstrap": True} not in pts  # no boot
     n_hidden = len(cfg["deep"]["grid"]["hidden"]["acrobot"])
@@ -78,3 +81,28 @@ def test_grid_points_and_pin():
     pinned = deep_final_spec(cfg, "acrobot", "bdqn", 0)
     assert pinned["hyper"]["hidden"] == cfg["deep"]["final"]["pin"]["acrobot"]["hidden"]
     assert pinned["hyper"]["network"] == "mlp"
+
+
+def test_grid_extension_adds_one_width_for_one_algo_and_network():
+    cfg = load_config(REPO / "config" / "config.yaml")
+    g = cfg["deep"]["grid"]
+    g["extend"] = {}
+    g["network"]["taxi"] = ["conv"]
+    base = grid_points(cfg, "taxi")
+    g["network"]["taxi"] = ["conv", "onehot"]
+    g["extend"] = {"taxi": [{"algo": "bdqn", "network": "onehot", "hidden": 128},
+                            {"algo": "dqn", "network": "onehot", "hidden": 128}]}
+    check_config(cfg)
+    pts = grid_points(cfg, "taxi")
+    extra = [p for p in pts if p["hidden"] == 128]
+    # bdqn with both bootstrap values, dqn without; conv gets no 128
+    assert extra == [{"algo": "bdqn", "network": "onehot", "hidden": 128, "bootstrap": b}
+                     for b in g["bootstrap"]] + \
+        [{"algo": "dqn", "network": "onehot", "hidden": 128, "bootstrap": False}]
+    assert len(pts) == 2 * len(base) + len(extra)
+    for ext, where, match in [
+            ({"algo": "bdqn", "network": "mlp", "hidden": 128}, "network", "not in"),
+            ({"algo": "bdqn", "network": "onehot", "hidden": 64}, "hidden", "already in")]:
+        g["extend"] = {"taxi": [ext]}
+        with pytest.raises(ConfigError, match=f"deep/grid/extend/taxi/0/{where}: .*{match}"):
+            check_config(cfg)

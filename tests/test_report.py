@@ -54,15 +54,16 @@ def test_verdicts(flags, verdict):
     assert _verdict(flags) == verdict
 
 
-def _deep_summary(taxi_final):
+def _deep_summary(taxi_final, dqn_final=None):
     import pandas as pd
 
     rows = []
     for env, base in (("taxi_deep", 0.0), ("acrobot", -300.0)):
         for algo, shift in (("dqn", 0.0), ("bdqn", 1.0), ("odqn", 2.0)):
             auc = base + shift
+            final = taxi_final if dqn_final is None or algo != "dqn" else dqn_final
             rows.append(dict(env=env, algo=algo, auc=auc, auc_ci_low=auc - 0.1,
-                             auc_ci_high=auc + 0.1, final_return=taxi_final if env == "taxi_deep"
+                             auc_ci_high=auc + 0.1, final_return=final if env == "taxi_deep"
                              else auc, p_improve=0.9, p_improve_ci_low=0.8,
                              p_improve_ci_high=1.0, fraction_reached=shift / 4))
     return pd.DataFrame(rows)
@@ -79,3 +80,15 @@ def test_deep_taxi_claim_is_inconclusive_when_nothing_learned():
     assert taxi["verdict"] == "reproduced" and "none learned" not in taxi["measured"]
     acrobot = deep_claims(_deep_summary(taxi_final=5.0))[1]
     assert acrobot["verdict"] == "not reproduced"  # AUC CIs 1 apart: no overlap
+
+
+def test_deep_taxi_claim_names_the_ensembles_failure_when_only_dqn_learns():
+    from obe.report import deep_claims
+
+    taxi = deep_claims(_deep_summary(taxi_final=0.05, dqn_final=4.3))[0]
+    assert taxi["verdict"] == "reproduced (the ensembles do not learn Taxi)"
+    assert "final return DQN 4.30 >= 1" in taxi["measured"]
+    assert "BDQN 0.050 and ODQN 0.050 < 1" in taxi["measured"]
+    assert "none learned" not in taxi["measured"]
+    # an ensemble that learns: the plain verdict
+    assert deep_claims(_deep_summary(taxi_final=2.0, dqn_final=4.3))[0]["verdict"] == "reproduced"

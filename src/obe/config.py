@@ -270,16 +270,25 @@ def with_network(hyper: dict, network: str) -> dict:
 
 
 def grid_points(config: dict, env: str) -> list[dict]:
-    """Every (algo, network, hidden, bootstrap) of the grid search on ``env``; DQN has no
-    bootstrap."""
+    """Every (algo, network, hidden, bootstrap) of the grid search on ``env``: the full
+    product, then each ``extend`` entry (one more width for one algo and network) with the
+    grid's bootstrap values. DQN has no bootstrap."""
     g = config["deep"]["grid"]
+
+    def boots(algo):
+        return g["bootstrap"] if algo != "dqn" else [False]
+
     points = []
     for algo in g["algorithms"]:
         for network in g["network"][env]:
             for hidden in g["hidden"][env]:
-                for boot in (g["bootstrap"] if algo != "dqn" else [False]):
+                for boot in boots(algo):
                     points.append({"algo": algo, "network": network, "hidden": int(hidden),
                                    "bootstrap": bool(boot)})
+    for ext in g["extend"].get(env, []):
+        for boot in boots(ext["algo"]):
+            points.append({"algo": ext["algo"], "network": ext["network"],
+                           "hidden": int(ext["hidden"]), "bootstrap": bool(boot)})
     return points
 
 

@@ -134,6 +134,14 @@ def deep_claims(summary: pd.DataFrame) -> list[dict]:
                          f"{TAXI_LEARNED:g} (one passenger delivered): none learned Taxi within "
                          "the step budget, so the comparison is not informative")
             verdict += " (inconclusive: budget)"
+        elif max(o.final_return, b.final_return) < TAXI_LEARNED:
+            learner = rows.loc[rows.final_return.idxmax()]
+            measured += (f"; final return {learner.algo.upper()} {learner.final_return:.2f} >= "
+                         f"{TAXI_LEARNED:g} (one passenger delivered) but BDQN "
+                         f"{b.final_return:.3f} and ODQN {o.final_return:.3f} < {TAXI_LEARNED:g}: "
+                         "the budget and the network suffice for a learner, and the ensembles' "
+                         "exploration fails on this maze (deviation 28)")
+            verdict += " (the ensembles do not learn Taxi)"
         claims.append({
             "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
                      "CIs not overlapping)",

@@ -50,6 +50,21 @@ def _eta_like(eta, x: torch.Tensor) -> torch.Tensor:
     return eta.to(dtype=x.dtype, device=x.device)
 
 
+def max_last(x: torch.Tensor) -> torch.Tensor:
+    """``x.amax(dim=-1)``, as a chain of elementwise ``torch.maximum`` when the last axis is
+    short (the deep agents' 3-4 actions): the same values (a maximum is exact; NaN propagates
+    in both), measured 1.5x faster on (100, 10, 100, 3) than the reduction kernel."""
+    n = x.shape[-1]
+    if n == 0 or n > 8:
+        return x.amax(dim=-1)
+    out = x[..., 0]
+    for a in range(1, n):
+        out = torch.maximum(out, x[..., a])
+    # contiguous, as amax's result: elementwise ops keep a strided input's layout, and a later
+    # reduction's summation order (hence its rounding) follows the layout
+    return out.contiguous()
+
+
 def log_mean_exp(x: torch.Tensor, eta, dim: int = -1) -> torch.Tensor:
     """Entropic map ``(1/eta) log((1/M) sum_m exp(eta x_m))`` along ``dim`` (eq. 4).
 

@@ -70,15 +70,18 @@ class PopulationAgent:
         if self.target_table is None:
             return self.net.forward(self.target, batch.next_obs)
         P, B = batch.next_obs.shape
-        idx = batch.next_obs.unsqueeze(-1).expand(P, B, self.target_table.shape[-1])
-        q = torch.gather(self.target_table, 1, idx)  # (P, B, M*A)
+        S, MA = self.target_table.shape[1:]
+        rows = batch.next_obs + self._table_offset  # row p*S + s' of the flat table
+        q = self.target_table.view(P * S, MA).index_select(0, rows.view(-1))  # a row copy
         return q.view(P, B, self.M, -1).permute(0, 2, 1, 3)  # (P, M, B, A)
 
     @torch.no_grad()
     def _refresh_target_table(self) -> None:
         if hasattr(self.net, "forward_all"):
             q = self.net.forward_all(self.target)  # (P, M, S, A)
-            self.target_table = q.permute(0, 2, 1, 3).reshape(self.P, q.shape[2], -1)  # (P, S, M*A)
+            self.target_table = (q.permute(0, 2, 1, 3).reshape(self.P, q.shape[2], -1)
+                                 .contiguous())  # (P, S, M*A), rows looked up by index_select
+            self._table_offset = (torch.arange(self.P, device=q.device) * q.shape[2]).unsqueeze(1)
 
     # -------------------------------------------------------------- acting
     def start_episodes(self, u_member: np.ndarray, u_psi: np.ndarray) -> None:

@@ -15,7 +15,7 @@ def bootstrap_target(reward: torch.Tensor, q_next: torch.Tensor, terminated: tor
     ``reward`` (P, B), ``q_next`` (P, K, B, A) target-network values at s',
     ``terminated`` (P, B) -> (P, K, B); no bootstrap from absorbing s'.
     """
-    v_next = q_next.amax(dim=-1)  # (P, K, B)
+    v_next = torch_ops.max_last(q_next)  # (P, K, B)
     live = (~terminated).to(q_next.dtype).unsqueeze(1)  # (P, 1, B)
     return reward.unsqueeze(1) + gamma * live * v_next
 
@@ -48,8 +48,8 @@ def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: to
     """
     q_tilde = q_next[:, 1:]  # (P, M-1, B, A)
     q_e = q_next[:, :1]  # (P, 1, B, A)
-    x_opt = gamma * (q_tilde + q_e).amax(dim=-1)  # (P, M-1, B)  gamma V'_k
-    x_unb = gamma * q_tilde.amax(dim=-1)  # (P, M-1, B)   gamma max_a' Q~_k^T
+    x_opt = gamma * torch_ops.max_last(q_tilde + q_e)  # (P, M-1, B)  gamma V'_k
+    x_unb = gamma * torch_ops.max_last(q_tilde)  # (P, M-1, B)   gamma max_a' Q~_k^T
     eta_b = eta.to(q_next.dtype).view(-1, 1, 1)  # (P, 1, 1)
     lme = torch_ops.log_mean_exp(x_opt, eta_b, dim=1)  # (P, B)  eq. 4 / 13
     live = (~terminated).to(q_next.dtype)  # (P, B)
