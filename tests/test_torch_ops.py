@@ -89,3 +89,18 @@ def test_eta_validation():
         torch_ops.log_mean_exp(torch.zeros(3), float("inf"))
     with pytest.raises(ValueError):
         torch_ops.beliefs(torch.zeros(2, 3), torch.tensor([[1.0], [-2.0]]))
+
+
+def test_max_last_is_amax_bit_for_bit_and_contiguous():
+    from obe.torch_ops import max_last
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(4, 10, 6, 3, generator=gen)
+    x[0, 0, 0, 1] = float("nan")
+    x[1, 1, 1] = torch.tensor([0.0, -0.0, -1.0])
+    for t in (x, x.permute(0, 2, 1, 3), x[:, 1:], torch.randn(5, 9, generator=gen)):
+        want, got = t.amax(dim=-1), max_last(t)
+        assert got.is_contiguous()  # later reductions sum in the layout's order
+        assert torch.equal(torch.isnan(want), torch.isnan(got))
+        ok = ~torch.isnan(want)
+        assert torch.equal(want[ok].view(torch.int32), got[ok].view(torch.int32))
