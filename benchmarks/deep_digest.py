@@ -47,7 +47,8 @@ def digest(env: str, algo: str, seeds: int, steps: int, hidden: int | None,
     csv = table.to_csv(index=False, float_format=None).encode()  # floats via repr: exact
     weights = [agent.params[k].detach().numpy().tobytes() for k in sorted(agent.params)]
     target = [agent.target[k].numpy().tobytes() for k in sorted(agent.target)]
-    out = {"env": env, "algo": algo, "network": h["network"], "seeds": seeds, "steps": steps, "hidden": h["hidden"],
+    out = {"env": env, "algo": algo, "network": h["network"], "seeds": seeds, "steps": steps,
+           "hidden": h["hidden"],
            "rows": len(table), "table_sha256": _sha([csv]), "weights_sha256": _sha(weights),
            "target_sha256": _sha(target),
            "final_eval_mean": float(table[(table.metric == "eval_return")
