@@ -270,11 +270,12 @@ deep:
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
-    n_steps: 50000         # [authors] max_steps 50,000 (their lab code; the paper gives no step
-                           #        count)
+    n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for cost: the committed
+                           #        runs (data/) are at 10k; 50k comes with the next full deep
+                           #        regeneration (issue 13; cost note above: 2.4-3.2 h on 2 cores)
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     network:               # [ours] the representation is a grid dimension (issue 13): the paper's
-      taxi: [conv, onehot] #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot
+      taxi: [conv]         #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot
                            #   heads in 6 of 6 (benchmarks/deep_taxi_diagnosis.py); onehot =
                            #   M heads Linear(264, hidden) + ReLU + Linear(hidden, 4) on the
                            #   one-hot state, no shared layer [authors' lab code: one-hot Taxi
@@ -294,7 +295,7 @@ deep:
     seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
     block_size: 50         # [ours] seeds per training job (2 blocks per run keep both cores busy
                            #        to the end); results do not depend on it (tested)
-    n_steps: 50000         # [authors] as the grid, so the selection criterion sees the same curves
+    n_steps: 10000         # [ours] as the grid, so the selection criterion sees the same curves
     use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
                            #        false: the pin below is used and the grid is skipped
     pin:

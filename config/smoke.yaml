@@ -37,6 +37,7 @@ deep:
     seeds: {count: 2}
     n_steps: 400
     hidden: {taxi: [16], acrobot: [16]}
+    network: {taxi: [conv, onehot]}  # both Taxi networks through the whole DAG
     extend: {taxi: [{algo: dqn, network: onehot, hidden: 32}]}  # one extension point in the DAG
   final:
     seeds: {count: 4}

@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from obe.published import (PublishedError, check_against, pack, packed_path, publish, read_sums,
-                           restore, unpack, write_sums)
+                           restore, restore_tree, unpack, write_sums)
 from obe.results import make_table, write_table
 
 
@@ -41,6 +41,29 @@ def test_publish_and_restore_mirror_the_results_tree(tmp_path):
     restore(out, tmp_path / "again.csv.gz")
     assert (tmp_path / "again.csv.gz").read_bytes() == path.read_bytes()
     pd.testing.assert_frame_equal(pd.read_csv(path), pd.read_csv(tmp_path / "again.csv.gz"))
+
+
+def test_restore_tree_resumes_a_run_made_by_parts(tmp_path):
+    path = _table(tmp_path)
+    bench = tmp_path / "results" / "benchmarks" / "x.tsv"
+    bench.parent.mkdir(parents=True)
+    bench.write_text("s\tcpu_time\n1.0\t0.9\n")
+    part = tmp_path / "data" / "partial" / "run"
+    publish([path, bench], tmp_path / "results", part)
+    (part / "README.md").write_text("what this is")
+    fresh = tmp_path / "fresh"
+    restored, kept = restore_tree(part, fresh)
+    assert sorted(p.relative_to(fresh).as_posix() for p in restored) == \
+        ["benchmarks/x.tsv", "runs/x/block0.csv.gz"]
+    assert (fresh / "runs/x/block0.csv.gz").read_bytes() == path.read_bytes()
+    assert not (fresh / "README.md").exists() and kept == []
+    assert restore_tree(part, fresh) == ([], restored)  # again: identical files are kept
+    (fresh / "benchmarks/x.tsv").write_text("other")
+    with pytest.raises(PublishedError, match="x.tsv exists and differs"):
+        restore_tree(part, fresh)
+    assert (fresh / "benchmarks/x.tsv").read_text() == "other"  # nothing overwritten
+    with pytest.raises(PublishedError, match="no such published data directory"):
+        restore_tree(tmp_path / "nope", fresh)
 
 
 def test_damaged_or_missing_published_table_names_the_file(tmp_path):

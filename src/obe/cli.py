@@ -222,6 +222,14 @@ def cmd_restore(args) -> None:
     published.restore(args.packed, args.out)
 
 
+def cmd_restore_tree(args) -> None:
+    from . import published
+
+    restored, kept = published.restore_tree(args.data, args.results)
+    print(f"restored {len(restored)} tables from {args.data} under {args.results} "
+          f"({len(kept)} already there, identical)", file=sys.stderr)
+
+
 def cmd_sums(args) -> None:
     from . import published
 
@@ -404,6 +412,13 @@ def main(argv=None) -> None:
     ro.add_argument("--packed", required=True)
     ro.add_argument("--out", required=True)
     ro.set_defaults(func=cmd_restore)
+
+    rt = sub.add_parser("restore-tree", help="unpack every table published under a data "
+                                             "directory into the results tree (resume a run "
+                                             "made by parts)")
+    rt.add_argument("--data", required=True, help="e.g. data/partial/deep_50k")
+    rt.add_argument("--results", required=True, help="the output root (results)")
+    rt.set_defaults(func=cmd_restore_tree)
 
     su = sub.add_parser("sums", help="write a sha256sum-format checksum file")
     su.add_argument("--out", required=True)

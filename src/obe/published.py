@@ -110,6 +110,43 @@ def restore(packed_file, out) -> None:
     atomic_write_bytes(out, data)
 
 
+def results_path(packed_file: str | Path, data_root: str | Path,
+                 results_root: str | Path) -> Path:
+    """Inverse of :func:`packed_path`: ``data/<rel>.csv.xz`` -> ``results/<rel>.csv.gz``."""
+    rel = Path(packed_file).relative_to(data_root)
+    if rel.name.endswith(PACKED_SUFFIX):
+        rel = rel.parent / (rel.name[: -len(PACKED_SUFFIX)] + ".csv.gz")
+    return Path(results_root) / rel
+
+
+def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
+    """Restore every table published under ``data_root`` (a run made by parts, e.g.
+    ``data/partial/deep_50k``) to its place under ``results_root``, so that Snakemake resumes
+    from it. A table already there with the same bytes is kept; one with other bytes is an
+    error naming both files (nothing is overwritten). ``README.md`` files are skipped.
+    Returns (restored, kept)."""
+    data_root = Path(data_root)
+    if not data_root.is_dir():
+        raise PublishedError(f"{data_root}: no such published data directory")
+    restored, kept = [], []
+    for packed_file in sorted(p for p in data_root.rglob("*") if p.is_file()):
+        if packed_file.name == "README.md":
+            continue
+        out = results_path(packed_file, data_root, results_root)
+        data = packed_file.read_bytes()
+        if packed_file.name.endswith(PACKED_SUFFIX):
+            data = unpack(data, str(packed_file))
+        if out.exists():
+            if out.read_bytes() != data:
+                raise PublishedError(f"{out} exists and differs from {packed_file}; move it "
+                                     "away or delete it to restore the published table")
+            kept.append(out)
+            continue
+        atomic_write_bytes(out, data)
+        restored.append(out)
+    return restored, kept
+
+
 def run_info(source: str) -> dict:
     """Provenance of a results tree: where its tables came from, Python, the pinned packages,
     the CPU (numba and MKL results are bit-identical per machine type), the git commit."""
