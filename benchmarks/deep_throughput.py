@@ -25,7 +25,9 @@ Prints one JSON object per line:
   ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against;
   Taxi's conv heads have no fused kernel, so they have a "batched" line only (their torch path).
 
-Every Taxi line names its ``network`` (``--networks``: conv, onehot).
+Every Taxi line names its ``network`` (``--networks``: conv, onehot); every batched/torch line
+its ``threads`` (``--threads 1 2``: numba's prange over seeds and torch's intra-op threads; a
+seed's results are the same on any thread count).
 
 Run: ``python benchmarks/deep_throughput.py`` (``--help`` for options).
 """
@@ -56,7 +58,7 @@ def pinned_hyper(config: dict, env: str, algo: str, steps: int) -> dict:
 
 
 def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=None,
-                  kernels=True):
+                  kernels=True, threads=1):
     h = pinned_hyper(cfg, env, algo, steps)
     if hidden is not None:
         h["hidden"] = hidden
@@ -64,13 +66,13 @@ def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=Non
         h = with_network(h, network)
     # warm-up (not timed): load or compile the numba kernels, first-touch allocations
     warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
-    train_deep_block(env, algo, warm, [0], threads=1, device=device, kernels=kernels)
+    train_deep_block(env, algo, warm, [0], threads=threads, device=device, kernels=kernels)
     t0 = time.perf_counter()
-    train_deep_block(env, algo, h, list(range(seeds)), threads=1, device=device,
+    train_deep_block(env, algo, h, list(range(seeds)), threads=threads, device=device,
                      kernels=kernels)
     dt = time.perf_counter() - t0
     return {"algo": algo, "env": env, "network": h["network"], "seeds": seeds,
-            "impl": "batched" if kernels else "torch",
+            "impl": "batched" if kernels else "torch", "threads": threads,
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"],
             "s_per_1000_steps": round(dt / steps * 1000, 2), "device": device}
 
@@ -149,6 +151,9 @@ def main():
     p.add_argument("--device", default="cpu")
     p.add_argument("--hidden", type=int, default=None,
                    help="hidden units (default: the config's deep.final.pin; the grid chose 64)")
+    p.add_argument("--threads", nargs="+", type=int, default=[1],
+                   help="threads of the batched/torch runs, one line each (SB3: always 1); a "
+                        "job that runs alone may use both cores")
     args = p.parse_args()
     torch.set_num_threads(1)
     keep_freed_memory()
@@ -167,12 +172,14 @@ def main():
                 for impl in ("batched", "torch"):
                     if impl not in args.impls or (impl == "torch" and network == "conv"):
                         continue  # the conv heads have no fused kernel: one path
-                    line = bench_batched(cfg, env, algo, args.seeds, args.steps, args.device,
-                                         args.hidden, network, kernels=impl == "batched")
-                    if env == "acrobot":  # per-seed speed-up over SB3 in the same run
-                        for name, rate in sb3.items():
-                            line[f"x_{name}"] = round(line["seed_steps_per_s"] / rate, 1)
-                    print(json.dumps(line), flush=True)
+                    for threads in args.threads:
+                        line = bench_batched(cfg, env, algo, args.seeds, args.steps,
+                                             args.device, args.hidden, network,
+                                             kernels=impl == "batched", threads=threads)
+                        if env == "acrobot":  # per-seed speed-up over SB3 in the same run
+                            for name, rate in sb3.items():
+                                line[f"x_{name}"] = round(line["seed_steps_per_s"] / rate, 1)
+                        print(json.dumps(line), flush=True)
             if "reference" in args.impls:
                 print(json.dumps(bench_reference(cfg, env, algo, args.seeds,
                                                  args.reference_steps)), flush=True)
