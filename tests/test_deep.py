@@ -334,34 +334,6 @@ def test_population_adam_matches_torch_and_is_position_invariant():
     np.testing.assert_allclose(block.detach().numpy(), ref.detach().numpy(), rtol=0, atol=1e-6)
 
 
-def test_adam_kernel_gives_the_same_bits_for_any_thread_count():
-    """The Adam pass is split into chunks over a prange: an array spanning several chunks
-    (with a partial last one) updates to the same bits on 1 and on 2 threads."""
-    import numba
-
-    from obe.algorithms.deep import kernels
-
-    rng = np.random.default_rng(0)
-    n = 3 * kernels._ADAM_CHUNK + 123
-    p0, m0, v0 = (rng.standard_normal(n).astype(np.float32) for _ in range(3))
-    v0 = np.abs(v0)
-    g = (rng.standard_normal(n) * 10.0 ** rng.integers(-6, 1, n)).astype(np.float32)
-    outs = []
-    before = numba.get_num_threads()
-    try:
-        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-            numba.set_num_threads(threads)
-            p, m, v = p0.copy(), m0.copy(), v0.copy()
-            kernels.adam_update(p, g, m, v, beta1=0.9, beta2=0.999, floor=1e-30,
-                                bias_correction2_sqrt=0.03, eps=1e-8, step_size=1e-3)
-            outs.append((p, m, v))
-    finally:
-        numba.set_num_threads(before)
-    assert not np.array_equal(outs[0][0], p0)  # it did update
-    for a, b in zip(*outs):
-        assert np.array_equal(a.view(np.uint32), b.view(np.uint32))
-
-
 # ============================================================================ masks and heads
 def _tiny_agent(cls, **over):
     h = dict(TINY, **over)

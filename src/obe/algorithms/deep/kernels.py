@@ -290,26 +290,19 @@ def onehot_loss_grad(emb, w2, b2, states, action, y, mask, prev_states, grads) -
 
 
 # =============================================================================== Adam
-#: Elements per parallel chunk of the Adam step (the ``prange`` runs over chunks).
-_ADAM_CHUNK = 1 << 15
-
-
-@numba.njit(cache=True, error_model="numpy", parallel=True)
+@numba.njit(cache=True, error_model="numpy")
 def _adam(p, g, m, v, b1, c1, b2, c2, floor, bc2_sqrt, eps, step_size):  # pragma: no cover
     # No fastmath: each operation is one correctly rounded float32 mul, add, div or sqrt (no
     # FMA contraction), so an element's result does not depend on whether it falls in the
-    # vectorised body or the scalar tail, i.e. on where its seed sits in the block, nor on
-    # which thread's chunk it falls in (the prange splits the array; any thread count gives
-    # the same bits). error_model="numpy": no ZeroDivisionError branch, so the loop vectorises.
-    n = p.shape[0]
-    for c in prange((n + _ADAM_CHUNK - 1) // _ADAM_CHUNK):
-        for i in range(c * _ADAM_CHUNK, min(n, (c + 1) * _ADAM_CHUNK)):
-            gi = g[i]
-            mi = m[i] * b1 + gi * c1
-            vi = v[i] * b2 + (gi * gi) * c2
-            m[i] = mi
-            v[i] = vi
-            p[i] = p[i] - (mi / (np.sqrt(vi + floor) / bc2_sqrt + eps)) * step_size
+    # vectorised body or the scalar tail, i.e. on where its seed sits in the block.
+    # error_model="numpy": no ZeroDivisionError branch, so the loop vectorises.
+    for i in range(p.shape[0]):
+        gi = g[i]
+        mi = m[i] * b1 + gi * c1
+        vi = v[i] * b2 + (gi * gi) * c2
+        m[i] = mi
+        v[i] = vi
+        p[i] = p[i] - (mi / (np.sqrt(vi + floor) / bc2_sqrt + eps)) * step_size
 
 
 def adam_update(p: np.ndarray, g: np.ndarray, m: np.ndarray, v: np.ndarray, *, beta1: float,
