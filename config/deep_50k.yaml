@@ -13,5 +13,12 @@ deep:
     n_steps: 50000         # [authors] max_steps 50,000 (their lab code; the paper gives no step count)
     network:
       taxi: [conv, onehot] # [ours] both Taxi readings (deviation 16): the grid picks the network
+    extend:                # [issue 13] the 50k grid picked its largest width (64) for these (algo,
+                           #   network): the next width is added, with the grid's bootstrap values
+      taxi:
+        - {algo: bdqn, network: conv, hidden: 128}    # conv h64 boot: score 0.122, best of 12
+        - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6
+      acrobot:
+        - {algo: dqn, network: mlp, hidden: 128}      # h64: -242.5, best of 3
   final:
     n_steps: 50000         # [authors] as the grid, so the selection criterion sees the same curves
