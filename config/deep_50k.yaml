@@ -17,8 +17,13 @@ deep:
                            #   network): the next width is added, with the grid's bootstrap values
       taxi:
         - {algo: bdqn, network: conv, hidden: 128}    # conv h64 boot: score 0.122, best of 12
-        - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6
+                                                      #   (128: not run yet)
+        - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6 (128: 3.808,
+                                                      #   the largest again: not extended further)
       acrobot:
-        - {algo: dqn, network: mlp, hidden: 128}      # h64: -242.5, best of 3
+        - {algo: bdqn, network: mlp, hidden: 128}     # h64 boot: -213.8, best of 6 (128 boot:
+                                                      #   -211.1, picked; 128 no-boot -235.9)
+        - {algo: dqn, network: mlp, hidden: 128}      # h64: -242.5, best of 3 (128: -211.6,
+                                                      #   the largest again: not extended further)
   final:
     n_steps: 50000         # [authors] as the grid, so the selection criterion sees the same curves
