@@ -57,6 +57,7 @@ def test_restore_tree_resumes_a_run_made_by_parts(tmp_path):
         ["benchmarks/x.tsv", "runs/x/block0.csv.gz"]
     assert (fresh / "runs/x/block0.csv.gz").read_bytes() == path.read_bytes()
     assert not (fresh / "README.md").exists() and kept == []
+    assert len({p.stat().st_mtime_ns for p in restored}) == 1  # no file newer than another
     assert restore_tree(part, fresh) == ([], restored)  # again: identical files are kept
     (fresh / "benchmarks/x.tsv").write_text("other")
     with pytest.raises(PublishedError, match="x.tsv exists and differs"):

@@ -17,6 +17,8 @@ from __future__ import annotations
 import gzip
 import hashlib
 import lzma
+import os
+import time
 from pathlib import Path
 
 from .results import atomic_write_bytes, atomic_write_text
@@ -144,6 +146,12 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
             continue
         atomic_write_bytes(out, data)
         restored.append(out)
+    # one modification time for every restored file: Snakemake reruns a job whose oldest
+    # output (its benchmark file counts) is older than an input, and restore order is no
+    # dependency order (benchmarks/ sorts before grid/ before runs/)
+    now = time.time()
+    for out in restored:
+        os.utime(out, (now, now))
     return restored, kept
 
 
