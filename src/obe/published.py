@@ -106,10 +106,13 @@ def restore(packed_file, out) -> None:
     if not packed_file.exists():
         raise PublishedError(f"{packed_file}: missing published table; restore it with "
                              "`git checkout -- data/`, or train with --config source=train")
+    atomic_write_bytes(out, _read_published(packed_file))
+
+
+def _read_published(packed_file: Path) -> bytes:
+    """The run-table bytes of a published file (a packed table unpacked, any other file as is)."""
     data = packed_file.read_bytes()
-    if packed_file.name.endswith(PACKED_SUFFIX):
-        data = unpack(data, str(packed_file))
-    atomic_write_bytes(out, data)
+    return unpack(data, str(packed_file)) if packed_file.name.endswith(PACKED_SUFFIX) else data
 
 
 def results_path(packed_file: str | Path, data_root: str | Path,
@@ -135,9 +138,7 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
         if packed_file.name == "README.md":
             continue
         out = results_path(packed_file, data_root, results_root)
-        data = packed_file.read_bytes()
-        if packed_file.name.endswith(PACKED_SUFFIX):
-            data = unpack(data, str(packed_file))
+        data = _read_published(packed_file)
         if out.exists():
             if out.read_bytes() != data:
                 raise PublishedError(f"{out} exists and differs from {packed_file}; move it "
