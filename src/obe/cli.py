@@ -216,6 +216,32 @@ def cmd_publish(args) -> None:
           file=sys.stderr)
 
 
+def cmd_publish_part(args) -> None:
+    from . import config as cfg
+    from . import parts, published, results
+
+    config = cfg.load_config(*args.config)
+    if args.results:
+        config = dict(config, output_root=args.results)
+    root = config["output_root"]
+    part = parts.deep_part(config)
+    keep = [published.packed_path(p, root, args.data) for p in part.done]
+    stale = parts.stale_files(args.data, keep)
+    if stale and not args.prune:
+        raise SystemExit(f"error: {args.data} holds {len(stale)} file(s) that are not done "
+                         f"outputs of this config, e.g. {stale[0]}; rerun with --prune to "
+                         "delete them (git keeps the old ones)")
+    written = published.publish(part.done, root, args.data)
+    for p in stale:
+        p.unlink()
+    status = parts.status_markdown(part, root, " + ".join(args.config))
+    results.atomic_write_text(os.path.join(args.data, "STATUS.md"), status)
+    total = sum(p.stat().st_size for p in written)
+    print(f"published {len(written)} files under {args.data} ({total / 1e6:.2f} MB), "
+          f"pruned {len(stale)}; {len(part.missing)} deep jobs missing"
+          + "".join(f"\n  {m}" for m in part.missing), file=sys.stderr)
+
+
 def cmd_restore(args) -> None:
     from . import published
 
@@ -407,6 +433,16 @@ def main(argv=None) -> None:
     pu.add_argument("--data", required=True, help="the published data root (data/)")
     pu.add_argument("--runs", nargs="+", required=True)
     pu.set_defaults(func=cmd_publish)
+
+    pp = sub.add_parser("publish-part", help="pack the deep outputs done so far of a run made "
+                        "by parts (e.g. config/deep_50k.yaml) under data/partial/<name>")
+    pp.add_argument("--config", nargs="+", required=True,
+                    help="config/config.yaml, then its overlays (as Snakemake's --configfile)")
+    pp.add_argument("--data", required=True, help="e.g. data/partial/deep_50k")
+    pp.add_argument("--results", help="results root (default: the config's output_root)")
+    pp.add_argument("--prune", action="store_true",
+                    help="delete files under --data that are not done outputs of this config")
+    pp.set_defaults(func=cmd_publish_part)
 
     ro = sub.add_parser("restore", help="unpack one published table to its run-table path")
     ro.add_argument("--packed", required=True)

@@ -128,14 +128,15 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
     """Restore every table published under ``data_root`` (a run made by parts, e.g.
     ``data/partial/deep_50k``) to its place under ``results_root``, so that Snakemake resumes
     from it. A table already there with the same bytes is kept; one with other bytes is an
-    error naming both files (nothing is overwritten). ``README.md`` files are skipped.
+    error naming both files (nothing is overwritten). Markdown files (the part's
+    ``README.md`` and ``STATUS.md``) are skipped.
     Returns (restored, kept)."""
     data_root = Path(data_root)
     if not data_root.is_dir():
         raise PublishedError(f"{data_root}: no such published data directory")
     restored, kept = [], []
     for packed_file in sorted(p for p in data_root.rglob("*") if p.is_file()):
-        if packed_file.name == "README.md":
+        if packed_file.suffix == ".md":
             continue
         out = results_path(packed_file, data_root, results_root)
         data = _read_published(packed_file)

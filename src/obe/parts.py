@@ -1,0 +1,120 @@
+"""A deep regeneration made by parts: which of its jobs' outputs exist, and packing them.
+
+A deep half at the authors' budget takes longer than one working session on a 2-core machine,
+so it is run by parts (README "The deep half at 50k, by parts"): each part trains what it can,
+:func:`deep_part` tells which deep outputs under the results root are done *for this config*
+(a table counts only if it holds the run the DAG expects at its path, checked as the
+aggregation rules check it), and ``python -m obe publish-part`` packs them under
+``data/partial/<name>/`` with their jobs' benchmark files, so the next part restores them
+(``python -m obe restore-tree``) and Snakemake plans only what is missing.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import checks
+from .config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
+                     grid_tag)
+from .grid import merge_choice
+
+
+@dataclass
+class Part:
+    """``done``: files to publish (tables, their benchmark files, grid selections), in the
+    DAG's order; ``missing``: one line per job whose output is absent or not this config's."""
+    done: list[Path] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+
+
+def _why_not(table: Path, bench: Path, spec: dict) -> str | None:
+    """``None`` when ``table`` holds the run of ``spec`` and its job's benchmark file exists,
+    else why not."""
+    if not table.exists():
+        return "not trained"
+    try:
+        checks.check_run_table(checks.read_csv(table, "run table"), table, spec)
+    except checks.InputError as err:
+        return err.problem
+    if not bench.exists():
+        return f"its benchmark file {bench} is missing"
+    return None
+
+
+def deep_part(config: dict) -> Part:
+    """What of the deep half of ``config`` exists under ``config["output_root"]``.
+
+    A grid selection (scores + choice file) counts only when every grid point of its env is
+    done and the choice file is not older than any of them (the rule ran on these tables);
+    a final block only when its env's selection counts (with ``use_grid``), since its spec
+    holds the chosen setting."""
+    root = Path(config["output_root"])
+    use_grid = config["deep"]["final"]["use_grid"]
+    part = Part()
+    for env in deep_envs(config):
+        choice = None
+        if use_grid:
+            tables = []
+            for p in grid_points(config, env):
+                tag = grid_tag(p)
+                table = root / "grid" / env / f"{tag}.csv.gz"
+                bench = root / "benchmarks" / "train_deep_grid" / f"{env}_{tag}.tsv"
+                why = _why_not(table, bench, deep_grid_spec(config, env, p["algo"], p["network"],
+                                                             p["hidden"], p["bootstrap"]))
+                if why:
+                    part.missing.append(f"grid point {env} {tag}: {why}")
+                    continue
+                part.done += [table, bench]
+                tables.append(table)
+            scores = root / "grid" / f"{env}_scores.csv.gz"
+            choice_file = root / "grid" / f"{env}_choice.json"
+            complete = len(tables) == len(grid_points(config, env))
+            if complete and scores.exists() and choice_file.exists() and \
+                    choice_file.stat().st_mtime >= max(t.stat().st_mtime for t in tables):
+                choice = checks.read_choice(choice_file, list(config["deep"]["algos"]))
+                part.done += [scores, choice_file]
+            else:
+                part.missing.append(f"grid selection {env}: " + (
+                    "waits for its grid points" if not complete else
+                    "not run on these grid tables"))
+        for algo in config["deep"]["algos"]:
+            for block in deep_final_blocks(config):
+                name = f"final {env} {algo} block{block}"
+                if use_grid and choice is None:
+                    part.missing.append(f"{name}: waits for the grid selection")
+                    continue
+                spec = deep_final_spec(config, env, algo, block)
+                if use_grid:
+                    spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, algo))
+                table = root / "runs" / "deep" / env / algo / f"block{block}.csv.gz"
+                bench = root / "benchmarks" / "train_deep" / f"{env}_{algo}_block{block}.tsv"
+                why = _why_not(table, bench, spec)
+                if why:
+                    part.missing.append(f"{name}: {why}")
+                else:
+                    part.done += [table, bench]
+    return part
+
+
+def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:
+    """Files under ``data_root`` (but its ``*.md``) that are not in ``keep``."""
+    data_root = Path(data_root)
+    if not data_root.is_dir():
+        return []
+    keep = {Path(k) for k in keep}
+    return sorted(p for p in data_root.rglob("*")
+                  if p.is_file() and p.suffix != ".md" and p not in keep)
+
+
+def status_markdown(part: Part, root: str | Path, sources: str) -> str:
+    """``STATUS.md`` of a published part: what it holds and which jobs are still missing."""
+    tables = [p for p in part.done if p.name.endswith((".csv.gz", ".json"))]
+    lines = [
+        "# Status of this part (written by `python -m obe publish-part`)", "",
+        f"Config: `{sources}`. Done: {len(tables)} tables and selections (with their jobs' "
+        f"benchmark files), checked against the specs this config gives their paths.", "",
+        "## Done", ""]
+    lines += [f"- `{Path(p).relative_to(root).as_posix()}`" for p in tables] or ["- nothing"]
+    lines += ["", "## Missing", ""]
+    lines += [f"- {m}" for m in part.missing] or ["- nothing: the part is complete"]
+    return "\n".join(lines) + "\n"

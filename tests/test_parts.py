@@ -1,0 +1,131 @@
+"""A deep regeneration made by parts: `obe.parts.deep_part` counts a table only if it holds
+the run the DAG expects at its path, and `publish-part` -> `restore-tree` round-trips a part."""
+import gzip
+import json
+
+import numpy as np
+import pytest
+
+from obe import cli, results
+from obe.checks import spec_budget
+from obe.config import (deep_final_spec, deep_grid_spec, grid_points, grid_tag, load_smoke)
+from obe.grid import merge_choice
+from obe.parts import deep_part
+from obe.published import restore_tree
+
+CHOICE = {"bdqn": {"network": "mlp", "hidden": 16, "bootstrap": True},
+          "dqn": {"network": "mlp", "hidden": 16, "bootstrap": False},
+          "odqn": {"network": "mlp", "hidden": 16, "bootstrap": True}}
+
+
+def _config(root):
+    """The smoke config on ``root``, Acrobot only (3 grid points, one final block per algo)."""
+    c = load_smoke()
+    c = dict(c, output_root=str(root))
+    c["deep"] = dict(c["deep"], envs={"acrobot": c["deep"]["envs"]["acrobot"]})
+    return c
+
+
+def _write_run(spec, table, bench):
+    """A valid run table of ``spec`` (every metric at every step the contract asks for)."""
+    steps, every = spec_budget(spec)
+    evals = list(range(0, steps + 1, every))
+    rows = {"seed": [], "step": [], "metric": [], "value": []}
+    for seed in spec["seeds"]:
+        for metric, at, value in ((results.EVAL_RETURN, evals, -500.0),
+                                  (results.TRAIN_RETURN, evals[1:], -500.0),
+                                  (results.STEPS_TO_MAX, [steps], float(steps)),
+                                  (results.MAX_REACHED, [steps], 0.0)):
+            rows["seed"] += [seed] * len(at)
+            rows["step"] += at
+            rows["metric"] += [metric] * len(at)
+            rows["value"] += [value] * len(at)
+    df = results.make_table(spec["env"], spec["algo"], {"spec": spec},
+                            {k: np.array(v) for k, v in rows.items()})
+    table.parent.mkdir(parents=True, exist_ok=True)
+    results.write_table(df, table)
+    bench.parent.mkdir(parents=True, exist_ok=True)
+    bench.write_text("s\tcpu_time\n1.0\t0.9\n")
+
+
+def _grid(c, root):
+    for p in grid_points(c, "acrobot"):
+        tag = grid_tag(p)
+        _write_run(deep_grid_spec(c, "acrobot", p["algo"], p["network"], p["hidden"],
+                                  p["bootstrap"]),
+                   root / "grid" / "acrobot" / f"{tag}.csv.gz",
+                   root / "benchmarks" / "train_deep_grid" / f"acrobot_{tag}.tsv")
+
+
+def _final(c, root, algo, choice=CHOICE):
+    spec = deep_final_spec(c, "acrobot", algo, 0)
+    spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, algo))
+    _write_run(spec, root / "runs" / "deep" / "acrobot" / algo / "block0.csv.gz",
+               root / "benchmarks" / "train_deep" / f"acrobot_{algo}_block0.tsv")
+
+
+def _select(root):
+    scores = gzip.compress(b"env,score\n", compresslevel=6, mtime=0)  # as write_table writes
+    (root / "grid" / "acrobot_scores.csv.gz").write_bytes(scores)
+    (root / "grid" / "acrobot_choice.json").write_text(json.dumps(CHOICE))
+
+
+def test_only_this_configs_outputs_count(tmp_path):
+    root = tmp_path / "results"
+    c = _config(root)
+    empty = deep_part(c)
+    assert empty.done == []
+    assert sum(m.startswith("grid point acrobot") for m in empty.missing) == 3
+    assert "grid selection acrobot: waits for its grid points" in empty.missing
+    assert all("waits for the grid selection" in m for m in empty.missing if "final" in m)
+
+    _grid(c, root)
+    part = deep_part(c)
+    assert len(part.done) == 6  # 3 tables + their benchmark files
+    assert "grid selection acrobot: not run on these grid tables" in part.missing
+
+    _select(root)
+    _final(c, root, "dqn")
+    _final(c, root, "bdqn", choice=dict(CHOICE, bdqn=dict(CHOICE["bdqn"], hidden=32)))
+    _final(c, root, "odqn")
+    (root / "benchmarks" / "train_deep" / "acrobot_odqn_block0.tsv").unlink()
+    part = deep_part(c)
+    names = [p.relative_to(root).as_posix() for p in part.done]
+    assert "grid/acrobot_choice.json" in names and "runs/deep/acrobot/dqn/block0.csv.gz" in names
+    assert "runs/deep/acrobot/bdqn/block0.csv.gz" not in names  # another setting than chosen
+    assert any(m.startswith("final acrobot bdqn block0: holds a run of another spec")
+               for m in part.missing)
+    assert any(m.startswith("final acrobot odqn block0: its benchmark file") for m in part.missing)
+
+    other = _config(root)  # the same tables are not done for another budget
+    other["deep"] = dict(other["deep"], grid=dict(other["deep"]["grid"], n_steps=999))
+    assert not any("grid/acrobot/" in str(p) for p in deep_part(other).done)
+
+
+def test_publish_part_then_restore_tree_resumes(tmp_path, monkeypatch):
+    root = tmp_path / "results"
+    c = _config(root)
+    _grid(c, root)
+    _select(root)
+    _final(c, root, "dqn")
+    monkeypatch.setattr("obe.config.load_config", lambda *paths: c)
+    data = tmp_path / "data" / "partial" / "x"
+    args = ["publish-part", "--config", "config/config.yaml", "config/smoke.yaml",
+            "--data", str(data)]
+    cli.main(args)
+    status = (data / "STATUS.md").read_text()
+    assert "runs/deep/acrobot/dqn/block0.csv.gz" in status
+    assert "final acrobot bdqn block0: not trained" in status
+    before = sorted(p.relative_to(root).as_posix() for p in deep_part(c).done)
+
+    fresh = tmp_path / "fresh"
+    restore_tree(data, fresh)
+    assert not (fresh / "STATUS.md").exists()
+    c_fresh = dict(c, output_root=str(fresh))
+    assert sorted(p.relative_to(fresh).as_posix() for p in deep_part(c_fresh).done) == before
+
+    (data / "grid" / "left_over.json").write_text("{}")
+    with pytest.raises(SystemExit, match="not done outputs of this config"):
+        cli.main(args)
+    cli.main(args + ["--prune"])
+    assert not (data / "grid" / "left_over.json").exists()
