@@ -106,3 +106,6 @@ def test_grid_extension_adds_one_width_for_one_algo_and_network():
         g["extend"] = {"taxi": [ext]}
         with pytest.raises(ConfigError, match=f"deep/grid/extend/taxi/0/{where}: .*{match}"):
             check_config(cfg)
+    cfg["deep"]["final"]["use_grid"] = False  # a bad extension is an error even when unused
+    with pytest.raises(ConfigError, match="deep/grid/extend/taxi/0/hidden: .*already in"):
+        check_config(cfg)

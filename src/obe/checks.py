@@ -654,9 +654,24 @@ def check_config(config: dict, source: str = "config") -> None:
     if "taxi" in deep["envs"] and "taxi" not in config["tabular"]["envs"]:
         bad("deep/envs/taxi", "deep Taxi is built from tabular/envs/taxi/model, which is "
                               "missing; add tabular/envs/taxi or drop deep/envs/taxi")
+    # checked with use_grid false too: a bad extension is an error before it is ever used
+    grid = deep["grid"]
+    for env, exts in grid["extend"].items():
+        where = f"deep/grid/extend/{env}"
+        if env not in deep["envs"]:
+            bad(where, f"{env!r} is not a deep env ({_list(sorted(deep['envs']))})")
+        for i, ext in enumerate(exts):
+            if ext["algo"] not in grid["algorithms"]:
+                bad(f"{where}/{i}/algo", f"{ext['algo']!r} is not a grid algorithm "
+                                         f"({_list(grid['algorithms'])})")
+            if ext["network"] not in grid["network"].get(env, []):
+                bad(f"{where}/{i}/network", f"{ext['network']!r} is not in "
+                                            f"deep/grid/network/{env}")
+            if ext["hidden"] in grid["hidden"].get(env, []):
+                bad(f"{where}/{i}/hidden", f"{ext['hidden']} is already in "
+                                           f"deep/grid/hidden/{env}")
     final = deep["final"]
     if final["use_grid"]:
-        grid = deep["grid"]
         for env in deep["envs"]:
             if env not in grid["hidden"]:
                 bad("deep/grid/hidden", f"no entry for deep env {env!r}; add "
@@ -664,20 +679,6 @@ def check_config(config: dict, source: str = "config") -> None:
             if env not in grid["network"]:
                 bad("deep/grid/network", f"no entry for deep env {env!r}; add "
                                          f"deep/grid/network/{env}: [networks]")
-        for env, exts in grid["extend"].items():
-            where = f"deep/grid/extend/{env}"
-            if env not in deep["envs"]:
-                bad(where, f"{env!r} is not a deep env ({_list(sorted(deep['envs']))})")
-            for i, ext in enumerate(exts):
-                if ext["algo"] not in grid["algorithms"]:
-                    bad(f"{where}/{i}/algo", f"{ext['algo']!r} is not a grid algorithm "
-                                             f"({_list(grid['algorithms'])})")
-                if ext["network"] not in grid["network"].get(env, []):
-                    bad(f"{where}/{i}/network", f"{ext['network']!r} is not in "
-                                                f"deep/grid/network/{env}")
-                if ext["hidden"] in grid["hidden"].get(env, []):
-                    bad(f"{where}/{i}/hidden", f"{ext['hidden']} is already in "
-                                               f"deep/grid/hidden/{env}")
         needs = {"dqn": "dqn", "bdqn": "bdqn", "odqn": "bdqn"}
         for algo in deep["algos"]:
             if needs[algo] not in grid["algorithms"]:
