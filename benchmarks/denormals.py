@@ -4,9 +4,10 @@ Why it matters (issue 13): late in a deep run, parameters that stop receiving gr
 ReLU unit's weights, for instance) keep Adam moments that decay geometrically (m by beta1 = 0.9,
 v by beta2 = 0.999 per step) through the subnormal range (below 1.2e-38) towards 0; v stays
 there for ~16,000 steps. x86 cores take a slow microcode path for every subnormal operand, so
-the Adam pass slows down as such parameters accumulate: the 50k conv-Taxi BDQN blocks ran at
-~10 steps/s early and ~8 late, with `adam_update` a quarter of the samples of a py-spy profile
-(`py-spy record -p <pid> -d 30 -f raw`) of the running job.
+the Adam pass slows down as such parameters accumulate. The likely case in point: the 50k
+conv-Taxi BDQN blocks ran at ~10 steps/s early and ~8 later, with `adam_update` a quarter of
+the samples of a py-spy profile (`py-spy record -p <pid> -d 30 -f raw`) of a running block,
+~30 ms per step where normal moments take ~8 (this script's "normal" case).
 
 Flush-to-zero / denormals-are-zero (`torch.set_flush_denormal(True)`, which sets the calling
 thread's MXCSR, so it also covers numba code on that thread) removes the slow path, but it
