@@ -129,3 +129,6 @@ def test_publish_part_then_restore_tree_resumes(tmp_path, monkeypatch):
         cli.main(args)
     cli.main(args + ["--prune"])
     assert not (data / "grid" / "left_over.json").exists()
+    c["data_dir"] = str(data)  # never into the committed figures' data/
+    with pytest.raises(SystemExit, match="is the published data of the committed figures"):
+        cli.main(args)

@@ -224,13 +224,19 @@ def cmd_publish_part(args) -> None:
     if args.results:
         config = dict(config, output_root=args.results)
     root = config["output_root"]
+    if os.path.realpath(args.data) == os.path.realpath(config["data_dir"]):
+        raise SystemExit(f"error: --data {args.data} is the published data of the committed "
+                         "figures; a part goes under data/partial/<name> (a complete run is "
+                         "published by `snakemake --cores 2 publish`)")
     part = parts.deep_part(config)
     keep = [published.packed_path(p, root, args.data) for p in part.done]
     stale = parts.stale_files(args.data, keep)
     if stale and not args.prune:
         raise SystemExit(f"error: {args.data} holds {len(stale)} file(s) that are not done "
-                         f"outputs of this config, e.g. {stale[0]}; rerun with --prune to "
-                         "delete them (git keeps the old ones)")
+                         f"outputs of this config under {root}, e.g. {stale[0]}: restore "
+                         f"the part first (`python -m obe restore-tree --data {args.data} "
+                         f"--results {root}`) if they come from an earlier part, or rerun "
+                         "with --prune to delete them (git keeps the old ones)")
     written = published.publish(part.done, root, args.data)
     for p in stale:
         p.unlink()
