@@ -17,7 +17,9 @@ deep:
                            #   network): the next width is added, with the grid's bootstrap values
       taxi:
         - {algo: bdqn, network: conv, hidden: 128}    # conv h64 boot: score 0.122, best of 12
-                                                      #   (128: not run yet)
+                                                      #   (128 boot: 0.343, picked; 128 no-boot
+                                                      #   0.291: the largest again, not extended
+                                                      #   further)
         - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6 (128: 3.808,
                                                       #   the largest again: not extended further)
       acrobot:
