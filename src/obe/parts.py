@@ -16,6 +16,7 @@ from pathlib import Path
 from . import checks
 from .config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
                      grid_tag)
+from .dag import grid_runs
 from .grid import merge_choice
 
 
@@ -55,9 +56,8 @@ def deep_part(config: dict) -> Part:
         choice = None
         if use_grid:
             tables = []
-            for p in grid_points(config, env):
+            for p, table in zip(grid_points(config, env), map(Path, grid_runs(config, env))):
                 tag = grid_tag(p)
-                table = root / "grid" / env / f"{tag}.csv.gz"
                 bench = root / "benchmarks" / "train_deep_grid" / f"{env}_{tag}.tsv"
                 why = _why_not(table, bench, deep_grid_spec(config, env, p["algo"], p["network"],
                                                              p["hidden"], p["bootstrap"]))
