@@ -2,8 +2,9 @@
 that ever saw the environment's largest reward (Taxi: 15, all three passengers; Acrobot: 0).
 
 Reads the grid run tables under ``<results>/grid/<env>/`` (after a run, or after
-``python -m obe restore-tree --data data/partial/deep_50k --results results``) and prints one
-markdown table: the numbers quoted for the 50k grid in paper/deviations.md (items 15, 28).
+``snakemake --cores 2 <results>/grid/taxi_choice.json --config source=published``, which restores
+the committed ones) and prints one markdown table: the numbers quoted for the grid in
+paper/deviations.md (items 15, 28).
 
 Example: ``python benchmarks/deep_grid_reach.py --results results --envs taxi acrobot``
 """

@@ -259,43 +259,54 @@ deep:
   #   acrobot: dqn 3.2/4.2    bdqn 11.2/17.9    odqn 13.5/21.7
   #   taxi:    dqn 11.5/14.0  bdqn 45/79        odqn 49/89
   # (stable-baselines3 DQN on Acrobot-v1 in the same run: ~610 steps/s, i.e. 1.6 s per 1000).
-  # Measured at 10k steps (results/benchmarks/, `snakemake --cores 2 figures --forcerun
-  # train_deep_grid train_deep` on an otherwise idle machine): grid 18 jobs, 1420 job-s; finals
-  # with the grid's choice (hidden 64), 12 jobs, 3265 job-s; the whole deep half 40.2 min wall.
-  # At the authors' 50k (measured 2026-12-15 on 8 of the 27 grid points with both Taxi
-  # networks, 20 seeds: 90-570 CPU-s per grid job, `cpu_time` in results/benchmarks/) the
-  # whole deep half needs an estimated 17,000-23,000 CPU-s, 2.4-3.2 h on 2 cores. The budget
-  # below is the cost-driven compromise; raise both n_steps for longer curves.
+  # Measured at the 50k budget below (`cpu_time` of the jobs' benchmark files, data/benchmarks/,
+  # the committed runs, made by parts on that VM): grid 33 jobs 16,686 CPU-s (Taxi 14,526,
+  # Acrobot 2,160); finals 12 jobs, the Taxi conv 128 ensemble blocks ~5,600 CPU-s each (two
+  # thirds of the deep half); the whole deep half ~44,000 CPU-s, >= 6.1 h on 2 cores
+  # (README, Speed; deviation 15). At the earlier 10k budget it was 40 min wall.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
     seeds: {first: 1000, count: 20}  # [ours] disjoint from the final seeds
-    n_steps: 10000         # [ours] 20% of the authors' 50k (max_steps), for cost: the committed
-                           #        runs (data/) are at 10k; 50k comes with the next full deep
-                           #        regeneration (issue 13; cost note above: 2.4-3.2 h on 2 cores)
+    n_steps: 50000         # [authors] max_steps 50,000 (their lab code; the paper gives no step
+                           #        count). The artifact's earlier 10k budget (20%) left every deep
+                           #        agent at ~0 on Taxi (deviation 15)
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     network:               # [ours] the representation is a grid dimension (issue 13): the paper's
-      taxi: [conv]         #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot
+      taxi: [conv, onehot] #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot
                            #   heads in 6 of 6 (benchmarks/deep_taxi_diagnosis.py); onehot =
                            #   M heads Linear(264, hidden) + ReLU + Linear(hidden, 4) on the
                            #   one-hot state, no shared layer [authors' lab code: one-hot Taxi
-                           #   input]. Listed first wins a tie (the paper's network). The
-                           #   committed 10k runs are conv only; [conv, onehot] comes with the
-                           #   next deep regeneration (the smoke runs already use both)
+                           #   input]. Listed first wins a tie (the paper's network). The grid
+                           #   picks conv for the ensembles and onehot for DQN (deviation 16)
       acrobot: [mlp]       # [paper] one-hidden-layer MLP members
     hidden:
       taxi: [16, 32, 64]   # [ours] head hidden units
       acrobot: [16, 32, 64]  # [ours] hidden units of each member's single hidden layer
-    extend: {}             # [issue 13] where the grid picks its largest width, the next width for that
+    extend:                # [issue 13] where the grid picks its largest width, the next width for that
                            #   (algo, network) only, with the grid's bootstrap values: {env: [{algo,
-                           #   network, hidden}]}; the grid table then lists the extra points
+                           #   network, hidden}]}; the grid table then lists the extra points. The
+                           #   scores (mean return over the curve, 20 seeds) are from the committed
+                           #   grid (figures/table_grid_search.md). Extended once: each extension
+                           #   was picked in its turn, and a second round is not run (deviation 24)
+      taxi:
+        - {algo: bdqn, network: conv, hidden: 128}    # conv h64 boot: score 0.122, best of 12
+                                                      #   (128 boot: 0.343, picked; 128 no-boot
+                                                      #   0.291)
+        - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6 (128: 3.808,
+                                                      #   picked)
+      acrobot:
+        - {algo: bdqn, network: mlp, hidden: 128}     # h64 boot: -213.8, best of 6 (128 boot:
+                                                      #   -211.1, picked; 128 no-boot -235.9)
+        - {algo: dqn, network: mlp, hidden: 128}      # h64: -242.5, best of 3 (128: -211.6,
+                                                      #   picked)
     bootstrap: [true, false]  # [paper] bootstrapping on / off (dqn: off only)
     score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
   final:
     seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
     block_size: 50         # [ours] seeds per training job (2 blocks per run keep both cores busy
                            #        to the end); results do not depend on it (tested)
-    n_steps: 10000         # [ours] as the grid, so the selection criterion sees the same curves
+    n_steps: 50000         # [authors] as the grid, so the selection criterion sees the same curves
     use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
                            #        false: the pin below is used and the grid is skipped
     pin:

@@ -96,3 +96,24 @@ def test_retrained_deep_seeds_match(tmp_path):
     else:  # another vector unit may round differently: same rows, close returns
         assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
         assert np.allclose(got.value, mine.value, rtol=0.05, atol=5.0, equal_nan=True)
+
+
+@pytest.mark.parametrize("env", ["taxi", "acrobot"])
+def test_committed_grid_extensions_follow_the_rule(env):
+    """Issue 13's rule, on the committed grid scores (figures/table_grid_search.csv, which the
+    test above regenerates from data/): an (algo, network) has the next width in config
+    deep.grid.extend exactly when the grid without the extensions picks its largest width for
+    that algo, and the table holds the base widths and those extensions only."""
+    from obe.config import PAPER_CONFIG, load_config
+    from obe.grid import choose
+
+    cfg = load_config(PAPER_CONFIG)["deep"]["grid"]
+    scores = pd.read_csv(FIGURES / "table_grid_search.csv")
+    scores = scores[scores.env == env]
+    widths = cfg["hidden"][env]
+    base = choose(scores[scores.hidden.isin(widths)])
+    want = sorted((algo, c["network"], 2 * max(widths)) for algo, c in base.items()
+                  if algo in cfg["algorithms"] and c["hidden"] == max(widths))
+    have = sorted((e["algo"], e["network"], e["hidden"]) for e in cfg["extend"].get(env, []))
+    assert have == want
+    assert set(scores.hidden) == set(widths) | {h for *_, h in have}

@@ -80,6 +80,15 @@ def test_deep_taxi_claim_is_inconclusive_when_nothing_learned():
     assert taxi["verdict"] == "reproduced" and "none learned" not in taxi["measured"]
     acrobot = deep_claims(_deep_summary(taxi_final=5.0))[1]
     assert acrobot["verdict"] == "not reproduced"  # AUC CIs 1 apart: no overlap
+    assert "do not overlap: ODQN learns faster than BDQN" in acrobot["measured"]
+    flipped = _deep_summary(taxi_final=5.0)
+    flipped.loc[flipped.algo == "bdqn", ["auc", "auc_ci_low", "auc_ci_high"]] += 3.0
+    assert "BDQN learns faster than ODQN" in deep_claims(flipped)[1]["measured"]
+    close = _deep_summary(taxi_final=5.0)
+    close["auc_ci_low"] -= 2.0
+    close["auc_ci_high"] += 2.0
+    acrobot = deep_claims(close)[1]
+    assert acrobot["verdict"] == "reproduced" and "overlap" not in acrobot["measured"]
 
 
 def test_deep_taxi_claim_names_the_ensembles_failure_when_only_dqn_learns():

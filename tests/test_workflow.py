@@ -23,30 +23,10 @@ def smk(*args, check=True):
     return proc
 
 
-@pytest.mark.parametrize("configfile", ["config/config.yaml", "config/smoke.yaml",
-                                        "config/deep_50k.yaml"])
+@pytest.mark.parametrize("configfile", ["config/config.yaml", "config/smoke.yaml"])
 def test_dry_run_builds_dag(configfile):
     out = smk("-n", "-F", "figures", "--configfile", configfile, "--quiet", "rules").stdout
     assert "train_tabular" in out and "fig3_returns" in out
-
-
-def test_deep_50k_overlay_is_the_committed_config_at_50k_with_its_extensions():
-    """The by-parts overlay changes the deep budgets, the Taxi networks and the grid extensions
-    only, and every extension point is a grid point of the merged config."""
-    from obe.checks import check_config
-    from obe.config import PAPER_CONFIG, grid_points, load_config
-
-    base, cfg = load_config(PAPER_CONFIG), load_config(PAPER_CONFIG, ROOT / "config/deep_50k.yaml")
-    check_config(cfg)
-    assert cfg["deep"]["grid"]["n_steps"] == cfg["deep"]["final"]["n_steps"] == 50000
-    assert cfg["deep"]["grid"]["network"]["taxi"] == ["conv", "onehot"]
-    for key in set(base) - {"deep"}:
-        assert cfg[key] == base[key], key
-    for env, exts in cfg["deep"]["grid"]["extend"].items():
-        pts = grid_points(cfg, env)
-        for ext in exts:
-            assert any(p["algo"] == ext["algo"] and p["network"] == ext["network"]
-                       and p["hidden"] == ext["hidden"] for p in pts)
 
 
 @pytest.fixture(scope="module")

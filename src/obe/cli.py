@@ -441,10 +441,10 @@ def main(argv=None) -> None:
     pu.set_defaults(func=cmd_publish)
 
     pp = sub.add_parser("publish-part", help="pack the deep outputs done so far of a run made "
-                        "by parts (e.g. config/deep_50k.yaml) under data/partial/<name>")
+                        "by parts (config/config.yaml and its overlays) under data/partial/<name>")
     pp.add_argument("--config", nargs="+", required=True,
                     help="config/config.yaml, then its overlays (as Snakemake's --configfile)")
-    pp.add_argument("--data", required=True, help="e.g. data/partial/deep_50k")
+    pp.add_argument("--data", required=True, help="e.g. data/partial/<name>")
     pp.add_argument("--results", help="results root (default: the config's output_root)")
     pp.add_argument("--prune", action="store_true",
                     help="delete files under --data that are not done outputs of this config")
@@ -458,7 +458,7 @@ def main(argv=None) -> None:
     rt = sub.add_parser("restore-tree", help="unpack every table published under a data "
                                              "directory into the results tree (resume a run "
                                              "made by parts)")
-    rt.add_argument("--data", required=True, help="e.g. data/partial/deep_50k")
+    rt.add_argument("--data", required=True, help="e.g. data/partial/<name>")
     rt.add_argument("--results", required=True, help="the output root (results)")
     rt.set_defaults(func=cmd_restore_tree)
 

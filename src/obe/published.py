@@ -126,7 +126,7 @@ def results_path(packed_file: str | Path, data_root: str | Path,
 
 def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
     """Restore every table published under ``data_root`` (a run made by parts, e.g.
-    ``data/partial/deep_50k``) to its place under ``results_root``, so that Snakemake resumes
+    ``data/partial/<name>``) to its place under ``results_root``, so that Snakemake resumes
     from it. A table already there with the same bytes is kept; one with other bytes is an
     error naming both files (nothing is overwritten). Markdown files (the part's
     ``README.md`` and ``STATUS.md``) are skipped.

@@ -149,12 +149,16 @@ def deep_claims(summary: pd.DataFrame) -> list[dict]:
     if "acrobot" in envs:
         o, b = _row(summary, "acrobot", "odqn"), _row(summary, "acrobot", "bdqn")
         overlap = o.auc_ci_low <= b.auc_ci_high and b.auc_ci_low <= o.auc_ci_high
+        measured = (f"AUC ODQN {o.auc:.2f} [{o.auc_ci_low:.2f}, {o.auc_ci_high:.2f}] vs BDQN "
+                    f"{b.auc:.2f} [{b.auc_ci_low:.2f}, {b.auc_ci_high:.2f}]")
+        if not overlap:  # which way the curves differ (returns: higher is better)
+            better, worse = ("ODQN", "BDQN") if o.auc > b.auc else ("BDQN", "ODQN")
+            measured += (f"; the intervals do not overlap: {better} learns faster than "
+                         f"{worse}")
         claims.append({
             "claim": "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
                      "(AUC confidence intervals overlap)",
-            "measured": f"AUC ODQN {o.auc:.2f} [{o.auc_ci_low:.2f}, {o.auc_ci_high:.2f}] vs BDQN "
-                        f"{b.auc:.2f} [{b.auc_ci_low:.2f}, {b.auc_ci_high:.2f}]",
-            "verdict": _verdict([overlap])})
+            "measured": measured, "verdict": _verdict([overlap])})
     return claims
 
 
