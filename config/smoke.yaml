@@ -37,8 +37,10 @@ deep:
     seeds: {count: 2}
     n_steps: 400
     hidden: {taxi: [16], acrobot: [16]}
-    network: {taxi: [conv, onehot]}  # both Taxi networks through the whole DAG
-    extend: {taxi: [{algo: dqn, network: onehot, hidden: 32}]}  # one extension point in the DAG
+    extend:  # one extension point in the DAG; acrobot: none (the main config's 128-unit
+             # extensions would otherwise merge in: the overlay replaces per env)
+      taxi: [{algo: dqn, network: onehot, hidden: 32}]
+      acrobot: []
   final:
     seeds: {count: 4}
     block_size: 4

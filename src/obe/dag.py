@@ -23,6 +23,23 @@ def grid_runs(config: dict, env: str) -> list[str]:
     return [f"{root}/grid/{env}/{grid_tag(p)}.csv.gz" for p in grid_points(config, env)]
 
 
+def grid_benchmarks(config: dict, env: str) -> list[str]:
+    """The benchmark file of every grid point of deep ``env``, in :func:`grid_runs`' order."""
+    root = config["output_root"]
+    return [f"{root}/benchmarks/train_deep_grid/{env}_{grid_tag(p)}.tsv"
+            for p in grid_points(config, env)]
+
+
+def final_run(config: dict, env: str, algo: str, block: int) -> str:
+    """The run table of one final block (rule train_deep's output)."""
+    return f"{config['output_root']}/runs/deep/{env}/{algo}/block{block}.csv.gz"
+
+
+def final_benchmark(config: dict, env: str, algo: str, block: int) -> str:
+    """The benchmark file of one final block."""
+    return f"{config['output_root']}/benchmarks/train_deep/{env}_{algo}_block{block}.tsv"
+
+
 # --------------------------------------------------------------------------- sensitivity
 def _tabular_jobs(config: dict) -> list[tuple[str, str, int]]:
     """Every (env, algo, block) of the main tabular runs, in the DAG's order."""

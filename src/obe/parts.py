@@ -16,7 +16,7 @@ from pathlib import Path
 from . import checks
 from .config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
                      grid_tag)
-from .dag import grid_runs
+from .dag import final_benchmark, final_run, grid_benchmarks, grid_runs
 from .grid import merge_choice
 
 
@@ -56,9 +56,9 @@ def deep_part(config: dict) -> Part:
         choice = None
         if use_grid:
             tables = []
-            for p, table in zip(grid_points(config, env), map(Path, grid_runs(config, env))):
+            for p, table, bench in zip(grid_points(config, env), map(Path, grid_runs(config, env)),
+                                       map(Path, grid_benchmarks(config, env))):
                 tag = grid_tag(p)
-                bench = root / "benchmarks" / "train_deep_grid" / f"{env}_{tag}.tsv"
                 why = _why_not(table, bench, deep_grid_spec(config, env, p["algo"], p["network"],
                                                              p["hidden"], p["bootstrap"]))
                 if why:
@@ -86,8 +86,8 @@ def deep_part(config: dict) -> Part:
                 spec = deep_final_spec(config, env, algo, block)
                 if use_grid:
                     spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, algo))
-                table = root / "runs" / "deep" / env / algo / f"block{block}.csv.gz"
-                bench = root / "benchmarks" / "train_deep" / f"{env}_{algo}_block{block}.tsv"
+                table = Path(final_run(config, env, algo, block))
+                bench = Path(final_benchmark(config, env, algo, block))
                 why = _why_not(table, bench, spec)
                 if why:
                     part.missing.append(f"{name}: {why}")

@@ -1,10 +1,10 @@
 # Deep half (Sec. III): grid search on the grid seeds -> choice file -> final runs on the final
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
-# expected_scores. The path helpers (both, grid_runs) are in obe.dag.
+# expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.dag.
 from obe.config import ALL_NETWORKS, DEEP_ENV_LABEL, deep_envs, deep_final_blocks  # noqa: E402
-from obe.config import deep_final_spec, deep_grid_spec, grid_points, grid_tag  # noqa: E402
-from obe.dag import both, grid_runs  # noqa: E402
+from obe.config import deep_final_spec, deep_grid_spec, grid_points  # noqa: E402
+from obe.dag import both, final_benchmark, final_run, grid_benchmarks, grid_runs  # noqa: E402
 
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)
@@ -16,12 +16,9 @@ USE_GRID = DEEP["final"]["use_grid"]
 
 
 #: Every deep run table: the grid points and the final blocks.
-DEEP_RUNS = [p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])] + expand(
-    f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
-    denv=DEEP_ENVS,
-    dalgo=DEEP_ALGOS,
-    block=DEEP_BLOCKS,
-)
+DEEP_RUNS = [p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])] + [
+    final_run(config, e, a, b) for e in DEEP_ENVS for a in DEEP_ALGOS for b in DEEP_BLOCKS
+]
 
 DEEP_FIGURES = (
     [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
@@ -33,17 +30,8 @@ DEEP_FIGURES = (
 
 
 DEEP_BENCHMARKS = (
-    [
-        f"{R}/benchmarks/train_deep_grid/{e}_{grid_tag(p)}.tsv"
-        for e in DEEP_ENVS
-        for p in (grid_points(config, e) if USE_GRID else [])
-    ]
-    + expand(
-        f"{R}/benchmarks/train_deep/{{denv}}_{{dalgo}}_block{{block}}.tsv",
-        denv=DEEP_ENVS,
-        dalgo=DEEP_ALGOS,
-        block=DEEP_BLOCKS,
-    )
+    [p for e in DEEP_ENVS for p in (grid_benchmarks(config, e) if USE_GRID else [])]
+    + [final_benchmark(config, e, a, b) for e in DEEP_ENVS for a in DEEP_ALGOS for b in DEEP_BLOCKS]
     + expand(f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv", dlabel=DEEP_LABELS)
 )
 
