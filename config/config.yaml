@@ -273,8 +273,9 @@ deep:
                            #        agent at ~0 on Taxi (deviation 15)
     algorithms: [bdqn, dqn]  # [paper] ODQN uses BDQN's best setting
     network:               # [ours] the representation is a grid dimension (issue 13): the paper's
-      taxi: [conv, onehot] #   conv heads fit the tabular Q* in 1 of 6 supervised fits, one-hot
-                           #   heads in 6 of 6 (benchmarks/deep_taxi_diagnosis.py); onehot =
+      taxi: [conv, onehot] #   conv heads fit the tabular Q* in 1 of 6 supervised fits at 16-64
+                           #   units (2 of 2 at 128), one-hot heads in 6 of 6
+                           #   (benchmarks/deep_taxi_diagnosis.py); onehot =
                            #   M heads Linear(264, hidden) + ReLU + Linear(hidden, 4) on the
                            #   one-hot state, no shared layer [authors' lab code: one-hot Taxi
                            #   input]. Listed first wins a tie (the paper's network). The grid
