@@ -261,9 +261,9 @@ deep:
   # (stable-baselines3 DQN on Acrobot-v1 in the same run: ~610 steps/s, i.e. 1.6 s per 1000).
   # Measured at the 50k budget below (`cpu_time` of the jobs' benchmark files, data/benchmarks/,
   # the committed runs, made by parts on that VM): grid 33 jobs 16,686 CPU-s (Taxi 14,526,
-  # Acrobot 2,160); finals 12 jobs, the Taxi conv 128 ensemble blocks ~5,600 CPU-s each (two
-  # thirds of the deep half); the whole deep half ~44,000 CPU-s, >= 6.1 h on 2 cores
-  # (README, Speed; deviation 15). At the earlier 10k budget it was 40 min wall.
+  # Acrobot 2,160); finals 12 jobs 26,429 CPU-s, the four Taxi conv 128 ensemble blocks
+  # 5,300-5,650 each (half of the deep half); the whole deep half 43,116 CPU-s, >= 6.0 h on 2
+  # cores (README, Speed; deviation 15). At the earlier 10k budget it was 40 min wall.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"
