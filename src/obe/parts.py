@@ -1,8 +1,8 @@
 """A deep regeneration made by parts: which of its jobs' outputs exist, and packing them.
 
 A deep half at the authors' budget takes longer than one working session on a 2-core machine,
-so it is run by parts (README "A run longer than a session: by parts"): each part trains what it can,
-:func:`deep_part` tells which deep outputs under the results root are done *for this config*
+so it is run by parts (README "A run longer than a session: by parts"): each part trains what it
+can, :func:`deep_part` tells which deep outputs under the results root are done *for this config*
 (a table counts only if it holds the run the DAG expects at its path, checked as the
 aggregation rules check it), and ``python -m obe publish-part`` packs them under
 ``data/partial/<name>/`` with their jobs' benchmark files, so the next part restores them
