@@ -30,6 +30,16 @@ def grid_benchmarks(config: dict, env: str) -> list[str]:
             for p in grid_points(config, env)]
 
 
+def grid_scores(config: dict, env: str) -> str:
+    """The grid's score table of deep ``env`` (rule grid_select's output)."""
+    return f"{config['output_root']}/grid/{env}_scores.csv.gz"
+
+
+def grid_choice(config: dict, env: str) -> str:
+    """The grid's choice file of deep ``env`` (rule grid_select's output; the finals' input)."""
+    return f"{config['output_root']}/grid/{env}_choice.json"
+
+
 def final_run(config: dict, env: str, algo: str, block: int) -> str:
     """The run table of one final block (rule train_deep's output)."""
     return f"{config['output_root']}/runs/deep/{env}/{algo}/block{block}.csv.gz"

@@ -16,7 +16,7 @@ from pathlib import Path
 from . import checks
 from .config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
                      grid_tag)
-from .dag import final_benchmark, final_run, grid_benchmarks, grid_runs
+from .dag import final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs, grid_scores
 from .grid import merge_choice
 
 
@@ -49,7 +49,6 @@ def deep_part(config: dict) -> Part:
     done and the choice file is not older than any of them (the rule ran on these tables);
     a final block only when its env's selection counts (with ``use_grid``), since its spec
     holds the chosen setting."""
-    root = Path(config["output_root"])
     use_grid = config["deep"]["final"]["use_grid"]
     part = Part()
     for env in deep_envs(config):
@@ -66,8 +65,7 @@ def deep_part(config: dict) -> Part:
                     continue
                 part.done += [table, bench]
                 tables.append(table)
-            scores = root / "grid" / f"{env}_scores.csv.gz"
-            choice_file = root / "grid" / f"{env}_choice.json"
+            scores, choice_file = Path(grid_scores(config, env)), Path(grid_choice(config, env))
             complete = len(tables) == len(grid_points(config, env))
             if complete and scores.exists() and choice_file.exists() and \
                     choice_file.stat().st_mtime >= max(t.stat().st_mtime for t in tables):

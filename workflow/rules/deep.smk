@@ -4,7 +4,8 @@
 # expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.dag.
 from obe.config import ALL_NETWORKS, DEEP_ENV_LABEL, deep_envs, deep_final_blocks  # noqa: E402
 from obe.config import deep_final_spec, deep_grid_spec, grid_points  # noqa: E402
-from obe.dag import both, final_benchmark, final_run, grid_benchmarks, grid_runs  # noqa: E402
+from obe.dag import both, final_benchmark, final_run, grid_benchmarks, grid_choice  # noqa: E402
+from obe.dag import grid_runs, grid_scores  # noqa: E402
 
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)
@@ -97,8 +98,8 @@ rule grid_select:
 rule table_grid_search:
     """The grid-search table (every point, its score and CI, and the chosen setting)."""
     input:
-        scores=expand(f"{R}/grid/{{denv}}_scores.csv.gz", denv=DEEP_ENVS),
-        choices=expand(f"{R}/grid/{{denv}}_choice.json", denv=DEEP_ENVS),
+        scores=[grid_scores(config, e) for e in DEEP_ENVS],
+        choices=[grid_choice(config, e) for e in DEEP_ENVS],
         info=RUN_INFO,
     output:
         md=report(
@@ -128,7 +129,7 @@ rule train_deep:
     """One deep (env, algo) over one block of the final seeds, with the grid's chosen setting
     (or the config's pin when deep.final.use_grid is false)."""
     input:
-        choice=(lambda w: f"{R}/grid/{w.denv}_choice.json") if USE_GRID else [],
+        choice=(lambda w: grid_choice(config, w.denv)) if USE_GRID else [],
     output:
         f"{R}/runs/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
     log:
@@ -157,11 +158,11 @@ rule aggregate_deep:
     is checked against the spec this config (and the grid's choice) gives its path."""
     input:
         runs=lambda w: [
-            f"{R}/runs/deep/{LABEL_TO_ENV[w.dlabel]}/{a}/block{b}.csv.gz"
+            final_run(config, LABEL_TO_ENV[w.dlabel], a, b)
             for a in DEEP_ALGOS
             for b in DEEP_BLOCKS
         ],
-        choice=(lambda w: f"{R}/grid/{LABEL_TO_ENV[w.dlabel]}_choice.json") if USE_GRID else [],
+        choice=(lambda w: grid_choice(config, LABEL_TO_ENV[w.dlabel])) if USE_GRID else [],
     output:
         curves=f"{R}/summary/deep/{{dlabel}}_curves.csv.gz",
         scores=f"{R}/summary/deep/{{dlabel}}_scores.csv.gz",
