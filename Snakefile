@@ -13,10 +13,10 @@ import sys
 from snakemake.utils import validate
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
-from obe.checks import expected_scores  # noqa: E402
-from obe.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
-from obe.config import validate as obe_validate  # noqa: E402
-from obe.dag import both, training_benchmarks  # noqa: E402
+from obe.results.contract import expected_scores  # noqa: E402
+from obe.workflow.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
+from obe.workflow.config import validate as obe_validate  # noqa: E402
+from obe.workflow.dag import both, training_benchmarks  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 
 

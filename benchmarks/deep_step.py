@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
 
 from obe.algorithms.deep import MLPEnsemble, make_agent, seed_streams  # noqa: E402
-from obe.config import load_config  # noqa: E402
-from obe.train_deep import keep_freed_memory, validate_hyper  # noqa: E402
+from obe.workflow.config import load_config  # noqa: E402
+from obe.training.deep import keep_freed_memory, validate_hyper  # noqa: E402
 
 
 def agent_for(cfg: dict, algo: str, seeds: int, hidden: int):

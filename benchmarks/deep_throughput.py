@@ -42,9 +42,9 @@ import numpy as np
 import torch
 
 from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
-from obe.config import deep_hyper, load_config, with_network
+from obe.workflow.config import deep_hyper, load_config, with_network
 from obe.environments.tabular import taxi
-from obe.train_deep import keep_freed_memory, train_deep_block
+from obe.training.deep import keep_freed_memory, train_deep_block
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 

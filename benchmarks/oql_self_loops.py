@@ -15,7 +15,7 @@ import json
 import numpy as np
 
 from obe.algorithms.tabular import RELEVANT, TabularHyper, init_block, run_chunk
-from obe.config import REPO, load_config
+from obe.workflow.config import REPO, load_config
 from obe.environments import make_model
 
 cfg = load_config(REPO / "config" / "config.yaml")["tabular"]

@@ -1,7 +1,7 @@
 """Config overlays: the smoke overlay holds only what differs from the paper config."""
 import yaml
 
-from obe.config import PAPER_CONFIG, SMOKE_OVERLAY, load_smoke, merge
+from obe.workflow.config import PAPER_CONFIG, SMOKE_OVERLAY, load_smoke, merge
 
 
 def _leaves(d, prefix=()):

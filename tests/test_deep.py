@@ -13,8 +13,8 @@ from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, DeepHyper, MLPEnsemble, 
                                  vote_policy)
 from obe.environments.tabular import chain, taxi
 from obe.results import COLUMNS, EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN
-from obe.train_deep import (ACROBOT_MAX_REWARD, BatchedTabular, run_deep_block, train_deep_block,
-                            validate_hyper)
+from obe.training.deep import (ACROBOT_MAX_REWARD, BatchedTabular, run_deep_block,
+                               train_deep_block, validate_hyper)
 
 CPU = torch.device("cpu")
 

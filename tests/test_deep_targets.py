@@ -15,7 +15,7 @@ import torch
 
 from obe.algorithms.deep import ODQN, ConvHeads, DeepHyper, seed_streams, taxi_images
 from obe.environments.tabular import taxi
-from obe.train_deep import train_deep_block
+from obe.training.deep import train_deep_block
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = dict(n_steps=400, n_members=4, hidden=8, bootstrap=True, mask_prob=2 / 3, batch_size=16,

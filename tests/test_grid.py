@@ -4,10 +4,10 @@ import json
 import pandas as pd
 import pytest
 
-from obe.checks import check_config
-from obe.config import (REPO, ConfigError, deep_final_spec, deep_grid_spec, grid_points,
-                        load_config, load_smoke)
-from obe.grid import choose, merge_choice, score_grid
+from obe.results.contract import check_config
+from obe.workflow.config import (REPO, ConfigError, deep_final_spec, deep_grid_spec, grid_points,
+                                 load_config, load_smoke)
+from obe.analysis.grid import choose, merge_choice, score_grid
 
 
 def _runs(points):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from obe import dag
-from obe.config import load_config, reading_spec, tabular_spec
+from obe.workflow import dag
+from obe.workflow.config import load_config, reading_spec, tabular_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

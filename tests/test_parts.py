@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from obe import cli, results
-from obe.checks import spec_budget
-from obe.config import (deep_final_spec, deep_grid_spec, grid_points, grid_tag, load_smoke)
-from obe.grid import merge_choice
-from obe.parts import deep_part
-from obe.published import restore_tree
+from obe.results.contract import spec_budget
+from obe.workflow.config import deep_final_spec, deep_grid_spec, grid_points, grid_tag, load_smoke
+from obe.analysis.grid import merge_choice
+from obe.workflow.parts import deep_part
+from obe.results.published import restore_tree
 
 CHOICE = {"bdqn": {"network": "mlp", "hidden": 16, "bootstrap": True},
           "dqn": {"network": "mlp", "hidden": 16, "bootstrap": False},
@@ -108,7 +108,7 @@ def test_publish_part_then_restore_tree_resumes(tmp_path, monkeypatch):
     _grid(c, root)
     _select(root)
     _final(c, root, "dqn")
-    monkeypatch.setattr("obe.config.load_config", lambda *paths: c)
+    monkeypatch.setattr("obe.workflow.config.load_config", lambda *paths: c)
     data = tmp_path / "data" / "partial" / "x"
     args = ["publish-part", "--config", "config/config.yaml", "config/smoke.yaml",
             "--data", str(data)]

@@ -3,8 +3,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.published import (PublishedError, check_against, pack, packed_path, publish, read_sums,
-                           restore, restore_tree, unpack, write_sums)
+from obe.results.published import (PublishedError, check_against, pack, packed_path, publish,
+                                   read_sums, restore, restore_tree, unpack, write_sums)
 from obe.results import make_table, write_table
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.published import read_sums, unpack
+from obe.results.published import read_sums, unpack
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
@@ -104,8 +104,8 @@ def test_committed_grid_extensions_follow_the_rule(env):
     test above regenerates from data/): an (algo, network) has the next width in config
     deep.grid.extend exactly when the grid without the extensions picks its largest width for
     that algo, and the table holds the base widths and those extensions only."""
-    from obe.config import PAPER_CONFIG, load_config
-    from obe.grid import choose
+    from obe.workflow.config import PAPER_CONFIG, load_config
+    from obe.analysis.grid import choose
 
     cfg = load_config(PAPER_CONFIG)["deep"]["grid"]
     scores = pd.read_csv(FIGURES / "table_grid_search.csv")

@@ -27,14 +27,15 @@ import pytest
 import torch
 import yaml
 
-from obe import checks
+from obe.results.contract import (PER_SPEC_SEED, check_curves, check_finite_block, check_run_table,
+                                  check_scores, read_run_tables)
 from obe.algorithms.tabular import TabularHyper, init_block, run_chunk
-from obe.checks import InputError, NumericalError
+from obe.results.contract import InputError, NumericalError
 from obe.cli import main
-from obe.config import ConfigError, load_config, tabular_spec, validate
+from obe.workflow.config import ConfigError, load_config, tabular_spec, validate
 from obe.environments.tabular import make_model
 from obe.results import EVAL_RETURN, TRAIN_RETURN, canonical_json
-from obe.train import train_tabular
+from obe.training.tabular import train_tabular
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER, SMOKE = ROOT / "config" / "config.yaml", ROOT / "config" / "smoke.yaml"
@@ -120,7 +121,7 @@ def aggregate_argv(mini: Mini, tmp: Path, runs, *extra) -> list:
 
 def deep_spec(algo: str = "odqn") -> dict:
     cfg = load_config(PAPER, SMOKE)
-    from obe.config import deep_final_spec
+    from obe.workflow.config import deep_final_spec
 
     return deep_final_spec(cfg, "acrobot", algo, 0)
 
@@ -578,13 +579,13 @@ def test_run_table_contract_accepts_what_training_writes(mini):
     expected one; a train_return NaN (no episode ended in an interval) is allowed."""
     for p, spec in zip(mini.runs, mini.specs):
         df = pd.read_csv(p)
-        assert checks.check_run_table(df, p, spec) == spec
+        assert check_run_table(df, p, spec) == spec
     df = pd.read_csv(mini.runs[0])
     rows = df.index[df.metric == TRAIN_RETURN]
     df.loc[rows, "value"] = np.nan
-    checks.check_run_table(df, "x", mini.specs[0])
-    checks.check_curves(pd.read_csv(mini.curves), mini.curves, mini.expect_scores)
-    checks.check_scores(pd.read_csv(mini.scores), mini.scores, mini.expect_scores)
+    check_run_table(df, "x", mini.specs[0])
+    check_curves(pd.read_csv(mini.curves), mini.curves, mini.expect_scores)
+    check_scores(pd.read_csv(mini.scores), mini.scores, mini.expect_scores)
 
 
 @pytest.mark.parametrize("key, value, needle", [
@@ -596,7 +597,7 @@ def test_run_table_spec_mismatch_names_the_key(mini, key, value, needle):
     """A table checked against another spec than it records names the differing key path."""
     spec = dict(mini.specs[0], **{key: value})
     with pytest.raises(InputError, match=re.escape(needle)):
-        checks.check_run_table(pd.read_csv(mini.runs[0]), mini.runs[0], spec)
+        check_run_table(pd.read_csv(mini.runs[0]), mini.runs[0], spec)
 
 
 def test_runs_may_share_seeds_only_where_the_reader_allows(mini, tmp_path):
@@ -606,10 +607,10 @@ def test_runs_may_share_seeds_only_where_the_reader_allows(mini, tmp_path):
     other = tmp_path / "eta1.csv.gz"
     main(["train", "--spec", canonical_json(spec), "--out", str(other), "--threads", "1"])
     runs = [mini.runs[2], other]
-    both = checks.read_run_tables(runs, [mini.specs[2], spec], unique=checks.PER_SPEC_SEED)
+    both = read_run_tables(runs, [mini.specs[2], spec], unique=PER_SPEC_SEED)
     assert len(both) == 2 * len(pd.read_csv(other))
     with pytest.raises(InputError, match="seed 0 of chain/oql is also in"):
-        checks.read_run_tables(runs, [mini.specs[2], spec])
+        read_run_tables(runs, [mini.specs[2], spec])
 
 
 # =============================================================================== numerical guards
@@ -619,11 +620,11 @@ def test_check_finite_block_names_seed_step_and_values():
     model = make_model("chain", **spec["model"])
     h = TabularHyper.from_relevant("oql", **spec["hyper"])
     state, _ = init_block(h, model, [10, 11, 12])
-    checks.check_finite_block(state, 0, [10, 11, 12])  # a fresh state passes
+    check_finite_block(state, 0, [10, 11, 12])  # a fresh state passes
     state.q[1, 3, 5, 1] = np.inf
     state.q_e[2, 0, 0] = np.nan
     with pytest.raises(NumericalError) as exc:
-        checks.check_finite_block(state, 1234, [10, 11, 12])
+        check_finite_block(state, 1234, [10, 11, 12])
     msg = str(exc.value)
     assert "\n" not in msg
     assert "step 1234, seed 11: q[3, 5, 1] = inf" in msg
@@ -644,10 +645,10 @@ def test_oql_stays_finite_for_eta_1e_6_to_1e3(eta):
         rs, rc = np.zeros(len(spec["seeds"])), np.zeros(len(spec["seeds"]), np.int64)
         for _ in range(spec["steps"] // spec["eval_every"]):
             run_chunk(h, model, state, rngs, spec["eval_every"], rs, rc)
-            checks.check_finite_block(state, state.step, spec["seeds"])
+            check_finite_block(state, state.step, spec["seeds"])
         assert np.abs(state.q_e).max() > 0  # the exploration table did move
         df = train_tabular(spec)
-        checks.check_run_table(df, f"{env} eta={eta}", spec)
+        check_run_table(df, f"{env} eta={eta}", spec)
 
 
 def _tiny_odqn(eta: float) -> dict:
@@ -663,7 +664,7 @@ def _tiny_odqn(eta: float) -> dict:
 def test_odqn_stays_finite_for_eta_1e_6_to_1e3(eta):
     """ODQN on Acrobot with eta pinned: the guard passes at every evaluation, the weights and
     eta stay finite, and the table satisfies the contract."""
-    from obe.train_deep import run_deep_block
+    from obe.training.deep import run_deep_block
 
     hyper, seeds = _tiny_odqn(eta), [0, 1]
     df, agent = run_deep_block("acrobot", "odqn", hyper, seeds)
@@ -673,13 +674,13 @@ def test_odqn_stays_finite_for_eta_1e_6_to_1e3(eta):
     spec = dict(deep_spec(), hyper=hyper, seeds=seeds)
     cfg = json.loads(df.config.iloc[0])
     df["config"] = canonical_json({**cfg, "spec": spec})
-    checks.check_run_table(df, f"odqn eta={eta}", spec)
+    check_run_table(df, f"odqn eta={eta}", spec)
 
 
 def test_deep_guard_stops_the_job_naming_seed_and_step(monkeypatch):
     """A NaN in one seed's weights mid-run stops the job at the next evaluation, naming that
     seed (not the other) and the step."""
-    import obe.train_deep as td
+    import obe.training.deep as td
 
     real = td.make_agent
 
@@ -707,16 +708,16 @@ def test_deep_guard_stops_the_job_naming_seed_and_step(monkeypatch):
 def test_train_never_writes_a_non_finite_table(mini, tmp_path, monkeypatch, capsys):
     """If a learner returned a NaN evaluation, `python -m obe train` writes nothing and says
     which file and value."""
-    import obe.train
+    import obe.training.tabular
 
-    real = obe.train.train_tabular
+    real = obe.training.tabular.train_tabular
 
     def nan_eval(spec, progress=False):
         df = real(spec, progress)
         df.loc[df.index[df.metric == EVAL_RETURN][3], "value"] = np.nan
         return df
 
-    monkeypatch.setattr(obe.train, "train_tabular", nan_eval)
+    monkeypatch.setattr(obe.training.tabular, "train_tabular", nan_eval)
     out = tmp_path / "x.csv.gz"
     with pytest.raises(SystemExit) as exc:
         main(["train", "--spec", canonical_json(mini.specs[0]), "--out", str(out),

@@ -10,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke, scaling_lengths,
-                        scaling_reuses_main, scaling_spec, scaling_steps, tabular_blocks,
-                        tabular_spec)
-from obe.scaling import (fit_growth, format_steps, km_median, scaling_markdown, scaling_table,
-                         section_markdown)
+from obe.workflow.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke,
+                                 scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
+                                 tabular_blocks, tabular_spec)
+from obe.analysis.scaling import (fit_growth, format_steps, km_median, scaling_markdown,
+                                  scaling_table, section_markdown)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -78,7 +78,7 @@ def test_km_median_rejects_bad_input():
 
 
 def test_summary_table_km_columns_beside_the_old_median():
-    from obe.aggregate import summary_markdown, summary_table
+    from obe.analysis.aggregate import summary_markdown, summary_table
 
     rng = np.random.default_rng(4)
     rows = []

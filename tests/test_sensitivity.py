@@ -7,11 +7,11 @@ import pandas as pd
 import pytest
 import yaml
 
-from obe.config import (PAPER_CONFIG, REPO, ConfigError, load_config, load_smoke, reading_spec,
-                        sensitivity_readings, tabular_spec)
+from obe.workflow.config import (PAPER_CONFIG, REPO, ConfigError, load_config, load_smoke,
+                                 reading_spec, sensitivity_readings, tabular_spec)
 from obe.report import tabular_claims
-from obe.sensitivity import (FAILS, HOLDS, NOT_CLAIMED, reading_verdicts, section_markdown,
-                             sensitivity_markdown, sensitivity_table)
+from obe.analysis.sensitivity import (FAILS, HOLDS, NOT_CLAIMED, reading_verdicts,
+                                      section_markdown, sensitivity_markdown, sensitivity_table)
 
 ENVS, ALGOS = ("chain", "taxi", "frozenlake"), ("ql", "oiql", "bql", "oql")
 

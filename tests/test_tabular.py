@@ -11,7 +11,7 @@ from obe.algorithms.tabular import (
 )
 from obe.environments import chain, frozen_lake, taxi
 from obe.operators import central_moment
-from obe.train import train_tabular
+from obe.training.tabular import train_tabular
 
 BASE = dict(n_members=10, eta=10.0, init_mean=0.0, init_std=2.0, init_value=1.0, alpha_init=1.0,
             alpha_exponent=0.3, epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0,
@@ -298,7 +298,7 @@ def test_spec_hyper_must_be_exactly_the_relevant_ones():
 
 
 def test_unrelated_hyper_change_leaves_other_specs_unchanged():
-    from obe.config import load_smoke, tabular_spec
+    from obe.workflow.config import load_smoke, tabular_spec
 
     cfg = load_smoke()
     before = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}
@@ -315,7 +315,7 @@ def test_unknown_env():
 def test_summary_intervals_do_not_depend_on_other_algorithms():
     import pandas as pd
 
-    from obe.aggregate import summary_table
+    from obe.analysis.aggregate import summary_table
 
     rng = np.random.default_rng(0)
     rows = []
@@ -334,7 +334,7 @@ def test_summary_intervals_do_not_depend_on_other_algorithms():
 def test_summary_bootstrap_is_reproducible():
     import pandas as pd
 
-    from obe.aggregate import summary_table
+    from obe.analysis.aggregate import summary_table
 
     rng = np.random.default_rng(1)
     df = pd.DataFrame([dict(env="taxi", algo=a, seed=s, final_return=rng.normal(), auc=0.0,
@@ -350,7 +350,7 @@ def test_summary_caption_states_each_halfs_evaluation():
     """The tabular evaluation is exact; the deep caption must not claim that for Acrobot."""
     import pandas as pd
 
-    from obe.aggregate import summary_markdown, summary_table
+    from obe.analysis.aggregate import summary_markdown, summary_table
 
     rng = np.random.default_rng(2)
     for half, algos in (("tabular", ("ql", "oql")), ("deep", ("bdqn", "odqn"))):
@@ -365,7 +365,7 @@ def test_summary_caption_states_each_halfs_evaluation():
 def test_joined_summary_keeps_both_halves_rows_and_rejects_mismatches():
     import pandas as pd
 
-    from obe.aggregate import BOTH, joined_summary, summary_markdown, summary_table
+    from obe.analysis.aggregate import BOTH, joined_summary, summary_markdown, summary_table
 
     rng = np.random.default_rng(3)
 

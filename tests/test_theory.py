@@ -8,7 +8,10 @@ import pandas as pd
 import pytest
 import yaml
 
-from obe import theory
+from obe.theory.trace import (FAMILIES, bonus_taylor, bonus_visits_table, contraction_table,
+                              expected_next_values, expected_reward, fixed_point_table,
+                              identity_table, moment_scaling_table, optimistic_bellman, oql_trace,
+                              predicted_moment_ratio, taylor_fit_table, theory_spec)
 from obe.algorithms.tabular import TabularHyper, reference_run
 from obe.environments.tabular import TabularMDP, chain, frozen_lake
 from obe.operators import bonus, central_moment
@@ -41,7 +44,7 @@ def traces():
     out = {}
     for env, model in (("chain", chain(10, gamma=0.9)), ("frozenlake", frozen_lake(gamma=0.99))):
         for name, (a0, p) in {"half": (0.5, 0.3), "config": (1.0, 0.3)}.items():
-            res = theory.oql_trace(model, hyper(a0, p), seed=1, n_steps=600, orders=ORDERS,
+            res = oql_trace(model, hyper(a0, p), seed=1, n_steps=600, orders=ORDERS,
                                    snapshot_every=200)
             for df in res.values():
                 df.insert(0, "eta", 10.0)
@@ -68,7 +71,7 @@ def test_shared_target_scales_central_moments_exactly(n):
 
 def test_trace_follows_reference_run():
     model, h = chain(10, gamma=0.9), hyper(0.5, 0.3)
-    res = theory.oql_trace(model, h, seed=7, n_steps=400, orders=ORDERS)
+    res = oql_trace(model, h, seed=7, n_steps=400, orders=ORDERS)
     q_ref, q_e_ref, _, _ = reference_run(h, model, 7, 400)
     last = res["cells"][res["cells"].step == 400].sort_values(["s", "a"])
     np.testing.assert_array_equal(last.q_e.to_numpy(), q_e_ref.ravel())
@@ -76,7 +79,7 @@ def test_trace_follows_reference_run():
 
 
 def test_moment_scaling_law_holds_for_alpha_below_one(traces):
-    tab = theory.moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
+    tab = moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
     half = tab[tab.schedule == "half"]
     assert set(half.n) == set(ORDERS) and len(half) == 2 * 2 * len(ORDERS)
     assert (half.checked > 20).all()
@@ -87,7 +90,7 @@ def test_moment_scaling_law_holds_for_alpha_below_one(traces):
 
 
 def test_config_schedule_collapses_members_on_first_visit(traces):
-    tab = theory.moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
+    tab = moment_scaling_table(traces["updates"], ORDERS, 1e-6, 1e-3, 1e-8)
     cfg = tab[tab.schedule == "config"]
     assert (cfg.checked == 0).all()
     assert (cfg.max_collapse_residual < 1e-25).all()
@@ -95,7 +98,7 @@ def test_config_schedule_collapses_members_on_first_visit(traces):
 
 
 def test_second_moment_follows_the_product_law(traces):
-    tab = theory.bonus_visits_table(traces["updates"], traces["cells"], 1e-6, 1e-8)
+    tab = bonus_visits_table(traces["updates"], traces["cells"], 1e-6, 1e-8)
     half = tab[tab.schedule == "half"]
     assert (half.verdict == "holds").all() and (half.max_n_checked >= 10).all()
     # the bonus shrinks with visits (rank correlation over visited cells)
@@ -104,14 +107,14 @@ def test_second_moment_follows_the_product_law(traces):
 
 
 def test_predicted_moment_ratio():
-    np.testing.assert_allclose(theory.predicted_moment_ratio([0, 1, 2, 3], 0.5, 0.0, 2),
+    np.testing.assert_allclose(predicted_moment_ratio([0, 1, 2, 3], 0.5, 0.0, 2),
                                [1, 0.25, 0.0625, 0.015625])
-    assert theory.predicted_moment_ratio([1, 5], 1.0, 0.3, 2)[0] == 0.0
+    assert predicted_moment_ratio([1, 5], 1.0, 0.3, 2)[0] == 0.0
 
 
 # --------------------------------------------------------------------------- eqs. 9-11
 def test_identity_split_equals_definition1(traces):
-    tab = theory.identity_table(traces["updates"], traces["identity"])
+    tab = identity_table(traces["updates"], traces["identity"])
     ours = tab[tab.reading == "max_inside"]
     assert (ours.max_abs_error_updated_cells < 1e-10).all()
     assert (ours.max_abs_error_full_tables < 1e-10).all()
@@ -132,8 +135,8 @@ def test_bonus_is_nonnegative(traces):
 # --------------------------------------------------------------------------- eq. 8
 def test_eq8_leading_coefficient_is_one_half_not_one():
     gammas = (0.5, 0.9, 0.99)
-    data = theory.bonus_taylor(10, gammas, np.logspace(-4, -2, 9), 40, 2.0, seed=0)
-    fit = theory.taylor_fit_table(data, 1e-2)
+    data = bonus_taylor(10, gammas, np.logspace(-4, -2, 9), 40, 2.0, seed=0)
+    fit = taylor_fit_table(data, 1e-2)
     assert np.allclose(fit.c1_mean, 0.5, atol=1e-4)
     assert (fit.max_abs_err_c1 < 1e-3).all()
     # eq. 8 as printed, U = eta gamma M_2, would be c1 = 1/gamma; in its units we get gamma/2
@@ -150,7 +153,7 @@ def small_models():
 
 
 def test_contraction_ratio_at_most_gamma(small_models):
-    tab = theory.contraction_table(small_models, 5, [0.1, 10.0, 1000.0], list(theory.FAMILIES),
+    tab = contraction_table(small_models, 5, [0.1, 10.0, 1000.0], list(FAMILIES),
                                    30, 2.0, 1e-3, seed=0)
     assert tab.holds.all()
     assert (tab.max_ratio <= tab.gamma + 1e-9).all()
@@ -160,7 +163,7 @@ def test_contraction_ratio_at_most_gamma(small_models):
 
 
 def test_obe_fixed_point_with_identical_members_is_value_iteration(small_models):
-    tab = theory.fixed_point_table(small_models, 4, [0.1, 10.0], 2.0, 1e-11, 5000, 1, seed=0)
+    tab = fixed_point_table(small_models, 4, [0.1, 10.0], 2.0, 1e-11, 5000, 1, seed=0)
     assert tab.holds.all()
     ident = tab[tab.init == "identical"]
     assert (ident.one_step_vs_bellman < 1e-12).all()
@@ -173,10 +176,10 @@ def test_optimistic_operator_limits():
     model = random_mdp(2)
     rng = np.random.default_rng(0)
     q = rng.normal(0, 1, size=(6, model.n_states, model.n_actions))
-    v = theory.expected_next_values(q, model)
-    r_bar = theory.expected_reward(model)
-    lo = theory.optimistic_bellman(q, model, 1e-8)[0]
-    hi = theory.optimistic_bellman(q, model, 1e8)[0]
+    v = expected_next_values(q, model)
+    r_bar = expected_reward(model)
+    lo = optimistic_bellman(q, model, 1e-8)[0]
+    hi = optimistic_bellman(q, model, 1e8)[0]
     np.testing.assert_allclose(lo, r_bar + model.gamma * v.mean(0), atol=1e-6)   # eta -> 0: mean
     np.testing.assert_allclose(hi, r_bar + model.gamma * v.max(0), atol=1e-6)    # eta -> inf: max
 
@@ -190,7 +193,7 @@ def merged_config():
 
 
 def test_fragment_validates_against_merged_schema(tmp_path):
-    from obe.config import ConfigError, validate
+    from obe.workflow.config import ConfigError, validate
 
     schema = yaml.safe_load((ROOT / "config/schema.yaml").read_text())
     if "theory" not in schema["properties"]:
@@ -210,23 +213,23 @@ def test_fragment_validates_against_merged_schema(tmp_path):
 def test_specs_are_plain_json():
     config = merged_config()
     for env in config["tabular"]["envs"]:
-        spec = theory.theory_spec(config, "oql_trace", env)
+        spec = theory_spec(config, "oql_trace", env)
         assert json.loads(json.dumps(spec)) == spec
         assert [s["name"] for s in spec["schedules"]][0] == "config"
         assert set(spec["hyper"]) == {"n_members", "eta", "init_mean", "init_std"}
     for check in ("bonus_taylor", "obe_operator"):
-        spec = theory.theory_spec(config, check)
+        spec = theory_spec(config, check)
         assert json.loads(json.dumps(spec)) == spec
-    assert config["tabular"]["hyper"]["eta"] in theory.theory_spec(config, "obe_operator")["etas"]
+    assert config["tabular"]["hyper"]["eta"] in theory_spec(config, "obe_operator")["etas"]
     with pytest.raises(ValueError, match="unknown theory check"):
-        theory.theory_spec(config, "nope")
+        theory_spec(config, "nope")
 
 
 def test_cli_writes_tables_and_figures(tmp_path):
-    from obe import theory_cli
+    from obe.cli import theory as theory_cli
 
     config = merged_config()
-    spec = theory.theory_spec(config, "oql_trace", "chain")
+    spec = theory_spec(config, "oql_trace", "chain")
     spec.update(steps=300, snapshot_every=100, model={"n_states": 10, "gamma": 0.9})
     t = tmp_path
     theory_cli.main(["trace", "--spec", json.dumps(spec), "--updates", f"{t}/u.csv.gz",
@@ -238,12 +241,12 @@ def test_cli_writes_tables_and_figures(tmp_path):
     theory_cli.main(["visits-table", "--updates", f"{t}/u.csv.gz", "--cells", f"{t}/c.csv.gz",
                      "--spread-floor", "1e-6", "--rel-tol", "1e-8", "--csv", f"{t}/v.csv",
                      "--md", f"{t}/v.md"])
-    tspec = theory.theory_spec(config, "bonus_taylor")
+    tspec = theory_spec(config, "bonus_taylor")
     tspec.update(n_ensembles=5, etas={"min": 1e-3, "max": 10.0, "num": 9})
     theory_cli.main(["taylor", "--spec", json.dumps(tspec), "--data", f"{t}/t.csv.gz"])
     theory_cli.main(["taylor-table", "--data", f"{t}/t.csv.gz", "--eta-fit-max", "1e-2",
                      "--csv", f"{t}/t.csv", "--md", f"{t}/t.md"])
-    ospec = theory.theory_spec(config, "obe_operator")
+    ospec = theory_spec(config, "obe_operator")
     ospec.update(envs={"chain": {"n_states": 6, "gamma": 0.8}}, n_pairs=3, n_random_inits=1,
                  etas=[10.0])
     theory_cli.main(["obe-operator", "--spec", json.dumps(ospec), "--updates", f"{t}/u.csv.gz",

@@ -20,7 +20,7 @@ import lzma
 import re
 from pathlib import Path
 
-from obe.published import HEADER, unpack
+from obe.results.published import HEADER, unpack
 from obe.results import canonical_json
 
 DATA = Path(__file__).resolve().parents[1]

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from .results import atomic_write_bytes  # noqa: E402
+from obe.results import atomic_write_bytes  # noqa: E402
 
 LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL (ours)",
          "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN (ours)"}
@@ -108,7 +108,7 @@ def figure_fig3(curves: dict, scores: dict, envs: list, path) -> None:
 
 def figure_entropic_map(path, etas=(0.0, 1.0, 3.0, 10.0), n_estimates: int = 5, seed: int = 0):
     """Fig. 1: function estimates (left) and their entropic-map combination (right)."""
-    from .operators import log_mean_exp
+    from obe.operators import log_mean_exp
 
     _style()
     rng = np.random.default_rng(seed)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .results import atomic_write_text
+from obe.results import atomic_write_text
 
 #: A claim is "reproduced" when it holds in every environment it is made for, "partly" when
 #: it holds in some, "not reproduced" when in none.

@@ -7,7 +7,7 @@ import re
 
 from snakemake.exceptions import WorkflowError
 
-from obe.published import packed_path  # noqa: E402
+from obe.results.published import packed_path  # noqa: E402
 
 PACKED = {p: str(packed_path(p, R, DATA)) for p in PUBLISHED_RUNS + PUBLISHED_BENCH}
 _MISSING = [q for q in PACKED.values() if not os.path.exists(q)]

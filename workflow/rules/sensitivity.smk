@@ -8,8 +8,8 @@ import os
 import re
 import shlex
 
-from obe.config import reading_spec, sensitivity_readings  # noqa: E402
-from obe.dag import both, sens_jobs, sens_runs, sens_summary  # noqa: E402
+from obe.workflow.config import reading_spec, sensitivity_readings  # noqa: E402
+from obe.workflow.dag import both, sens_jobs, sens_runs, sens_summary  # noqa: E402
 
 SENS = config["sensitivity"]
 SENS_READINGS = sensitivity_readings(config)

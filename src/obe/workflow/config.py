@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SCHEMA = REPO / "config" / "schema.yaml"
 
 
@@ -53,7 +53,7 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
     _validate_sensitivity(config, source)
-    from .checks import check_config
+    from obe.results.contract import check_config
 
     check_config(config, source)  # contradictory settings, unwritable output folders
     return config
@@ -61,7 +61,7 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
 
 def _validate_sensitivity(config: dict, source: str) -> None:
     """What the schema cannot say about the readings: names, and overrides that are read."""
-    from .algorithms.tabular import RELEVANT
+    from obe.algorithms.tabular import RELEVANT
 
     sens = config["sensitivity"]
     readings = sens["readings"]
@@ -188,7 +188,7 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     _require("tabular algorithm", algo, tab["algorithms"])
     seeds = _seed_block(tab["seeds"], tab["block_size"], block, "seed block")
     e = tab["envs"][env]
-    from .algorithms.tabular import RELEVANT
+    from obe.algorithms.tabular import RELEVANT
 
     available = dict(tab["hyper"], init_value=float(e["oiql_init"]))
     # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else

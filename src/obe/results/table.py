@@ -77,7 +77,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as err:
-        from .checks import InputError, _writable_dir
+        from obe.results.contract import InputError, _writable_dir
 
         reason = _writable_dir(str(path.parent)) or err.strerror or str(err)
         raise InputError(f"{path}: cannot be written ({reason}); choose a writable output "
@@ -105,13 +105,3 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike) -> None:
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
-
-
-def read_tables(paths, specs=None, unique=("env", "algo", "seed")) -> pd.DataFrame:
-    """Concatenate run tables (any number of blocks), each checked by
-    :func:`obe.checks.check_run_table` (against ``specs``, the DAG's expected spec per path,
-    where given), with no run (``unique`` columns) in two tables; a damaged, stale or
-    misplaced table is an :class:`obe.checks.InputError` naming the file."""
-    from .checks import read_run_tables
-
-    return read_run_tables(paths, specs, unique)

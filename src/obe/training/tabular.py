@@ -11,10 +11,10 @@ import sys
 
 import numpy as np
 
-from . import results
-from .checks import check_finite_block
-from .algorithms.tabular import TabularHyper, evaluate_block, init_block, run_chunk
-from .environments.tabular import make_model
+from obe import results
+from obe.results.contract import check_finite_block
+from obe.algorithms.tabular import TabularHyper, evaluate_block, init_block, run_chunk
+from obe.environments.tabular import make_model
 
 SPEC_KEYS = {"kind", "env", "model", "algo", "hyper", "seeds", "steps", "eval_every"}
 

@@ -13,11 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import checks
-from .config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
-                     grid_tag)
-from .dag import final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs, grid_scores
-from .grid import merge_choice
+from obe.results.contract import InputError, check_run_table, read_choice, read_csv
+from obe.workflow.config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec,
+                                 grid_points, grid_tag)
+from obe.workflow.dag import (final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
+                              grid_scores)
+from obe.analysis.grid import merge_choice
 
 
 @dataclass
@@ -34,8 +35,8 @@ def _why_not(table: Path, bench: Path, spec: dict) -> str | None:
     if not table.exists():
         return "not trained"
     try:
-        checks.check_run_table(checks.read_csv(table, "run table"), table, spec)
-    except checks.InputError as err:
+        check_run_table(read_csv(table, "run table"), table, spec)
+    except InputError as err:
         return err.problem
     if not bench.exists():
         return f"its benchmark file {bench} is missing"
@@ -69,7 +70,7 @@ def deep_part(config: dict) -> Part:
             complete = len(tables) == len(grid_points(config, env))
             if complete and scores.exists() and choice_file.exists() and \
                     choice_file.stat().st_mtime >= max(t.stat().st_mtime for t in tables):
-                choice = checks.read_choice(choice_file, list(config["deep"]["algos"]))
+                choice = read_choice(choice_file, list(config["deep"]["algos"]))
                 part.done += [scores, choice_file]
             else:
                 part.missing.append(f"grid selection {env}: " + (

@@ -24,10 +24,11 @@ import math
 import numpy as np
 import pandas as pd
 
-from .algorithms.tabular import (INERT, OPTIONS, RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
-                                 definition1_target, init_tables, oql_targets, seed_streams)
-from .environments.tabular import TabularMDP, make_model
-from .operators import bonus, central_moment, check_eta, log_mean_exp
+from obe.algorithms.tabular import (INERT, OPTIONS, RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS,
+                                    TabularHyper, definition1_target, init_tables, oql_targets,
+                                    seed_streams)
+from obe.environments.tabular import TabularMDP, make_model
+from obe.operators import bonus, central_moment, check_eta, log_mean_exp
 
 __all__ = [
     "CHECKS", "READINGS", "FAMILIES", "theory_spec", "schedules",

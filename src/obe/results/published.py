@@ -21,7 +21,7 @@ import os
 import time
 from pathlib import Path
 
-from .results import atomic_write_bytes, atomic_write_text
+from obe.results import atomic_write_bytes, atomic_write_text
 
 #: First line of a packed table whose rows all ended in the same ``config`` field.
 HEADER = "# obe-published v1 config-field="

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import results
+from obe import results
 
 #: The fix for a damaged or stale file that a rule of the DAG produced.
 REDO = "delete it and rerun"
@@ -185,9 +185,9 @@ def validate_spec(spec, arg: str = "--spec") -> None:
                          f"got {_short(spec.get('seeds'))}")
     try:
         if kind == "tabular":
-            from .algorithms.tabular import TabularHyper
-            from .environments.tabular import make_model
-            from .train import SPEC_KEYS
+            from obe.algorithms.tabular import TabularHyper
+            from obe.environments.tabular import make_model
+            from obe.training.tabular import SPEC_KEYS
 
             _keys(spec, SPEC_KEYS, "tabular run spec")
             steps, every = spec["steps"], spec["eval_every"]
@@ -200,8 +200,8 @@ def validate_spec(spec, arg: str = "--spec") -> None:
             make_model(spec["env"], **spec["model"])
             TabularHyper.from_relevant(spec["algo"], **spec["hyper"])
         else:
-            from .algorithms.deep import ALGOS
-            from .train_deep import validate_hyper
+            from obe.algorithms.deep import ALGOS
+            from obe.training.deep import validate_hyper
 
             _keys(spec, DEEP_SPEC_KEYS, "deep run spec")
             if spec["algo"] not in ALGOS:
@@ -216,7 +216,7 @@ def validate_spec(spec, arg: str = "--spec") -> None:
             if spec["env"] == "acrobot" and spec["model"]:
                 raise ValueError(f"acrobot takes no model parameters, got {sorted(spec['model'])}")
             if spec["env"] == "taxi":
-                from .environments.tabular import taxi
+                from obe.environments.tabular import taxi
 
                 taxi(**spec["model"])
             device = spec["device"]
@@ -483,7 +483,7 @@ def check_grid_scores(df: pd.DataFrame, path, env: str | None = None) -> None:
 def read_choice(path, algos=None) -> dict:
     """The grid's choice file ``{algo: {"network": str, "hidden": int, "bootstrap": bool}}``,
     checked."""
-    from .config import ALL_NETWORKS as networks
+    from obe.workflow.config import ALL_NETWORKS as networks
 
     choice = read_json(path, "grid choice file")
     if not isinstance(choice, dict) or not choice:
@@ -524,7 +524,7 @@ def check_summary(df: pd.DataFrame, path) -> None:
 def expected_scores(config: dict, half: str, env: str) -> dict:
     """What the per-seed scores of ``env`` must hold under ``config``: env label, algorithms,
     seeds and budget (the Snakefile passes this to the table rules as ``--expect``)."""
-    from .config import DEEP_ENV_LABEL, seed_list
+    from obe.workflow.config import DEEP_ENV_LABEL, seed_list
 
     if half == "tabular":
         tab = config["tabular"]
@@ -612,7 +612,7 @@ def _writable_dir(path: str) -> str | None:
 def check_config(config: dict, source: str = "config") -> None:
     """What the schema cannot express: contradictory settings and unwritable output folders.
     Raises :class:`obe.config.ConfigError` naming the key path and what is allowed."""
-    from .config import ConfigError, seed_list
+    from obe.workflow.config import ConfigError, seed_list
 
     def bad(key: str, problem: str):
         raise ConfigError(f"{source}: {key}: {problem}")

@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from . import results
-from .scaling import format_steps, km_median
+from obe import results
+from obe.analysis.scaling import format_steps, km_median
 
 #: The paper's method in each half; probability of improvement is reported against it.
 METHOD = {"tabular": "oql", "deep": "odqn"}

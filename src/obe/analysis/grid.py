@@ -14,9 +14,9 @@ import json
 import numpy as np
 import pandas as pd
 
-from . import results
-from .aggregate import t_interval
-from .config import DEEP_NETWORKS, with_network
+from obe import results
+from obe.analysis.aggregate import t_interval
+from obe.workflow.config import DEEP_NETWORKS, with_network
 
 #: The keys of one grid point's setting (a choice file entry).
 SETTING = ("network", "hidden", "bootstrap")

@@ -52,7 +52,7 @@ def markdown(df: pd.DataFrame, columns: dict, caption: str) -> str:
 
 
 def _write_tables(df: pd.DataFrame, csv: str, md: str, text: str) -> None:
-    from . import results
+    from obe import results
 
     results.write_table(df, csv)
     results.atomic_write_text(md, text)
@@ -60,11 +60,12 @@ def _write_tables(df: pd.DataFrame, csv: str, md: str, text: str) -> None:
 
 # --------------------------------------------------------------------------- commands
 def cmd_trace(args) -> None:
-    from . import results, theory
+    from obe import results
+    from obe.theory.trace import trace_spec_run
 
     spec = json.loads(args.spec)
     t0 = time.perf_counter()
-    res = theory.trace_spec_run(spec)
+    res = trace_spec_run(spec)
     results.write_table(res["updates"], args.updates)
     results.write_table(res["cells"], args.cells)
     results.write_table(res["identity"], args.identity)
@@ -73,9 +74,9 @@ def cmd_trace(args) -> None:
 
 
 def cmd_moment_table(args) -> None:
-    from . import theory
+    from obe.theory.trace import moment_scaling_table
 
-    df = theory.moment_scaling_table(_read(args.updates), args.orders, args.spread_floor,
+    df = moment_scaling_table(_read(args.updates), args.orders, args.spread_floor,
                                      args.standardized_floor, args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
@@ -101,17 +102,18 @@ def cmd_moment_table(args) -> None:
 
 
 def cmd_moment_figure(args) -> None:
-    from . import theory, theory_plots
+    from obe.theory import plots as theory_plots
+    from obe.theory.trace import moment_points
 
-    pts = theory.moment_points(_read(args.updates), args.orders, args.spread_floor,
+    pts = moment_points(_read(args.updates), args.orders, args.spread_floor,
                                args.standardized_floor)
     theory_plots.figure_moment_scaling(pts, args.out)
 
 
 def cmd_visits_table(args) -> None:
-    from . import theory
+    from obe.theory.trace import bonus_visits_table
 
-    df = theory.bonus_visits_table(_read(args.updates), _read(args.cells), args.spread_floor,
+    df = bonus_visits_table(_read(args.updates), _read(args.cells), args.spread_floor,
                                    args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
@@ -135,25 +137,27 @@ def cmd_visits_table(args) -> None:
 
 
 def cmd_visits_figure(args) -> None:
-    from . import theory, theory_plots
+    from obe.theory import plots as theory_plots
+    from obe.theory.trace import bonus_by_visits, m2_product_points
 
-    theory_plots.figure_bonus_vs_visits(theory.m2_product_points(_read(args.updates)),
-                                        theory.bonus_by_visits(_read(args.cells)), args.out)
+    theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args.updates)),
+                                        bonus_by_visits(_read(args.cells)), args.out)
 
 
 def cmd_taylor(args) -> None:
-    from . import results, theory
+    from obe import results
+    from obe.theory.trace import bonus_taylor, eta_grid
 
     spec = json.loads(args.spec)
-    df = theory.bonus_taylor(spec["n_members"], spec["gammas"], theory.eta_grid(spec["etas"]),
+    df = bonus_taylor(spec["n_members"], spec["gammas"], eta_grid(spec["etas"]),
                              spec["n_ensembles"], spec["value_std"], spec["seed"])
     results.write_table(df, args.data)
 
 
 def cmd_taylor_table(args) -> None:
-    from . import theory
+    from obe.theory.trace import taylor_fit_table
 
-    df = theory.taylor_fit_table(_read(args.data), args.eta_fit_max)
+    df = taylor_fit_table(_read(args.data), args.eta_fit_max)
     cols = {"gamma": ("gamma", "g"), "ensembles": ("ensembles", ""),
             "etas_in_fit": ("etas in fit", ""), "c1_mean": ("fitted c1 (mean)", ".6f"),
             "c1_min": ("min", ".6f"), "c1_max": ("max", ".6f"),
@@ -171,27 +175,29 @@ def cmd_taylor_table(args) -> None:
 
 
 def cmd_taylor_figure(args) -> None:
-    from . import theory, theory_plots
+    from obe.theory import plots as theory_plots
+    from obe.theory.trace import taylor_fit_table
 
     data = _read(args.data)
-    theory_plots.figure_bonus_taylor(data, theory.taylor_fit_table(data, args.eta_fit_max), args.out)
+    theory_plots.figure_bonus_taylor(data, taylor_fit_table(data, args.eta_fit_max), args.out)
 
 
 def cmd_obe_operator(args) -> None:
-    from . import theory
-    from .environments.tabular import make_model
+    from obe.theory.trace import (contraction_table, fixed_point_table, identity_table,
+                                  obe_operator_table)
+    from obe.environments.tabular import make_model
 
     spec = json.loads(args.spec)
     t0 = time.perf_counter()
     models = {env: make_model(env, **kw) for env, kw in spec["envs"].items()}
-    contraction = theory.contraction_table(models, spec["n_members"], spec["etas"], spec["families"],
+    contraction = contraction_table(models, spec["n_members"], spec["etas"], spec["families"],
                                            spec["n_pairs"], spec["value_std"],
                                            spec["perturbation_std"], spec["seed"])
-    fixed = theory.fixed_point_table(models, spec["n_members"], spec["etas"], spec["value_std"],
+    fixed = fixed_point_table(models, spec["n_members"], spec["etas"], spec["value_std"],
                                      spec["tol"], spec["max_iter"], spec["n_random_inits"],
                                      spec["seed"])
-    identity = theory.identity_table(_read(args.updates), _read(args.identity))
-    df = theory.obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
+    identity = identity_table(_read(args.updates), _read(args.identity))
+    df = obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
     cols = {"check": ("check", ""), "env": ("env", ""), "eta": ("eta", "g"),
             "setting": ("setting", ""), "n": ("n", ""), "measured": ("measured", ".6g"),
             "bound": ("bound", ".3g"), "holds": ("holds", ""),

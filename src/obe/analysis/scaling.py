@@ -118,11 +118,12 @@ def fit_growth(lengths, medians, ci: float = 0.95, min_points: int = 3) -> dict:
 def chain_scores(paths) -> pd.DataFrame:
     """Per-seed scores (:func:`obe.aggregate.per_seed_scores`) of chain run tables at any
     lengths, with ``n_states`` read from each table's own run spec."""
-    from . import aggregate, results
+    from obe.analysis import aggregate
+    from obe.results.contract import read_run_tables
 
     frames = []
     for p in paths:
-        runs = results.read_tables([p])
+        runs = read_run_tables([p])
         spec = json.loads(runs.config.iloc[0])
         if spec.get("env") != "chain" or runs.config.nunique() != 1:
             raise ValueError(f"{p}: not a single chain run (env {spec.get('env')!r})")
@@ -142,7 +143,7 @@ def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame
     """Per (N, algo): seeds, budget, fraction reached/censored, KM median [CI], final return
     [Student-t CI]; per algorithm (repeated on its rows) the growth fit of :func:`fit_growth`
     and the lengths where the median was not reached."""
-    from .aggregate import t_interval
+    from obe.analysis.aggregate import t_interval
 
     rows = []
     for (n, algo), g in scores.groupby(["n_states", "algo"], sort=True):
@@ -333,7 +334,7 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
     medians not reached marked at the budget, the budget, and reference slopes N^2 and 2^N."""
     import matplotlib.pyplot as plt
 
-    from .plots import LABEL, PALETTE, _style, save
+    from obe.plots import LABEL, PALETTE, _style, save
 
     _style()
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
@@ -384,13 +385,13 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
 
 # --------------------------------------------------------------------------- command line
 def _cmd_scores(args) -> None:
-    from .results import write_table
+    from obe.results import write_table
 
     write_table(chain_scores(args.runs), args.out)
 
 
 def _cmd_table(args) -> None:
-    from .results import atomic_write_text, write_table
+    from obe.results import atomic_write_text, write_table
 
     df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit)
     write_table(df, args.csv)
@@ -411,7 +412,7 @@ def _cmd_section(args) -> None:
     import os
     from pathlib import Path
 
-    from .results import atomic_write_text
+    from obe.results import atomic_write_text
 
     rel = os.path.relpath(Path(args.figure).resolve(), Path(args.report_dir).resolve())
     text = section_markdown(_read_table(args.table), table_md=Path(args.table_md).read_text(),

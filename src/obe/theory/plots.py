@@ -9,7 +9,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from .plots import ENV_TITLE, _style, save  # noqa: E402
+from obe.plots import ENV_TITLE, _style, save  # noqa: E402
 
 ENV_COLOR = dict(zip(["chain", "taxi", "frozenlake"], sns.color_palette("colorblind", 3)))
 #: values below this are drawn on the floor of a log axis (float64 rounding of a squared spread)
@@ -67,7 +67,7 @@ def figure_moment_scaling(points: pd.DataFrame, path) -> None:
 
 def figure_bonus_vs_visits(m2_points: pd.DataFrame, bins: pd.DataFrame, path) -> None:
     """Top: M_2 after N visits / M_2 at t=0 vs N with prod(1 - alpha_i)^2; bottom: U vs n(s, a)."""
-    from .theory import predicted_moment_ratio
+    from obe.theory.trace import predicted_moment_ratio
 
     _style()
     scheds = list(dict.fromkeys(m2_points.schedule))

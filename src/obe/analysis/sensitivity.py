@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .report import CLAIM_NUMBER, TABULAR_CLAIMS, VERDICTS, _verdict, tabular_claim_checks
+from obe.report import CLAIM_NUMBER, TABULAR_CLAIMS, VERDICTS, _verdict, tabular_claim_checks
 
 #: The baseline reading: the main runs.
 BASELINE = "baseline"
@@ -144,7 +144,7 @@ def figure_sensitivity(table: pd.DataFrame, out) -> None:
     from matplotlib.colors import to_rgb
     from matplotlib.patches import Patch
 
-    from .plots import save
+    from obe.plots import save
 
     envs = list(dict.fromkeys(table.env))
     cols = [(c, e) for c in TABULAR_CLAIMS for e in envs

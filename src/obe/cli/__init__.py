@@ -51,37 +51,39 @@ def _threads(n: int) -> None:
 
 def _with_choice(spec: dict, choice_path: str | None) -> dict:
     """A deep spec with the grid choice file's (network, hidden, bootstrap) merged into its hyper."""
-    from . import checks
+    from obe.results.contract import InputError, read_choice
 
     if not choice_path:
         return spec
     if spec.get("kind") != "deep":
-        raise checks.InputError("--choice: only deep final runs read a grid choice file")
-    from .grid import merge_choice
+        raise InputError("--choice: only deep final runs read a grid choice file")
+    from obe.analysis.grid import merge_choice
 
-    choice = checks.read_choice(choice_path, [spec.get("algo")])
+    choice = read_choice(choice_path, [spec.get("algo")])
     try:
         return dict(spec, hyper=merge_choice(spec["hyper"], choice, spec["algo"]))
     except (ValueError, TypeError) as err:
-        raise checks.InputError(f"--choice {choice_path}: {err}") from None
+        raise InputError(f"--choice {choice_path}: {err}") from None
 
 
 def cmd_train(args) -> None:
-    from . import checks, results
+    from obe import results
+    from obe.results.contract import (InputError, NumericalError, check_run_table, check_writable,
+                                      parse_json_arg, validate_spec)
 
     _threads(args.threads)
-    spec = checks.parse_json_arg(args.spec, "--spec")
+    spec = parse_json_arg(args.spec, "--spec")
     if isinstance(spec, dict):
         spec = _with_choice(spec, args.choice)  # the table records the setting that ran
-    checks.validate_spec(spec)
-    checks.check_writable(args.out, "--out")
+    validate_spec(spec)
+    check_writable(args.out, "--out")
     t0 = time.perf_counter()
     if spec["kind"] == "tabular":
-        from .train import train_tabular
+        from obe.training.tabular import train_tabular
 
         df = train_tabular(spec, progress=True)
     else:
-        from .train_deep import train_deep_block
+        from obe.training.deep import train_deep_block
 
         df = train_deep_block(spec["env"], spec["algo"], spec["hyper"], spec["seeds"],
                               progress=True, threads=args.threads, device=spec["device"],
@@ -89,9 +91,9 @@ def cmd_train(args) -> None:
         cfg = json.loads(df.config.iloc[0])
         df["config"] = results.canonical_json({**cfg, "spec": spec})
     try:  # never write a table that breaks the contract (e.g. a NaN evaluation return)
-        checks.check_run_table(df, args.out, spec)
-    except checks.InputError as err:
-        raise checks.NumericalError(f"{args.out}: not written: {err.problem}") from None
+        check_run_table(df, args.out, spec)
+    except InputError as err:
+        raise NumericalError(f"{args.out}: not written: {err.problem}") from None
     results.write_table(df, args.out)
     print(f"wrote {args.out}: {len(df)} rows, {len(spec['seeds'])} seeds, "
           f"{time.perf_counter() - t0:.1f}s", file=sys.stderr)
@@ -99,16 +101,18 @@ def cmd_train(args) -> None:
 
 def _expected_specs(runs: list, expect: str | None, choice: str | None = None) -> list:
     """``--expect``: the DAG's run spec per ``--runs`` file (deep finals: with ``--choice``)."""
-    from . import checks
+    from obe.results.contract import parse_expect
 
-    specs = checks.parse_expect(expect, len(runs), "--expect", "run specs")
+    specs = parse_expect(expect, len(runs), "--expect", "run specs")
     return [_with_choice(s, choice) if s is not None else None for s in specs]
 
 
 def cmd_aggregate(args) -> None:
-    from . import aggregate, results
+    from obe.analysis import aggregate
+    from obe import results
+    from obe.results.contract import read_run_tables
 
-    runs = results.read_tables(args.runs, _expected_specs(args.runs, args.expect, args.choice))
+    runs = read_run_tables(args.runs, _expected_specs(args.runs, args.expect, args.choice))
     if args.env_label:
         runs["env"] = args.env_label
     results.write_table(aggregate.curves(runs, args.ci), args.curves)
@@ -116,9 +120,11 @@ def cmd_aggregate(args) -> None:
 
 
 def cmd_grid(args) -> None:
-    from . import grid, results
+    from obe.analysis import grid
+    from obe import results
+    from obe.results.contract import read_run_tables
 
-    runs = results.read_tables(args.runs, _expected_specs(args.runs, args.expect),
+    runs = read_run_tables(args.runs, _expected_specs(args.runs, args.expect),
                                unique=("config", "seed"))  # grid points share the grid seeds
     scores = grid.score_grid(runs, args.ci)
     if not grid.is_finite_scores(scores):  # cannot happen after the run-table checks
@@ -130,20 +136,21 @@ def cmd_grid(args) -> None:
 def cmd_grid_table(args) -> None:
     import pandas as pd
 
-    from . import grid, results
+    from obe.analysis import grid
+    from obe import results
 
-    from . import checks
+    from obe.results.contract import InputError, check_grid_scores, read_choice, read_csv
 
     if len(args.scores) != len(args.choices):
-        raise checks.InputError(f"--scores ({len(args.scores)} files) and --choices "
+        raise InputError(f"--scores ({len(args.scores)} files) and --choices "
                                 f"({len(args.choices)}) must pair up, one of each per env")
-    per_env = [checks.read_csv(p, "grid scores table") for p in args.scores]
+    per_env = [read_csv(p, "grid scores table") for p in args.scores]
     for df, p in zip(per_env, args.scores):
-        checks.check_grid_scores(df, p)
+        check_grid_scores(df, p)
     scores = pd.concat(per_env, ignore_index=True)
     choices = {}
     for env_scores, c_path in zip(per_env, args.choices):
-        choices[env_scores.env.iloc[0]] = checks.read_choice(c_path, sorted(set(env_scores.algo)))
+        choices[env_scores.env.iloc[0]] = read_choice(c_path, sorted(set(env_scores.algo)))
     results.write_table(scores, args.csv)
     results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci))
 
@@ -151,29 +158,32 @@ def cmd_grid_table(args) -> None:
 def cmd_table(args) -> None:
     import pandas as pd
 
-    from . import aggregate, results
+    from obe.analysis import aggregate
+    from obe import results
 
-    from . import checks
+    from obe.results.contract import InputError, check_scores, parse_expect, read_csv
 
-    expect = checks.parse_expect(args.expect, len(args.scores), "--expect",
+    expect = parse_expect(args.expect, len(args.scores), "--expect",
                                  "score expectations {env, algos, seeds, budget}")
     frames = []
     for p, e in zip(args.scores, expect):
-        frames.append(checks.read_csv(p, "per-seed scores table"))
-        checks.check_scores(frames[-1], p, e)
+        frames.append(read_csv(p, "per-seed scores table"))
+        check_scores(frames[-1], p, e)
     scores = pd.concat(frames, ignore_index=True)
     envs = [f.env.iloc[0] for f in frames]
     if len(set(envs)) != len(envs):
-        raise checks.InputError(f"--scores: two files hold the same env ({envs})")
+        raise InputError(f"--scores: two files hold the same env ({envs})")
     df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
     results.write_table(df, args.csv)
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
 
 
 def cmd_runs_summary(args) -> None:
-    from . import aggregate, results
+    from obe.analysis import aggregate
+    from obe import results
+    from obe.results.contract import read_run_tables
 
-    scores = aggregate.per_seed_scores(results.read_tables(args.runs))
+    scores = aggregate.per_seed_scores(read_run_tables(args.runs))
     df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
     results.write_table(df, args.csv)
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
@@ -182,7 +192,8 @@ def cmd_runs_summary(args) -> None:
 def cmd_sensitivity(args) -> None:
     import pandas as pd
 
-    from . import results, sensitivity
+    from obe import results
+    from obe.analysis import sensitivity
 
     readings = json.loads(args.readings)
     if len(args.names) != len(args.summaries):
@@ -201,14 +212,14 @@ def cmd_sensitivity(args) -> None:
 
 
 def cmd_run_info(args) -> None:
-    from . import results
-    from .published import run_info
+    from obe import results
+    from obe.results.published import run_info
 
     results.atomic_write_text(args.out, results.canonical_json(run_info(args.source)) + "\n")
 
 
 def cmd_publish(args) -> None:
-    from . import published
+    from obe.results import published
 
     written = published.publish(args.runs, args.results, args.data)
     total = sum(p.stat().st_size for p in written)
@@ -217,10 +228,12 @@ def cmd_publish(args) -> None:
 
 
 def cmd_publish_part(args) -> None:
-    from . import config as cfg
-    from . import parts, published, results
+    from obe.workflow.config import load_config
+    from obe.workflow import parts
+    from obe.results import published
+    from obe import results
 
-    config = cfg.load_config(*args.config)
+    config = load_config(*args.config)
     if args.results:
         config = dict(config, output_root=args.results)
     root = config["output_root"]
@@ -249,13 +262,13 @@ def cmd_publish_part(args) -> None:
 
 
 def cmd_restore(args) -> None:
-    from . import published
+    from obe.results import published
 
     published.restore(args.packed, args.out)
 
 
 def cmd_restore_tree(args) -> None:
-    from . import published
+    from obe.results import published
 
     restored, kept = published.restore_tree(args.data, args.results)
     print(f"restored {len(restored)} tables from {args.data} under {args.results} "
@@ -263,13 +276,14 @@ def cmd_restore_tree(args) -> None:
 
 
 def cmd_sums(args) -> None:
-    from . import published
+    from obe.results import published
 
     published.write_sums(args.files, args.out)
 
 
 def cmd_check(args) -> None:
-    from . import published, results
+    from obe.results import published
+    from obe import results
 
     same, diff, new = published.check_against(args.files, args.sums)
     text = published.check_markdown(same, diff, new, args.sums)
@@ -280,18 +294,19 @@ def cmd_check(args) -> None:
 def cmd_table_join(args) -> None:
     import pandas as pd
 
-    from . import aggregate, results
+    from obe.analysis import aggregate
+    from obe import results
 
-    from . import checks
+    from obe.results.contract import InputError, check_summary, read_csv
 
     halves = {}
     for half, p in (("tabular", args.tabular), ("deep", args.deep)):
-        halves[half] = checks.read_csv(p, f"{half} summary table")
-        checks.check_summary(halves[half], p)
+        halves[half] = read_csv(p, f"{half} summary table")
+        check_summary(halves[half], p)
     try:
         df = aggregate.joined_summary(halves)
     except ValueError as err:
-        raise checks.InputError(f"--tabular {args.tabular}, --deep {args.deep}: {err}; "
+        raise InputError(f"--tabular {args.tabular}, --deep {args.deep}: {err}; "
                                 "rebuild both tables with the same code") from None
     results.write_table(df, args.csv)
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, aggregate.BOTH, args.ci,
@@ -301,19 +316,19 @@ def cmd_table_join(args) -> None:
 def cmd_plot(args) -> None:
     import pandas as pd
 
-    from . import plots
+    from obe import plots
 
-    from . import checks
+    from obe.results.contract import InputError, check_curves, check_scores, read_csv
 
     def summary(kind: str, path: str, env: str):
-        df = checks.read_csv(path, f"{kind} table")
-        (checks.check_curves if kind == "curves" else checks.check_scores)(df, path,
+        df = read_csv(path, f"{kind} table")
+        (check_curves if kind == "curves" else check_scores)(df, path,
                                                                            {"env": env})
         return df
 
     def need(arg: str, values: list, n: int | None = 1):
         if not values or (n is not None and len(values) != n):
-            raise checks.InputError(f"plot {args.kind}: needs {arg} "
+            raise InputError(f"plot {args.kind}: needs {arg} "
                                     f"({'one file' if n == 1 else f'{n} files, one per --envs'})")
 
     if args.kind in ("returns", "time_to_max"):
@@ -327,7 +342,7 @@ def cmd_plot(args) -> None:
         need("--scores", args.scores)
         plots.figure_time_to_max(summary("scores", args.scores[0], args.env), args.env, args.out)
     elif args.kind == "sensitivity":
-        from .sensitivity import figure_sensitivity
+        from obe.analysis.sensitivity import figure_sensitivity
 
         figure_sensitivity(pd.read_csv(args.table), args.out)
     elif args.kind == "fig3":
@@ -343,7 +358,7 @@ def cmd_plot(args) -> None:
 
 
 def cmd_report(args) -> None:
-    from . import report
+    from obe import report
 
     report.build(args.out, tabular_csv=args.tabular_csv, tabular_md=args.tabular_md,
                  config_path=args.config, deviations=args.deviations,
@@ -511,7 +526,7 @@ def main(argv=None) -> None:
     rp.add_argument("--grid-md")
     rp.set_defaults(func=cmd_report)
 
-    from .scaling import add_subcommands as add_scaling
+    from obe.analysis.scaling import add_subcommands as add_scaling
 
     add_scaling(sub)  # scaling-scores, scaling-table, scaling-plot, scaling-section
 
@@ -524,8 +539,8 @@ def run(args) -> None:
     run spec; a NaN/inf in a learner) print one line ``error: ...`` and exit with status 2,
     without a traceback (set ``OBE_TRACEBACK=1`` to see it); anything else is a bug and keeps
     its traceback."""
-    from .checks import InputError, NumericalError
-    from .config import ConfigError
+    from obe.results.contract import InputError, NumericalError
+    from obe.workflow.config import ConfigError
 
     try:
         args.func(args)

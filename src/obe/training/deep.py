@@ -38,14 +38,14 @@ import numpy as np
 import pandas as pd
 import torch
 
-from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
-                              UniformStream, finite_horizon_return, make_agent, seed_streams,
-                              taxi_images, vote_actions, vote_policy)
-from .config import DEEP_NETWORKS, NETWORK_KEYS
-from .environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
-from .checks import check_finite_tensors
-from .environments.tabular import TabularMDP, taxi
-from .results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
+from obe.algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
+                                 UniformStream, finite_horizon_return, make_agent, seed_streams,
+                                 taxi_images, vote_actions, vote_policy)
+from obe.workflow.config import DEEP_NETWORKS, NETWORK_KEYS
+from obe.environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
+from obe.results.contract import check_finite_tensors
+from obe.environments.tabular import TabularMDP, taxi
+from obe.results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
 
 __all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
            "check_finite_agent",
