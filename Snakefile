@@ -13,11 +13,11 @@ import sys
 from snakemake.utils import validate
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
-from obe.results.contract import expected_scores  # noqa: E402
-from obe.workflow.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
+from obe.errors import ConfigError  # noqa: E402
+from obe.results import canonical_json  # noqa: E402
 from obe.workflow.config import validate as obe_validate  # noqa: E402
 from obe.workflow.dag import both, training_benchmarks  # noqa: E402
-from obe.results import canonical_json  # noqa: E402
+from obe.workflow.specs import expected_scores, tabular_blocks, tabular_spec  # noqa: E402
 
 
 configfile: "config/config.yaml"

@@ -16,7 +16,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
 
-from obe.workflow.config import load_config, with_network  # noqa: E402
+from obe.workflow.config import load_config
+from obe.catalog import with_network  # noqa: E402
 from obe.training.deep import train_deep_block  # noqa: E402
 
 

@@ -22,7 +22,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from deep_throughput import CONFIG, pinned_hyper  # noqa: E402
 
-from obe.workflow.config import deep_model, load_config, with_network  # noqa: E402
+from obe.workflow.specs import deep_model
+from obe.workflow.config import load_config
+from obe.catalog import with_network  # noqa: E402
 from obe.training.deep import run_deep_block  # noqa: E402
 
 

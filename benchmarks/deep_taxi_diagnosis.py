@@ -63,9 +63,11 @@ import torch
 from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, MLPEnsemble, ReferenceConvHeads,
                                  UniformStream, finite_horizon_return, seed_streams,
                                  taxi_images, vote_policy)
-from obe.workflow.config import deep_hyper, deep_model, load_config, with_network
+from obe.workflow.specs import deep_hyper, deep_model
+from obe.workflow.config import load_config
+from obe.catalog import with_network
 from obe.environments.tabular import TabularMDP, taxi
-from obe.theory.trace import value_iteration
+from obe.theory.operator import value_iteration
 from obe.training.deep import BatchedTabular, validate_hyper
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"

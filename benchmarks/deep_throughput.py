@@ -42,7 +42,9 @@ import numpy as np
 import torch
 
 from obe.algorithms.deep import ReferenceConvHeads, ReferenceMLP, taxi_images
-from obe.workflow.config import deep_hyper, load_config, with_network
+from obe.workflow.specs import deep_hyper
+from obe.workflow.config import load_config
+from obe.catalog import with_network
 from obe.environments.tabular import taxi
 from obe.training.deep import keep_freed_memory, train_deep_block
 

@@ -4,9 +4,10 @@ import json
 import pandas as pd
 import pytest
 
-from obe.results.contract import check_config
-from obe.workflow.config import (REPO, ConfigError, deep_final_spec, deep_grid_spec, grid_points,
-                                 load_config, load_smoke)
+from obe.workflow.config import check_config
+from obe.workflow.config import REPO, load_config, load_smoke
+from obe.errors import ConfigError
+from obe.workflow.specs import deep_final_spec, deep_grid_spec, grid_points
 from obe.analysis.grid import choose, merge_choice, score_grid
 
 

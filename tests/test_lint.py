@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from obe.workflow import dag
-from obe.workflow.config import load_config, reading_spec, tabular_spec
+from obe.workflow.config import load_config
+from obe.workflow.specs import reading_spec, tabular_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

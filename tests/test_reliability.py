@@ -27,12 +27,15 @@ import pytest
 import torch
 import yaml
 
-from obe.results.contract import (PER_SPEC_SEED, check_curves, check_finite_block, check_run_table,
-                                  check_scores, read_run_tables)
+from obe.results.contract import PER_SPEC_SEED, check_run_table, read_run_tables
+from obe.results.summaries import check_curves, check_scores
+from obe.training.guards import check_finite_block
 from obe.algorithms.tabular import TabularHyper, init_block, run_chunk
-from obe.results.contract import InputError, NumericalError
+from obe.errors import InputError, NumericalError
 from obe.cli import main
-from obe.workflow.config import ConfigError, load_config, tabular_spec, validate
+from obe.errors import ConfigError
+from obe.workflow.config import load_config, validate
+from obe.workflow.specs import tabular_spec
 from obe.environments.tabular import make_model
 from obe.results import EVAL_RETURN, TRAIN_RETURN, canonical_json
 from obe.training.tabular import train_tabular
@@ -121,7 +124,7 @@ def aggregate_argv(mini: Mini, tmp: Path, runs, *extra) -> list:
 
 def deep_spec(algo: str = "odqn") -> dict:
     cfg = load_config(PAPER, SMOKE)
-    from obe.workflow.config import deep_final_spec
+    from obe.workflow.specs import deep_final_spec
 
     return deep_final_spec(cfg, "acrobot", algo, 0)
 

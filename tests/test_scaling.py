@@ -10,11 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.workflow.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke,
-                                 scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
-                                 tabular_blocks, tabular_spec)
-from obe.analysis.scaling import (fit_growth, format_steps, km_median, scaling_markdown,
-                                  scaling_table, section_markdown)
+from obe.workflow.config import PAPER_CONFIG, load_config, load_smoke
+from obe.errors import ConfigError
+from obe.workflow.specs import (scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
+                                tabular_blocks, tabular_spec)
+from obe.analysis.scaling import fit_growth, scaling_markdown, scaling_table, section_markdown
+from obe.analysis.statistics import format_steps, km_median
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from obe.workflow.config import (PAPER_CONFIG, REPO, ConfigError, load_config, load_smoke,
-                                 reading_spec, sensitivity_readings, tabular_spec)
+from obe.workflow.config import PAPER_CONFIG, REPO, load_config, load_smoke
+from obe.errors import ConfigError
+from obe.workflow.specs import reading_spec, sensitivity_readings, tabular_spec
 from obe.report import tabular_claims
 from obe.analysis.sensitivity import (FAILS, HOLDS, NOT_CLAIMED, reading_verdicts,
                                       section_markdown, sensitivity_markdown, sensitivity_table)

@@ -298,7 +298,8 @@ def test_spec_hyper_must_be_exactly_the_relevant_ones():
 
 
 def test_unrelated_hyper_change_leaves_other_specs_unchanged():
-    from obe.workflow.config import load_smoke, tabular_spec
+    from obe.workflow.config import load_smoke
+    from obe.workflow.specs import tabular_spec
 
     cfg = load_smoke()
     before = {a: tabular_spec(cfg, "chain", a, 0) for a in ("ql", "oiql", "bql", "oql")}

@@ -8,10 +8,12 @@ import pandas as pd
 import pytest
 import yaml
 
-from obe.theory.trace import (FAMILIES, bonus_taylor, bonus_visits_table, contraction_table,
-                              expected_next_values, expected_reward, fixed_point_table,
-                              identity_table, moment_scaling_table, optimistic_bellman, oql_trace,
-                              predicted_moment_ratio, taylor_fit_table, theory_spec)
+from obe.theory.specs import FAMILIES, theory_spec
+from obe.theory.taylor import bonus_taylor, taylor_fit_table
+from obe.theory.moments import bonus_visits_table, moment_scaling_table, predicted_moment_ratio
+from obe.theory.operator import (contraction_table, expected_next_values, expected_reward,
+                                 fixed_point_table, identity_table, optimistic_bellman)
+from obe.theory.trace import oql_trace
 from obe.algorithms.tabular import TabularHyper, reference_run
 from obe.environments.tabular import TabularMDP, chain, frozen_lake
 from obe.operators import bonus, central_moment
@@ -193,7 +195,8 @@ def merged_config():
 
 
 def test_fragment_validates_against_merged_schema(tmp_path):
-    from obe.workflow.config import ConfigError, validate
+    from obe.errors import ConfigError
+    from obe.workflow.config import validate
 
     schema = yaml.safe_load((ROOT / "config/schema.yaml").read_text())
     if "theory" not in schema["properties"]:

@@ -2,12 +2,11 @@
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
 # expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.dag.
-from obe.workflow.config import ALL_NETWORKS, DEEP_ENV_LABEL, deep_envs  # noqa: E402
-from obe.workflow.config import deep_final_blocks  # noqa: E402
-from obe.workflow.config import deep_final_spec, deep_grid_spec, grid_points  # noqa: E402
+from obe.catalog import ALL_NETWORKS, DEEP_ENV_LABEL  # noqa: E402
+from obe.workflow.specs import deep_envs, deep_final_blocks, deep_final_spec  # noqa: E402
+from obe.workflow.specs import deep_grid_spec, grid_points  # noqa: E402
 from obe.workflow.dag import both, final_benchmark, final_run, grid_benchmarks  # noqa: E402
-from obe.workflow.dag import grid_choice  # noqa: E402
-from obe.workflow.dag import grid_runs, grid_scores  # noqa: E402
+from obe.workflow.dag import grid_choice, grid_runs, grid_scores  # noqa: E402
 
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)

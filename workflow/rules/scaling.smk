@@ -4,7 +4,7 @@
 # job with another n_states (obe.config.scaling_spec), trained by the same `python -m obe train`
 # as the main runs; a job whose spec equals the main chain job's (N = 50 at the main budget)
 # reads the main run's file, so nothing is trained twice.
-from obe.workflow.config import scaling_lengths, scaling_reuses_main, scaling_spec  # noqa: E402
+from obe.workflow.specs import scaling_lengths, scaling_reuses_main, scaling_spec  # noqa: E402
 from obe.workflow.dag import both, scaling_run  # noqa: E402
 
 SC = config["scaling"]

@@ -8,7 +8,7 @@ import os
 import re
 import shlex
 
-from obe.workflow.config import reading_spec, sensitivity_readings  # noqa: E402
+from obe.workflow.specs import reading_spec, sensitivity_readings  # noqa: E402
 from obe.workflow.dag import both, sens_jobs, sens_runs, sens_summary  # noqa: E402
 
 SENS = config["sensitivity"]

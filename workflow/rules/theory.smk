@@ -7,7 +7,7 @@
 # Needs the `theory:` block of config/theory_fragment.yaml in the config. Every check is cheap
 # (< 30 s on one core); data rules write results/theory/*, table and figure rules only read them.
 from obe.workflow.dag import both  # noqa: E402
-from obe.theory.trace import theory_spec  # noqa: E402
+from obe.theory.specs import theory_spec  # noqa: E402
 
 TH = config["theory"]
 TH_TRACE = TH["oql_trace"]

@@ -8,33 +8,18 @@
 * :func:`summary_table`: per (env, algo) the paper's statistics plus rliable's
   IQM with a stratified-bootstrap CI and the probability that OQL/ODQN improves
   on each baseline, and the Kaplan-Meier median of the steps to the maximum
-  reward (censored seeds right-censored at the budget; :func:`obe.scaling.km_median`).
+  reward (censored seeds right-censored at the budget; :func:`obe.analysis.statistics.km_median`).
 """
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from obe import results
-from obe.analysis.scaling import format_steps, km_median
+from obe.analysis.statistics import format_steps, km_median, t_interval
 
 #: The paper's method in each half; probability of improvement is reported against it.
 METHOD = {"tabular": "oql", "deep": "odqn"}
-
-
-def t_interval(values: np.ndarray, ci: float = 0.95) -> tuple[float, float, float]:
-    """(mean, low, high) of a Student-t confidence interval; NaNs are dropped."""
-    v = np.asarray(values, float)
-    v = v[~np.isnan(v)]
-    n = v.size
-    if n == 0:
-        return np.nan, np.nan, np.nan
-    mean = v.mean()
-    if n == 1:
-        return mean, mean, mean
-    half = stats.t.ppf(0.5 + ci / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
-    return mean, mean - half, mean + half
 
 
 def curves(runs: pd.DataFrame, ci: float = 0.95) -> pd.DataFrame:

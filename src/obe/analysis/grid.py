@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 
 from obe import results
-from obe.analysis.aggregate import t_interval
-from obe.workflow.config import DEEP_NETWORKS, with_network
+from obe.analysis.statistics import t_interval
+from obe.catalog import DEEP_NETWORKS, with_network
 
 #: The keys of one grid point's setting (a choice file entry).
 SETTING = ("network", "hidden", "bootstrap")

@@ -26,66 +26,18 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-#: S(t) <= 1/2 up to float rounding of the KM product (e.g. 32 of 64 seeds reached).
-_HALF = 0.5 + 1e-9
+from obe.analysis import aggregate
+from obe.analysis.statistics import format_steps, km_median, t_interval
+
 #: The paper's method: the conclusion compares every other algorithm's exponent with its one.
 METHOD = "oql"
 ALGO_ORDER = ("ql", "oiql", "bql", "oql")
 GROWTH = ("power law", "exponential", "too few lengths")
-
-
-@dataclass(frozen=True)
-class KMMedian:
-    """Kaplan-Meier median of a right-censored sample; NaN where not reached."""
-
-    median: float
-    ci_low: float
-    ci_high: float
-    n: int
-    fraction_censored: float
-
-
-def _first_below_half(times: np.ndarray, surv: np.ndarray) -> float:
-    idx = np.flatnonzero(surv <= _HALF)
-    return float(times[idx[0]]) if idx.size else math.nan
-
-
-def km_median(times, reached, ci: float = 0.95) -> KMMedian:
-    """Kaplan-Meier median and its ``ci`` interval (see the module docstring for the method).
-
-    ``times``: per seed the step the far reward was first seen, or the budget (censoring time)
-    where ``reached`` is false.
-    """
-    t = np.asarray(times, float)
-    r = np.asarray(reached, bool)
-    if t.ndim != 1 or t.shape != r.shape:
-        raise ValueError(f"km_median: times and reached must be 1-d of one length, got "
-                         f"{t.shape} and {r.shape}")
-    if t.size == 0:
-        raise ValueError("km_median: empty sample")
-    if not np.all(np.isfinite(t)) or np.any(t < 0):
-        raise ValueError("km_median: times must be finite and >= 0")
-    if not 0 < ci < 1:
-        raise ValueError(f"km_median: ci must be in (0, 1), got {ci}")
-    sf = stats.ecdf(stats.CensoredData(uncensored=t[r], right=t[~r])).sf
-    q, s = sf.quantiles, sf.probabilities
-    with warnings.catch_warnings():
-        # scipy warns that the log-log band is undefined where S is 0 or 1; there the band
-        # collapses onto the estimate (S = 0 after the last event is known exactly)
-        warnings.simplefilter("ignore", RuntimeWarning)
-        band = sf.confidence_interval(confidence_level=ci, method="log-log")
-        lo, hi = band.low.evaluate(q), band.high.evaluate(q)
-    lo, hi = np.where(np.isnan(lo), s, lo), np.where(np.isnan(hi), s, hi)
-    return KMMedian(median=_first_below_half(q, s), ci_low=_first_below_half(q, lo),
-                    ci_high=_first_below_half(q, hi), n=int(t.size),
-                    fraction_censored=float(1 - r.mean()))
 
 
 def fit_growth(lengths, medians, ci: float = 0.95, min_points: int = 3) -> dict:
@@ -118,7 +70,6 @@ def fit_growth(lengths, medians, ci: float = 0.95, min_points: int = 3) -> dict:
 def chain_scores(paths) -> pd.DataFrame:
     """Per-seed scores (:func:`obe.aggregate.per_seed_scores`) of chain run tables at any
     lengths, with ``n_states`` read from each table's own run spec."""
-    from obe.analysis import aggregate
     from obe.results.contract import read_run_tables
 
     frames = []
@@ -143,8 +94,6 @@ def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame
     """Per (N, algo): seeds, budget, fraction reached/censored, KM median [CI], final return
     [Student-t CI]; per algorithm (repeated on its rows) the growth fit of :func:`fit_growth`
     and the lengths where the median was not reached."""
-    from obe.analysis.aggregate import t_interval
-
     rows = []
     for (n, algo), g in scores.groupby(["n_states", "algo"], sort=True):
         if g.budget.nunique() != 1:
@@ -166,12 +115,6 @@ def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame
     order = {a: i for i, a in enumerate(ALGO_ORDER)}
     df["_o"] = df.algo.map(order).fillna(99)
     return df.sort_values(["_o", "n_states"]).drop(columns="_o").reset_index(drop=True)
-
-
-# --------------------------------------------------------------------------- text
-def format_steps(x: float) -> str:
-    """A number of steps, or "not reached" for a Kaplan-Meier quantile that was not (NaN)."""
-    return f"{x:,.0f}" if np.isfinite(x) else "not reached"
 
 
 def _fits(df: pd.DataFrame) -> pd.DataFrame:

@@ -51,7 +51,8 @@ def _threads(n: int) -> None:
 
 def _with_choice(spec: dict, choice_path: str | None) -> dict:
     """A deep spec with the grid choice file's (network, hidden, bootstrap) merged into its hyper."""
-    from obe.results.contract import InputError, read_choice
+    from obe.errors import InputError
+    from obe.results.summaries import read_choice
 
     if not choice_path:
         return spec
@@ -68,8 +69,10 @@ def _with_choice(spec: dict, choice_path: str | None) -> dict:
 
 def cmd_train(args) -> None:
     from obe import results
-    from obe.results.contract import (InputError, NumericalError, check_run_table, check_writable,
-                                      parse_json_arg, validate_spec)
+    from obe.errors import InputError, NumericalError
+    from obe.results.contract import check_run_table
+    from obe.results.inputs import check_writable, parse_json_arg
+    from obe.training.specs import validate_spec
 
     _threads(args.threads)
     spec = parse_json_arg(args.spec, "--spec")
@@ -101,7 +104,7 @@ def cmd_train(args) -> None:
 
 def _expected_specs(runs: list, expect: str | None, choice: str | None = None) -> list:
     """``--expect``: the DAG's run spec per ``--runs`` file (deep finals: with ``--choice``)."""
-    from obe.results.contract import parse_expect
+    from obe.results.inputs import parse_expect
 
     specs = parse_expect(expect, len(runs), "--expect", "run specs")
     return [_with_choice(s, choice) if s is not None else None for s in specs]
@@ -139,7 +142,9 @@ def cmd_grid_table(args) -> None:
     from obe.analysis import grid
     from obe import results
 
-    from obe.results.contract import InputError, check_grid_scores, read_choice, read_csv
+    from obe.errors import InputError
+    from obe.results.summaries import check_grid_scores, read_choice
+    from obe.results.inputs import read_csv
 
     if len(args.scores) != len(args.choices):
         raise InputError(f"--scores ({len(args.scores)} files) and --choices "
@@ -161,7 +166,9 @@ def cmd_table(args) -> None:
     from obe.analysis import aggregate
     from obe import results
 
-    from obe.results.contract import InputError, check_scores, parse_expect, read_csv
+    from obe.errors import InputError
+    from obe.results.summaries import check_scores
+    from obe.results.inputs import parse_expect, read_csv
 
     expect = parse_expect(args.expect, len(args.scores), "--expect",
                                  "score expectations {env, algos, seeds, budget}")
@@ -297,7 +304,9 @@ def cmd_table_join(args) -> None:
     from obe.analysis import aggregate
     from obe import results
 
-    from obe.results.contract import InputError, check_summary, read_csv
+    from obe.errors import InputError
+    from obe.results.summaries import check_summary
+    from obe.results.inputs import read_csv
 
     halves = {}
     for half, p in (("tabular", args.tabular), ("deep", args.deep)):
@@ -318,7 +327,9 @@ def cmd_plot(args) -> None:
 
     from obe import plots
 
-    from obe.results.contract import InputError, check_curves, check_scores, read_csv
+    from obe.errors import InputError
+    from obe.results.summaries import check_curves, check_scores
+    from obe.results.inputs import read_csv
 
     def summary(kind: str, path: str, env: str):
         df = read_csv(path, f"{kind} table")
@@ -539,8 +550,8 @@ def run(args) -> None:
     run spec; a NaN/inf in a learner) print one line ``error: ...`` and exit with status 2,
     without a traceback (set ``OBE_TRACEBACK=1`` to see it); anything else is a bug and keeps
     its traceback."""
-    from obe.results.contract import InputError, NumericalError
-    from obe.workflow.config import ConfigError
+    from obe.errors import InputError, NumericalError
+    from obe.errors import ConfigError
 
     try:
         args.func(args)

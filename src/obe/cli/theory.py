@@ -74,7 +74,7 @@ def cmd_trace(args) -> None:
 
 
 def cmd_moment_table(args) -> None:
-    from obe.theory.trace import moment_scaling_table
+    from obe.theory.moments import moment_scaling_table
 
     df = moment_scaling_table(_read(args.updates), args.orders, args.spread_floor,
                                      args.standardized_floor, args.rel_tol)
@@ -103,7 +103,7 @@ def cmd_moment_table(args) -> None:
 
 def cmd_moment_figure(args) -> None:
     from obe.theory import plots as theory_plots
-    from obe.theory.trace import moment_points
+    from obe.theory.moments import moment_points
 
     pts = moment_points(_read(args.updates), args.orders, args.spread_floor,
                                args.standardized_floor)
@@ -111,7 +111,7 @@ def cmd_moment_figure(args) -> None:
 
 
 def cmd_visits_table(args) -> None:
-    from obe.theory.trace import bonus_visits_table
+    from obe.theory.moments import bonus_visits_table
 
     df = bonus_visits_table(_read(args.updates), _read(args.cells), args.spread_floor,
                                    args.rel_tol)
@@ -138,7 +138,7 @@ def cmd_visits_table(args) -> None:
 
 def cmd_visits_figure(args) -> None:
     from obe.theory import plots as theory_plots
-    from obe.theory.trace import bonus_by_visits, m2_product_points
+    from obe.theory.moments import bonus_by_visits, m2_product_points
 
     theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args.updates)),
                                         bonus_by_visits(_read(args.cells)), args.out)
@@ -146,7 +146,7 @@ def cmd_visits_figure(args) -> None:
 
 def cmd_taylor(args) -> None:
     from obe import results
-    from obe.theory.trace import bonus_taylor, eta_grid
+    from obe.theory.taylor import bonus_taylor, eta_grid
 
     spec = json.loads(args.spec)
     df = bonus_taylor(spec["n_members"], spec["gammas"], eta_grid(spec["etas"]),
@@ -155,7 +155,7 @@ def cmd_taylor(args) -> None:
 
 
 def cmd_taylor_table(args) -> None:
-    from obe.theory.trace import taylor_fit_table
+    from obe.theory.taylor import taylor_fit_table
 
     df = taylor_fit_table(_read(args.data), args.eta_fit_max)
     cols = {"gamma": ("gamma", "g"), "ensembles": ("ensembles", ""),
@@ -176,15 +176,15 @@ def cmd_taylor_table(args) -> None:
 
 def cmd_taylor_figure(args) -> None:
     from obe.theory import plots as theory_plots
-    from obe.theory.trace import taylor_fit_table
+    from obe.theory.taylor import taylor_fit_table
 
     data = _read(args.data)
     theory_plots.figure_bonus_taylor(data, taylor_fit_table(data, args.eta_fit_max), args.out)
 
 
 def cmd_obe_operator(args) -> None:
-    from obe.theory.trace import (contraction_table, fixed_point_table, identity_table,
-                                  obe_operator_table)
+    from obe.theory.operator import (contraction_table, fixed_point_table, identity_table,
+                                     obe_operator_table)
     from obe.environments.tabular import make_model
 
     spec = json.loads(args.spec)

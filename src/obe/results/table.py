@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from obe.errors import InputError
+
 COLUMNS = ["env", "algo", "seed", "step", "metric", "value", "config"]
 
 #: Greedy (unbiased / majority-vote) policy's expected return, at each evaluation step.
@@ -66,19 +68,30 @@ def _umask() -> int:
     return mask
 
 
+def _writable_dir(path: str) -> str | None:
+    """None if ``path`` is (or can be created as) a writable folder, else the reason."""
+    p = Path(path).absolute()
+    probe = p
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        return f"{probe} is a file, not a folder"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"{probe} is not writable"
+    return None
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` via a temp file in the same folder and a rename, so a killed
     job never leaves a file that looks complete (a SIGKILL can leave the hidden temp file
     ``.<name>.*.tmp``, never ``path``). The file gets the usual permissions (``0666 & ~umask``),
     not the temp file's 0600, so others on a shared file system can read the results.
-    A folder that cannot be written is an :class:`obe.checks.InputError` naming it."""
+    A folder that cannot be written is an :class:`obe.errors.InputError` naming it."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as err:
-        from obe.results.contract import InputError, _writable_dir
-
         reason = _writable_dir(str(path.parent)) or err.strerror or str(err)
         raise InputError(f"{path}: cannot be written ({reason}); choose a writable output "
                          "folder") from None

@@ -67,7 +67,7 @@ def figure_moment_scaling(points: pd.DataFrame, path) -> None:
 
 def figure_bonus_vs_visits(m2_points: pd.DataFrame, bins: pd.DataFrame, path) -> None:
     """Top: M_2 after N visits / M_2 at t=0 vs N with prod(1 - alpha_i)^2; bottom: U vs n(s, a)."""
-    from obe.theory.trace import predicted_moment_ratio
+    from obe.theory.moments import predicted_moment_ratio
 
     _style()
     scheds = list(dict.fromkeys(m2_points.schedule))

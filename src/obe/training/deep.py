@@ -41,14 +41,13 @@ import torch
 from obe.algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
                                  UniformStream, finite_horizon_return, make_agent, seed_streams,
                                  taxi_images, vote_actions, vote_policy)
-from obe.workflow.config import DEEP_NETWORKS, NETWORK_KEYS
+from obe.catalog import DEEP_NETWORKS, NETWORK_KEYS
 from obe.environments.acrobot import N_ACTIONS, OBS_DIM, BatchedAcrobot
-from obe.results.contract import check_finite_tensors
+from obe.training.guards import check_finite_agent
 from obe.environments.tabular import TabularMDP, taxi
 from obe.results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
 
 __all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
-           "check_finite_agent",
            "train_deep_block", "run_deep_block", "keep_freed_memory"]
 
 ENVS = ("taxi", "acrobot")
@@ -201,20 +200,6 @@ def _eval_acrobot(agent, eval_rngs: list[np.random.Generator], n_episodes: int,
     return ret.reshape(P, E).mean(axis=1)
 
 
-# =============================================================================== guards
-def check_finite_agent(agent, step: int, seeds, eval_return=None) -> None:
-    """Stop the job (:class:`obe.checks.NumericalError` naming the seed, the step and the
-    values) if the population's online or target weights, ODQN's eta or the evaluation
-    returns just computed hold a NaN or inf, so that none reaches a table."""
-    named = {f"weights {k}": v for k, v in agent.params.items()}
-    named.update({f"target weights {k}": v for k, v in agent.target.items()})
-    if getattr(agent, "eta", None) is not None:
-        named["eta"] = agent.eta
-    if eval_return is not None:
-        named["eval_return"] = np.asarray(eval_return, np.float64)
-    check_finite_tensors(named, step, seeds)
-
-
 # =============================================================================== training
 def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                      progress: bool = False, *, threads: int = 1,
@@ -333,4 +318,3 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     config = {"env": env_name, "algo": algo, "hyper": dataclasses.asdict(hp), **extra}
     rows = {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col}
     return make_table(env_name, algo, config, rows), agent
-

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from obe import results
-from obe.results.contract import check_finite_block
+from obe.training.guards import check_finite_block
 from obe.algorithms.tabular import TabularHyper, evaluate_block, init_block, run_chunk
 from obe.environments.tabular import make_model
 

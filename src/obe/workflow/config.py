@@ -1,10 +1,8 @@
-"""Config loading, strict validation and the per-job run specs the Snakefile passes on.
-
-``load_config`` validates against ``config/schema.yaml`` (unknown keys, wrong
-types, empty seed lists and unknown algorithms fail, naming the key) and then
-checks what a schema cannot express (a budget that is a multiple of the
-evaluation period). Run specs are plain, sorted JSON so Snakemake's params
-are pure and an unchanged config never triggers a rerun.
+"""The config: loading (YAML overlays merged onto config/config.yaml), strict validation
+against ``config/schema.yaml`` (unknown keys, wrong types, empty seed lists and unknown
+algorithms fail, naming the key), and every rule a schema cannot express, each checked here
+once (:func:`check_config`: contradictory settings, unwritable output folders). The run specs
+the config gives each job are :mod:`obe.workflow.specs`.
 """
 from __future__ import annotations
 
@@ -12,12 +10,11 @@ from pathlib import Path
 
 import yaml
 
+from obe.errors import ConfigError, _list
+from obe.results.table import _writable_dir
+
 REPO = Path(__file__).resolve().parents[3]
 SCHEMA = REPO / "config" / "schema.yaml"
-
-
-class ConfigError(ValueError):
-    """A config file that does not satisfy the schema; the message names the key."""
 
 
 def _path(err) -> str:
@@ -53,8 +50,6 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
     _validate_sensitivity(config, source)
-    from obe.results.contract import check_config
-
     check_config(config, source)  # contradictory settings, unwritable output folders
     return config
 
@@ -123,6 +118,90 @@ def load_smoke() -> dict:
     return load_config(PAPER_CONFIG, SMOKE_OVERLAY)
 
 
+def check_config(config: dict, source: str = "config") -> None:
+    """What the schema cannot express: contradictory settings and unwritable output folders.
+    Raises :class:`obe.config.ConfigError` naming the key path and what is allowed."""
+    def bad(key: str, problem: str):
+        raise ConfigError(f"{source}: {key}: {problem}")
+
+    for key in ("output_root", "figures_dir", "report_dir"):
+        reason = _writable_dir(config[key])
+        if reason:
+            bad(key, f"{config[key]!r} cannot be written ({reason}); choose a writable folder")
+    bt = config["theory"]["bonus_taylor"]["etas"]
+    if not bt["min"] < bt["max"]:
+        bad("theory/bonus_taylor/etas", f"min ({bt['min']}) must be below max ({bt['max']})")
+
+    deep = config["deep"]
+    common = deep["common"]
+    for sec in ("grid", "final"):
+        n = deep[sec]["n_steps"]
+        if n % common["eval_every"]:
+            bad(f"deep/{sec}/n_steps", f"{n} must be a multiple of deep/common/eval_every "
+                                       f"({common['eval_every']})")
+    if not common["eta_min"] <= common["eta_init"] <= common["eta_max"]:
+        bad("deep/common/eta_init", f"{common['eta_init']} must lie in [eta_min, eta_max] = "
+                                    f"[{common['eta_min']}, {common['eta_max']}]")
+    if common["initial_replay"] < common["batch_size"]:
+        bad("deep/common/initial_replay", f"{common['initial_replay']} must be >= batch_size "
+                                          f"({common['batch_size']})")
+    if common["replay_capacity"] < common["initial_replay"]:
+        bad("deep/common/replay_capacity", f"{common['replay_capacity']} must be >= "
+                                           f"initial_replay ({common['initial_replay']})")
+    for algo, over in deep["algos"].items():
+        m = over.get("n_members", common["n_members"])
+        if algo == "odqn" and m < 3:
+            where = "deep/algos/odqn/n_members" if "n_members" in over else \
+                "deep/common/n_members"
+            bad(where, f"ODQN needs >= 3 members (Q_E and >= 2 unbiased), got {m}")
+    device = deep["device"]
+    if not (device == "cpu" or device == "cuda" or
+            (device.startswith("cuda:") and device[5:].isdigit())):
+        bad("deep/device", f"{device!r} is not a device; allowed: cpu, cuda, cuda:N")
+    if "taxi" in deep["envs"] and "taxi" not in config["tabular"]["envs"]:
+        bad("deep/envs/taxi", "deep Taxi is built from tabular/envs/taxi/model, which is "
+                              "missing; add tabular/envs/taxi or drop deep/envs/taxi")
+    # checked with use_grid false too: a bad extension is an error before it is ever used
+    grid = deep["grid"]
+    for env, exts in grid["extend"].items():
+        where = f"deep/grid/extend/{env}"
+        if env not in deep["envs"]:
+            bad(where, f"{env!r} is not a deep env ({_list(sorted(deep['envs']))})")
+        for i, ext in enumerate(exts):
+            if ext["algo"] not in grid["algorithms"]:
+                bad(f"{where}/{i}/algo", f"{ext['algo']!r} is not a grid algorithm "
+                                         f"({_list(grid['algorithms'])})")
+            if ext["network"] not in grid["network"].get(env, []):
+                bad(f"{where}/{i}/network", f"{ext['network']!r} is not in "
+                                            f"deep/grid/network/{env}")
+            if ext["hidden"] in grid["hidden"].get(env, []):
+                bad(f"{where}/{i}/hidden", f"{ext['hidden']} is already in "
+                                           f"deep/grid/hidden/{env}")
+    final = deep["final"]
+    if final["use_grid"]:
+        for env in deep["envs"]:
+            if env not in grid["hidden"]:
+                bad("deep/grid/hidden", f"no entry for deep env {env!r}; add "
+                                        f"deep/grid/hidden/{env}: [sizes]")
+            if env not in grid["network"]:
+                bad("deep/grid/network", f"no entry for deep env {env!r}; add "
+                                         f"deep/grid/network/{env}: [networks]")
+        needs = {"dqn": "dqn", "bdqn": "bdqn", "odqn": "bdqn"}
+        for algo in deep["algos"]:
+            if needs[algo] not in grid["algorithms"]:
+                bad("deep/grid/algorithms", f"{algo} takes its setting from the grid's "
+                                            f"{needs[algo]} points; add {needs[algo]!r}")
+        overlap = sorted(set(seed_list(grid["seeds"])) & set(seed_list(final["seeds"])))
+        if overlap:
+            bad("deep/grid/seeds", f"overlap the final seeds ({_list(overlap)}); the grid "
+                                   "must pick on seeds disjoint from deep/final/seeds")
+    else:
+        for env in deep["envs"]:
+            if env not in final["pin"]:
+                bad("deep/final/pin", f"no entry for deep env {env!r} (use_grid is false); "
+                                      f"add deep/final/pin/{env}: {{network, hidden, bootstrap}}")
+
+
 # --------------------------------------------------------------------------- seeds and blocks
 def seed_list(seeds: dict) -> list[int]:
     return list(range(seeds["first"], seeds["first"] + seeds["count"]))
@@ -130,230 +209,3 @@ def seed_list(seeds: dict) -> list[int]:
 
 def blocks(seeds: list[int], block_size: int) -> list[list[int]]:
     return [seeds[i:i + block_size] for i in range(0, len(seeds), block_size)]
-
-
-def tabular_blocks(config: dict) -> list[int]:
-    tab = config["tabular"]
-    return list(range(len(blocks(seed_list(tab["seeds"]), tab["block_size"]))))
-
-
-def _require(what: str, value: str, configured) -> None:
-    """ConfigError naming ``what`` unless ``value`` is one of ``configured``."""
-    if value not in configured:
-        shown = sorted(configured) if isinstance(configured, dict) else list(configured)
-        raise ConfigError(f"unknown {what} {value!r}; configured: {shown}")
-
-
-def _seed_block(seeds: dict, block_size: int, block: int, what: str) -> list[int]:
-    """The seeds of block number ``block`` of ``seeds`` cut into ``block_size`` blocks."""
-    all_blocks = blocks(seed_list(seeds), block_size)
-    if not 0 <= block < len(all_blocks):
-        raise ConfigError(f"{what} {block} out of range 0..{len(all_blocks) - 1}")
-    return all_blocks[block]
-
-
-# --------------------------------------------------------------------------- sensitivity readings
-def sensitivity_readings(config: dict) -> list[str]:
-    """The selected readings, in config order."""
-    sens = config["sensitivity"]
-    names = list(sens["readings"])
-    return names if sens["selected"] == "all" else [n for n in names if n in sens["selected"]]
-
-
-def reading_config(config: dict, reading: str) -> dict:
-    """``config`` with the tabular section as the reading sees it (for one algorithm's runs,
-    apply it only if the algorithm is in the reading's ``algorithms``: :func:`reading_spec`)."""
-    readings = config["sensitivity"]["readings"]
-    _require("sensitivity reading", reading, readings)
-    r = readings[reading]
-    tab = merge(config["tabular"], {"hyper": r["hyper"]})
-    tab["envs"] = {e: dict(b, steps=b["steps"] * r["steps_factor"])
-                   for e, b in tab["envs"].items()}
-    return dict(config, tabular=tab)
-
-
-def reading_spec(config: dict, reading: str, env: str, algo: str, block: int) -> dict:
-    """The run spec of ``algo`` on ``env`` under ``reading``: the main spec with the reading's
-    override where the reading applies to ``algo``, else the main spec itself."""
-    readings = config["sensitivity"]["readings"]
-    _require("sensitivity reading", reading, readings)
-    cfg = reading_config(config, reading) if algo in readings[reading]["algorithms"] else config
-    return tabular_spec(cfg, env, algo, block)
-
-
-def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
-    """The complete, self-contained description of one tabular training job."""
-    tab = config["tabular"]
-    _require("tabular environment", env, tab["envs"])
-    _require("tabular algorithm", algo, tab["algorithms"])
-    seeds = _seed_block(tab["seeds"], tab["block_size"], block, "seed block")
-    e = tab["envs"][env]
-    from obe.algorithms.tabular import RELEVANT
-
-    available = dict(tab["hyper"], init_value=float(e["oiql_init"]))
-    # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else
-    hyper = {k: available[k] for k in sorted(RELEVANT[algo])}
-    return {
-        "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
-        "seeds": seeds, "steps": e["steps"], "eval_every": e["eval_every"],
-    }
-
-
-# --------------------------------------------------------------------------- chain scaling
-def scaling_lengths(config: dict) -> list[int]:
-    """The chain lengths N of the ``scaling`` section, ascending."""
-    return sorted(int(n) for n in config["scaling"]["lengths"])
-
-
-def scaling_steps(config: dict, n: int) -> int:
-    """Training steps at chain length ``n``: ``max(floor, per_n2 * n^2)`` rounded up to a
-    multiple of ``scaling.eval_every`` (the rule and its reason are in config/config.yaml)."""
-    import math
-
-    sc = config["scaling"]
-    every = int(sc["eval_every"])
-    raw = max(float(sc["budget"]["floor"]), float(sc["budget"]["per_n2"]) * int(n) ** 2)
-    return int(math.ceil(raw / every - 1e-12)) * every
-
-
-def scaling_spec(config: dict, n: int, algo: str, block: int) -> dict:
-    """One chain-scaling job: the main chain job (:func:`tabular_spec`: same seeds, blocks,
-    hyper-parameters, OIQL constant and gamma) with ``n_states = n``, the scaling budget and
-    evaluation period. The horizon is the chain's default N + 9 (``chain()``), so a
-    ``horizon`` set in ``tabular.envs.chain.model`` is not carried over to other lengths."""
-    if int(n) not in scaling_lengths(config):
-        raise ConfigError(f"unknown scaling chain length {n!r}; configured (scaling/lengths): "
-                          f"{scaling_lengths(config)}")
-    if "chain" not in config["tabular"]["envs"]:
-        raise ConfigError("scaling runs are built from tabular/envs/chain, which is missing")
-    spec = tabular_spec(config, "chain", algo, block)
-    model = {k: v for k, v in spec["model"].items() if k != "horizon"}
-    model["n_states"] = int(n)
-    spec.update(model=model, steps=scaling_steps(config, n),
-                eval_every=int(config["scaling"]["eval_every"]))
-    return spec
-
-
-def scaling_reuses_main(config: dict, n: int, algo: str, block: int) -> bool:
-    """True when the scaling job is exactly the main chain job (same spec), so the DAG reads the
-    main run instead of training it twice."""
-    return ("chain" in config["tabular"]["envs"]
-            and scaling_spec(config, n, algo, block) == tabular_spec(config, "chain", algo, block))
-
-
-# --------------------------------------------------------------------------- deep half
-DEEP_ENV_LABEL = {"taxi": "taxi_deep", "acrobot": "acrobot"}  # figure/summary names
-
-
-def deep_envs(config: dict) -> list[str]:
-    return list(config["deep"]["envs"])
-
-
-#: The networks a deep env can run on (the grid's ``network`` values): Taxi's conv torso with
-#: heads or one-hot heads (``obe.algorithms.deep.ConvHeads`` / ``OneHotHeads``), Acrobot's MLPs.
-DEEP_NETWORKS = {"taxi": ("conv", "onehot"), "acrobot": ("mlp",)}
-#: Every network name of any deep env (choice files, the grid rule's wildcard).
-ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}))
-#: Env settings read by one network only: dropped from the other networks' specs, so that
-#: changing them reruns only the runs that read them.
-NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}
-
-
-def with_network(hyper: dict, network: str) -> dict:
-    """``hyper`` with its ``network`` set and the other networks' settings dropped."""
-    out = dict(hyper, network=network)
-    for net, keys in NETWORK_KEYS.items():
-        if net != network:
-            for k in keys:
-                out.pop(k, None)
-    return out
-
-
-def grid_points(config: dict, env: str) -> list[dict]:
-    """Every (algo, network, hidden, bootstrap) of the grid search on ``env``: the full
-    product, then each ``extend`` entry (one more width for one algo and network) with the
-    grid's bootstrap values. DQN has no bootstrap."""
-    g = config["deep"]["grid"]
-
-    def boots(algo):
-        return g["bootstrap"] if algo != "dqn" else [False]
-
-    points = []
-    for algo in g["algorithms"]:
-        for network in g["network"][env]:
-            for hidden in g["hidden"][env]:
-                for boot in boots(algo):
-                    points.append({"algo": algo, "network": network, "hidden": int(hidden),
-                                   "bootstrap": bool(boot)})
-    for ext in g["extend"].get(env, []):
-        for boot in boots(ext["algo"]):
-            points.append({"algo": ext["algo"], "network": ext["network"],
-                           "hidden": int(ext["hidden"]), "bootstrap": bool(boot)})
-    return points
-
-
-def grid_tag(point: dict) -> str:
-    """The file stem of a grid point: ``{algo}_{network}_h{hidden}_{boot|noboot}``."""
-    return (f"{point['algo']}_{point['network']}_h{point['hidden']}_"
-            f"{boot_tag(point['bootstrap'])}")
-
-
-def boot_tag(bootstrap: bool) -> str:
-    return "boot" if bootstrap else "noboot"
-
-
-def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
-    """The deep hyper dict of (env, algo): common, then env, then algo settings, and the
-    budget. Without ``hidden``/``bootstrap``: those come from the grid point, the grid's
-    choice file or the final pin."""
-    d = config["deep"]
-    _require("deep environment", env, d["envs"])
-    _require("deep algorithm", algo, d["algos"])
-    return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
-
-
-def deep_model(config: dict, env: str) -> dict:
-    """The environment model's parameters of a deep job: deep Taxi is the tabular Taxi, built
-    from ``tabular.envs.taxi.model`` (one definition for both halves); Acrobot has none."""
-    if env != "taxi":
-        return {}
-    tab_envs = config["tabular"]["envs"]
-    if "taxi" not in tab_envs:
-        raise ConfigError("deep Taxi is built from tabular/envs/taxi/model, which is missing")
-    return dict(tab_envs["taxi"]["model"])
-
-
-def deep_grid_spec(config: dict, env: str, algo: str, network: str, hidden: int,
-                   bootstrap: bool) -> dict:
-    """One grid-search job: all grid seeds of one (env, algo, network, hidden, bootstrap)."""
-    g = config["deep"]["grid"]
-    point = {"algo": algo, "network": network, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
-    if point not in grid_points(config, env):
-        raise ConfigError(f"{point} is not a point of the grid for {env}")
-    hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
-                 bootstrap=bool(bootstrap))
-    return {"kind": "deep", "env": env, "algo": algo, "hyper": with_network(hyper, network),
-            "model": deep_model(config, env),
-            "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
-
-
-def deep_final_blocks(config: dict) -> list[int]:
-    f = config["deep"]["final"]
-    return list(range(len(blocks(seed_list(f["seeds"]), f["block_size"]))))
-
-
-def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
-    """One final-run job. With ``use_grid`` the (network, hidden, bootstrap) are *not* in the
-    spec: the job reads them from the grid rule's choice file (its input), so the DAG carries
-    "pick on the grid seeds, run on the final seeds"."""
-    f = config["deep"]["final"]
-    seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")
-    hyper = deep_hyper(config, env, algo, f["n_steps"])
-    if not f["use_grid"]:
-        if env not in f["pin"]:
-            raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
-        pin = dict(f["pin"][env])
-        hyper = with_network(dict(hyper, **pin), pin["network"])
-    return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
-            "model": deep_model(config, env),
-            "seeds": seeds, "device": config["deep"]["device"]}

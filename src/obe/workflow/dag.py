@@ -7,8 +7,8 @@ snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
 """
 from __future__ import annotations
 
-from obe.workflow.config import (grid_points, grid_tag, reading_spec, scaling_reuses_main,
-                                 tabular_blocks, tabular_spec)
+from obe.workflow.specs import (grid_points, grid_tag, reading_spec, scaling_reuses_main,
+                                tabular_blocks, tabular_spec)
 
 
 def both(path: str) -> list[str]:

@@ -13,9 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from obe.results.contract import InputError, check_run_table, read_choice, read_csv
-from obe.workflow.config import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec,
-                                 grid_points, grid_tag)
+from obe.errors import InputError
+from obe.results.contract import check_run_table
+from obe.results.summaries import read_choice
+from obe.results.inputs import read_csv
+from obe.workflow.specs import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec,
+                                grid_points, grid_tag)
 from obe.workflow.dag import (final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
                               grid_scores)
 from obe.analysis.grid import merge_choice

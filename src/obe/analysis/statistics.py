@@ -1,0 +1,85 @@
+"""The statistics both halves and the scaling study share: the Student-t interval of a mean
+(:func:`t_interval`) and the Kaplan-Meier median of a right-censored time to the maximum reward
+(:func:`km_median`: ``scipy.stats.ecdf`` on ``scipy.stats.CensoredData``; the median is the
+smallest observed time with S(t) <= 1/2, as R's ``survfit``; its CI inverts scipy's pointwise
+log-log band of S, Brookmeyer and Crowley 1982; "not reached" is NaN), and how a step count is
+printed (:func:`format_steps`)."""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+
+def t_interval(values: np.ndarray, ci: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high) of a Student-t confidence interval; NaNs are dropped."""
+    v = np.asarray(values, float)
+    v = v[~np.isnan(v)]
+    n = v.size
+    if n == 0:
+        return np.nan, np.nan, np.nan
+    mean = v.mean()
+    if n == 1:
+        return mean, mean, mean
+    half = stats.t.ppf(0.5 + ci / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+#: S(t) <= 1/2 up to float rounding of the KM product (e.g. 32 of 64 seeds reached).
+_HALF = 0.5 + 1e-9
+
+
+@dataclass(frozen=True)
+class KMMedian:
+    """Kaplan-Meier median of a right-censored sample; NaN where not reached."""
+
+    median: float
+    ci_low: float
+    ci_high: float
+    n: int
+    fraction_censored: float
+
+
+def _first_below_half(times: np.ndarray, surv: np.ndarray) -> float:
+    idx = np.flatnonzero(surv <= _HALF)
+    return float(times[idx[0]]) if idx.size else math.nan
+
+
+def km_median(times, reached, ci: float = 0.95) -> KMMedian:
+    """Kaplan-Meier median and its ``ci`` interval (see the module docstring for the method).
+
+    ``times``: per seed the step the far reward was first seen, or the budget (censoring time)
+    where ``reached`` is false.
+    """
+    t = np.asarray(times, float)
+    r = np.asarray(reached, bool)
+    if t.ndim != 1 or t.shape != r.shape:
+        raise ValueError(f"km_median: times and reached must be 1-d of one length, got "
+                         f"{t.shape} and {r.shape}")
+    if t.size == 0:
+        raise ValueError("km_median: empty sample")
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        raise ValueError("km_median: times must be finite and >= 0")
+    if not 0 < ci < 1:
+        raise ValueError(f"km_median: ci must be in (0, 1), got {ci}")
+    sf = stats.ecdf(stats.CensoredData(uncensored=t[r], right=t[~r])).sf
+    q, s = sf.quantiles, sf.probabilities
+    with warnings.catch_warnings():
+        # scipy warns that the log-log band is undefined where S is 0 or 1; there the band
+        # collapses onto the estimate (S = 0 after the last event is known exactly)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        band = sf.confidence_interval(confidence_level=ci, method="log-log")
+        lo, hi = band.low.evaluate(q), band.high.evaluate(q)
+    lo, hi = np.where(np.isnan(lo), s, lo), np.where(np.isnan(hi), s, hi)
+    return KMMedian(median=_first_below_half(q, s), ci_low=_first_below_half(q, lo),
+                    ci_high=_first_below_half(q, hi), n=int(t.size),
+                    fraction_censored=float(1 - r.mean()))
+
+
+# --------------------------------------------------------------------------- text
+def format_steps(x: float) -> str:
+    """A number of steps, or "not reached" for a Kaplan-Meier quantile that was not (NaN)."""
+    return f"{x:,.0f}" if np.isfinite(x) else "not reached"

@@ -1,0 +1,32 @@
+"""The names the stages share, each written once: the deep environments' figure labels, the
+network families each deep environment admits, and the hyper-parameters that belong to one
+network only."""
+from __future__ import annotations
+
+
+# --------------------------------------------------------------------------- deep half
+DEEP_ENV_LABEL = {"taxi": "taxi_deep", "acrobot": "acrobot"}  # figure/summary names
+
+
+#: The networks a deep env can run on (the grid's ``network`` values): Taxi's conv torso with
+#: heads or one-hot heads (``obe.algorithms.deep.ConvHeads`` / ``OneHotHeads``), Acrobot's MLPs.
+DEEP_NETWORKS = {"taxi": ("conv", "onehot"), "acrobot": ("mlp",)}
+
+
+#: Every network name of any deep env (choice files, the grid rule's wildcard).
+ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}))
+
+
+#: Env settings read by one network only: dropped from the other networks' specs, so that
+#: changing them reruns only the runs that read them.
+NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}
+
+
+def with_network(hyper: dict, network: str) -> dict:
+    """``hyper`` with its ``network`` set and the other networks' settings dropped."""
+    out = dict(hyper, network=network)
+    for net, keys in NETWORK_KEYS.items():
+        if net != network:
+            for k in keys:
+                out.pop(k, None)
+    return out
