@@ -229,31 +229,31 @@ def test_specs_are_plain_json():
 
 
 def test_cli_writes_tables_and_figures(tmp_path):
-    from obe.cli import theory as theory_cli
+    from obe.cli import main
 
     config = merged_config()
     spec = theory_spec(config, "oql_trace", "chain")
     spec.update(steps=300, snapshot_every=100, model={"n_states": 10, "gamma": 0.9})
     t = tmp_path
-    theory_cli.main(["trace", "--spec", json.dumps(spec), "--updates", f"{t}/u.csv.gz",
-                     "--cells", f"{t}/c.csv.gz", "--identity", f"{t}/i.csv.gz"])
+    main(["theory", "trace", "--spec", json.dumps(spec), "--updates", f"{t}/u.csv.gz",
+          "--cells", f"{t}/c.csv.gz", "--identity", f"{t}/i.csv.gz"])
     floors = ["--orders", "2", "3", "4", "--spread-floor", "1e-6", "--standardized-floor", "1e-3"]
-    theory_cli.main(["moment-table", "--updates", f"{t}/u.csv.gz", *floors, "--rel-tol", "1e-8",
-                     "--csv", f"{t}/m.csv", "--md", f"{t}/m.md"])
-    theory_cli.main(["moment-figure", "--updates", f"{t}/u.csv.gz", *floors, "--out", f"{t}/m.png"])
-    theory_cli.main(["visits-table", "--updates", f"{t}/u.csv.gz", "--cells", f"{t}/c.csv.gz",
-                     "--spread-floor", "1e-6", "--rel-tol", "1e-8", "--csv", f"{t}/v.csv",
-                     "--md", f"{t}/v.md"])
+    main(["theory", "moment-table", "--updates", f"{t}/u.csv.gz", *floors, "--rel-tol", "1e-8",
+          "--csv", f"{t}/m.csv", "--md", f"{t}/m.md"])
+    main(["theory", "moment-figure", "--updates", f"{t}/u.csv.gz", *floors, "--out", f"{t}/m.png"])
+    main(["theory", "visits-table", "--updates", f"{t}/u.csv.gz", "--cells", f"{t}/c.csv.gz",
+          "--spread-floor", "1e-6", "--rel-tol", "1e-8", "--csv", f"{t}/v.csv",
+          "--md", f"{t}/v.md"])
     tspec = theory_spec(config, "bonus_taylor")
     tspec.update(n_ensembles=5, etas={"min": 1e-3, "max": 10.0, "num": 9})
-    theory_cli.main(["taylor", "--spec", json.dumps(tspec), "--data", f"{t}/t.csv.gz"])
-    theory_cli.main(["taylor-table", "--data", f"{t}/t.csv.gz", "--eta-fit-max", "1e-2",
-                     "--csv", f"{t}/t.csv", "--md", f"{t}/t.md"])
+    main(["theory", "taylor", "--spec", json.dumps(tspec), "--data", f"{t}/t.csv.gz"])
+    main(["theory", "taylor-table", "--data", f"{t}/t.csv.gz", "--eta-fit-max", "1e-2",
+          "--csv", f"{t}/t.csv", "--md", f"{t}/t.md"])
     ospec = theory_spec(config, "obe_operator")
     ospec.update(envs={"chain": {"n_states": 6, "gamma": 0.8}}, n_pairs=3, n_random_inits=1,
                  etas=[10.0])
-    theory_cli.main(["obe-operator", "--spec", json.dumps(ospec), "--updates", f"{t}/u.csv.gz",
-                     "--identity", f"{t}/i.csv.gz", "--csv", f"{t}/o.csv", "--md", f"{t}/o.md"])
+    main(["theory", "obe-operator", "--spec", json.dumps(ospec), "--updates", f"{t}/u.csv.gz",
+          "--identity", f"{t}/i.csv.gz", "--csv", f"{t}/o.csv", "--md", f"{t}/o.md"])
     moments = pd.read_csv(t / "m.csv")
     assert set(moments.n) == {2, 3, 4} and set(moments.schedule) >= {"config"}
     op = pd.read_csv(t / "o.csv")

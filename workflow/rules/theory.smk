@@ -64,7 +64,7 @@ rule theory_trace:
     params:
         spec=lambda w: canonical_json(theory_spec(config, "oql_trace", w.env)),
     shell:
-        "python -m obe.cli.theory trace --spec '{params.spec}' --updates {output.updates} "
+        "python -m obe theory trace --spec '{params.spec}' --updates {output.updates} "
         "--cells {output.cells} --identity {output.identity} > {log} 2>&1"
 
 
@@ -96,7 +96,7 @@ rule theory_moment_table:
         floors=TH_FLOORS,
         tol=TH_TRACE["rel_tol"],
     shell:
-        "python -m obe.cli.theory moment-table --updates {input.data} {params.floors} "
+        "python -m obe theory moment-table --updates {input.data} {params.floors} "
         "--rel-tol {params.tol} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
@@ -119,7 +119,7 @@ rule theory_moment_figure:
     params:
         floors=TH_FLOORS,
     shell:
-        "python -m obe.cli.theory moment-figure --updates {input.data} {params.floors} "
+        "python -m obe theory moment-figure --updates {input.data} {params.floors} "
         "--out {output} > {log} 2>&1"
 
 
@@ -150,7 +150,7 @@ rule theory_visits_table:
         floor=TH_TRACE["spread_floor"],
         tol=TH_TRACE["rel_tol"],
     shell:
-        "python -m obe.cli.theory visits-table --updates {input.updates} --cells {input.cells} "
+        "python -m obe theory visits-table --updates {input.updates} --cells {input.cells} "
         "--spread-floor {params.floor} --rel-tol {params.tol} --csv {output.csv} --md {output.md} "
         "> {log} 2>&1"
 
@@ -173,7 +173,7 @@ rule theory_visits_figure:
     conda:
         "../../envs/obe.yaml"
     shell:
-        "python -m obe.cli.theory visits-figure --updates {input.updates} --cells {input.cells} "
+        "python -m obe theory visits-figure --updates {input.updates} --cells {input.cells} "
         "--out {output} > {log} 2>&1"
 
 
@@ -190,7 +190,7 @@ rule theory_taylor_data:
     params:
         spec=canonical_json(theory_spec(config, "bonus_taylor")),
     shell:
-        "python -m obe.cli.theory taylor --spec '{params.spec}' --data {output} > {log} 2>&1"
+        "python -m obe theory taylor --spec '{params.spec}' --data {output} > {log} 2>&1"
 
 
 rule theory_taylor_table:
@@ -218,7 +218,7 @@ rule theory_taylor_table:
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "python -m obe.cli.theory taylor-table --data {input.data} --eta-fit-max {params.fit} "
+        "python -m obe theory taylor-table --data {input.data} --eta-fit-max {params.fit} "
         "--csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
@@ -241,7 +241,7 @@ rule theory_taylor_figure:
     params:
         fit=TH["bonus_taylor"]["eta_fit_max"],
     shell:
-        "python -m obe.cli.theory taylor-figure --data {input.data} --eta-fit-max {params.fit} "
+        "python -m obe theory taylor-figure --data {input.data} --eta-fit-max {params.fit} "
         "--out {output} > {log} 2>&1"
 
 
@@ -274,5 +274,5 @@ rule theory_obe_operator:
     params:
         spec=canonical_json(theory_spec(config, "obe_operator")),
     shell:
-        "python -m obe.cli.theory obe-operator --spec '{params.spec}' --updates {input.updates} "
+        "python -m obe theory obe-operator --spec '{params.spec}' --updates {input.updates} "
         "--identity {input.identity} --csv {output.csv} --md {output.md} > {log} 2>&1"

@@ -1,6 +1,6 @@
-"""Command line of the theory checks: ``python -m obe.theory_cli <check> ...`` (workflow/rules/theory.smk).
+"""``python -m obe theory <check> ...``: the theory checks (workflow/rules/theory.smk).
 
-Data commands take a run spec (JSON from :func:`obe.theory.theory_spec`) and write tidy
+Data commands take a run spec (JSON from :func:`obe.theory.specs.theory_spec`) and write tidy
 ``.csv.gz`` tables; table and figure commands only read those.
 
     trace            OQL with per-update records (eq. 12, bonus vs visits, eqs. 9-11 identity)
@@ -16,16 +16,19 @@ Data commands take a run spec (JSON from :func:`obe.theory.theory_spec`) and wri
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
 import numpy as np
 import pandas as pd
 
+from obe.cli.common import _int_at_least, _nonneg_float, _positive_float
+from obe.results.inputs import parse_json_arg, read_csv
+
 
 def _read(paths) -> pd.DataFrame:
-    return pd.concat([pd.read_csv(p) for p in paths], ignore_index=True)
+    return pd.concat([read_csv(p, "theory table", allow_empty=True) for p in paths],
+                     ignore_index=True)
 
 
 def _fmt(x, spec: str = ".3g") -> str:
@@ -63,7 +66,7 @@ def cmd_trace(args) -> None:
     from obe import results
     from obe.theory.trace import trace_spec_run
 
-    spec = json.loads(args.spec)
+    spec = parse_json_arg(args.spec, "--spec")
     t0 = time.perf_counter()
     res = trace_spec_run(spec)
     results.write_table(res["updates"], args.updates)
@@ -148,7 +151,7 @@ def cmd_taylor(args) -> None:
     from obe import results
     from obe.theory.taylor import bonus_taylor, eta_grid
 
-    spec = json.loads(args.spec)
+    spec = parse_json_arg(args.spec, "--spec")
     df = bonus_taylor(spec["n_members"], spec["gammas"], eta_grid(spec["etas"]),
                              spec["n_ensembles"], spec["value_std"], spec["seed"])
     results.write_table(df, args.data)
@@ -187,7 +190,7 @@ def cmd_obe_operator(args) -> None:
                                      obe_operator_table)
     from obe.environments.tabular import make_model
 
-    spec = json.loads(args.spec)
+    spec = parse_json_arg(args.spec, "--spec")
     t0 = time.perf_counter()
     models = {env: make_model(env, **kw) for env, kw in spec["envs"].items()}
     contraction = contraction_table(models, spec["n_members"], spec["etas"], spec["families"],
@@ -222,17 +225,18 @@ def cmd_obe_operator(args) -> None:
 
 
 # --------------------------------------------------------------------------- parser
-def main(argv=None) -> None:
-    p = argparse.ArgumentParser(prog="python -m obe.theory_cli", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="cmd", required=True)
+def add_subcommands(parent) -> None:
+    """Register ``theory`` and its checks on the ``python -m obe`` parser ``parent``."""
+    p = parent.add_parser("theory", help="the theory checks of Sec. II (trace, tables, figures)",
+                          description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="check", required=True)
 
     def floors(sp, tol=True):
-        sp.add_argument("--orders", type=int, nargs="+", required=True)
-        sp.add_argument("--spread-floor", type=float, required=True)
-        sp.add_argument("--standardized-floor", type=float, required=True)
+        sp.add_argument("--orders", type=_int_at_least(2), nargs="+", required=True)
+        sp.add_argument("--spread-floor", type=_positive_float, required=True)
+        sp.add_argument("--standardized-floor", type=_nonneg_float, required=True)
         if tol:
-            sp.add_argument("--rel-tol", type=float, required=True)
+            sp.add_argument("--rel-tol", type=_positive_float, required=True)
 
     s = sub.add_parser("trace", help="OQL with per-update records (one env, every schedule)")
     s.add_argument("--spec", required=True)
@@ -257,8 +261,8 @@ def main(argv=None) -> None:
     s = sub.add_parser("visits-table", help="bonus vs visits table")
     s.add_argument("--updates", nargs="+", required=True)
     s.add_argument("--cells", nargs="+", required=True)
-    s.add_argument("--spread-floor", type=float, required=True)
-    s.add_argument("--rel-tol", type=float, required=True)
+    s.add_argument("--spread-floor", type=_positive_float, required=True)
+    s.add_argument("--rel-tol", type=_positive_float, required=True)
     s.add_argument("--csv", required=True)
     s.add_argument("--md", required=True)
     s.set_defaults(func=cmd_visits_table)
@@ -276,14 +280,14 @@ def main(argv=None) -> None:
 
     s = sub.add_parser("taylor-table", help="eq. 8 table")
     s.add_argument("--data", nargs="+", required=True)
-    s.add_argument("--eta-fit-max", type=float, required=True)
+    s.add_argument("--eta-fit-max", type=_positive_float, required=True)
     s.add_argument("--csv", required=True)
     s.add_argument("--md", required=True)
     s.set_defaults(func=cmd_taylor_table)
 
     s = sub.add_parser("taylor-figure", help="eq. 8 figure")
     s.add_argument("--data", nargs="+", required=True)
-    s.add_argument("--eta-fit-max", type=float, required=True)
+    s.add_argument("--eta-fit-max", type=_positive_float, required=True)
     s.add_argument("--out", required=True)
     s.set_defaults(func=cmd_taylor_figure)
 
@@ -295,9 +299,3 @@ def main(argv=None) -> None:
     s.add_argument("--md", required=True)
     s.set_defaults(func=cmd_obe_operator)
 
-    args = p.parse_args(argv)
-    args.func(args)
-
-
-if __name__ == "__main__":
-    main()

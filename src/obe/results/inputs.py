@@ -29,9 +29,10 @@ def check_writable(path, arg: str) -> None:
 
 
 # =============================================================================== reading
-def read_csv(path, what: str = "table") -> pd.DataFrame:
+def read_csv(path, what: str = "table", allow_empty: bool = False) -> pd.DataFrame:
     """The CSV (or gzip-compressed CSV) table at ``path``; :class:`InputError` if it cannot be
-    read: missing, a folder, unreadable, empty, truncated or garbled."""
+    read: missing, a folder, unreadable, empty (unless ``allow_empty``: a header and no rows),
+    truncated or garbled."""
     p = Path(path)
     if not p.exists():
         _fail(p, f"no such {what}", "run the rule that makes it (snakemake builds missing "
@@ -47,7 +48,7 @@ def read_csv(path, what: str = "table") -> pd.DataFrame:
         kind = "gzip-compressed CSV" if p.name.endswith(".gz") else "CSV"
         reason = " ".join(str(err).split()) or type(err).__name__
         _fail(p, f"damaged {what}: cannot be read as {kind} ({reason})")
-    if df.empty:
+    if df.empty and not allow_empty:
         _fail(p, f"empty {what} (a header and no rows)")
     return df
 

@@ -1,0 +1,214 @@
+"""``python -m obe aggregate|grid|grid-table|table|runs-summary|table-join|sensitivity``: run
+tables and summaries in, summaries and tables out."""
+from __future__ import annotations
+
+from obe.cli.common import _expected_specs, _level, _nonneg_int, _positive_int
+from obe.results.inputs import parse_json_arg
+
+
+def cmd_aggregate(args) -> None:
+    from obe.analysis import aggregate
+    from obe import results
+    from obe.results.contract import read_run_tables
+
+    runs = read_run_tables(args.runs, _expected_specs(args.runs, args.expect, args.choice))
+    if args.env_label:
+        runs["env"] = args.env_label
+    results.write_table(aggregate.curves(runs, args.ci), args.curves)
+    results.write_table(aggregate.per_seed_scores(runs), args.scores)
+
+
+def cmd_grid(args) -> None:
+    from obe.analysis import grid
+    from obe import results
+    from obe.results.contract import read_run_tables
+
+    runs = read_run_tables(args.runs, _expected_specs(args.runs, args.expect),
+                               unique=("config", "seed"))  # grid points share the grid seeds
+    scores = grid.score_grid(runs, args.ci)
+    if not grid.is_finite_scores(scores):  # cannot happen after the run-table checks
+        raise SystemExit(f"error: grid: non-finite scores {scores.to_dict('records')}")
+    results.write_table(scores, args.scores)
+    results.atomic_write_text(args.choice, results.canonical_json(grid.choose(scores)) + "\n")
+
+
+def cmd_grid_table(args) -> None:
+    import pandas as pd
+
+    from obe.analysis import grid
+    from obe import results
+
+    from obe.errors import InputError
+    from obe.results.summaries import check_grid_scores, read_choice
+    from obe.results.inputs import read_csv
+
+    if len(args.scores) != len(args.choices):
+        raise InputError(f"--scores ({len(args.scores)} files) and --choices "
+                                f"({len(args.choices)}) must pair up, one of each per env")
+    per_env = [read_csv(p, "grid scores table") for p in args.scores]
+    for df, p in zip(per_env, args.scores):
+        check_grid_scores(df, p)
+    scores = pd.concat(per_env, ignore_index=True)
+    choices = {}
+    for env_scores, c_path in zip(per_env, args.choices):
+        choices[env_scores.env.iloc[0]] = read_choice(c_path, sorted(set(env_scores.algo)))
+    results.write_table(scores, args.csv)
+    results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci))
+
+
+def cmd_table(args) -> None:
+    import pandas as pd
+
+    from obe.analysis import aggregate
+    from obe import results
+
+    from obe.errors import InputError
+    from obe.results.summaries import check_scores
+    from obe.results.inputs import parse_expect, read_csv
+
+    expect = parse_expect(args.expect, len(args.scores), "--expect",
+                                 "score expectations {env, algos, seeds, budget}")
+    frames = []
+    for p, e in zip(args.scores, expect):
+        frames.append(read_csv(p, "per-seed scores table"))
+        check_scores(frames[-1], p, e)
+    scores = pd.concat(frames, ignore_index=True)
+    envs = [f.env.iloc[0] for f in frames]
+    if len(set(envs)) != len(envs):
+        raise InputError(f"--scores: two files hold the same env ({envs})")
+    df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
+    results.write_table(df, args.csv)
+    results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
+
+
+def cmd_runs_summary(args) -> None:
+    from obe.analysis import aggregate
+    from obe import results
+    from obe.results.contract import read_run_tables
+
+    scores = aggregate.per_seed_scores(read_run_tables(args.runs))
+    df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
+    results.write_table(df, args.csv)
+    results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
+
+
+def cmd_sensitivity(args) -> None:
+    import pandas as pd
+
+    from obe import results
+    from obe.analysis import sensitivity
+
+    readings = parse_json_arg(args.readings, "--readings")
+    if len(args.names) != len(args.summaries):
+        raise SystemExit(f"sensitivity: {len(args.names)} --names for {len(args.summaries)} "
+                         "--summaries (one summary table per reading, in the same order)")
+    unknown = [n for n in args.names if n not in readings]
+    if unknown:
+        raise SystemExit(f"sensitivity: --names {unknown} are not in --readings {sorted(readings)}")
+    summaries = {n: pd.read_csv(p) for n, p in zip(args.names, args.summaries)}
+    table = sensitivity.sensitivity_table(summaries, {n: readings[n] for n in args.names})
+    results.write_table(table, args.csv)
+    results.atomic_write_text(args.md, sensitivity.sensitivity_markdown(table))
+    results.atomic_write_text(args.section, sensitivity.section_markdown(table) + "\n"
+                              + f"![Sensitivity of the tabular verdicts]({args.figure})\n\n"
+                              + sensitivity.sensitivity_markdown(table))
+
+
+def cmd_table_join(args) -> None:
+    import pandas as pd
+
+    from obe.analysis import aggregate
+    from obe import results
+
+    from obe.errors import InputError
+    from obe.results.summaries import check_summary
+    from obe.results.inputs import read_csv
+
+    halves = {}
+    for half, p in (("tabular", args.tabular), ("deep", args.deep)):
+        halves[half] = read_csv(p, f"{half} summary table")
+        check_summary(halves[half], p)
+    try:
+        df = aggregate.joined_summary(halves)
+    except ValueError as err:
+        raise InputError(f"--tabular {args.tabular}, --deep {args.deep}: {err}; "
+                                "rebuild both tables with the same code") from None
+    results.write_table(df, args.csv)
+    results.atomic_write_text(args.md, aggregate.summary_markdown(df, aggregate.BOTH, args.ci,
+                                                                  args.reps))
+
+
+def add_subcommands(sub) -> None:
+    """Register ``aggregate, grid, grid-table, table, runs-summary, table-join, sensitivity`` on the ``python -m obe`` parser ``sub``."""
+    a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")
+    a.add_argument("--runs", nargs="+", required=True)
+    a.add_argument("--curves", required=True)
+    a.add_argument("--scores", required=True)
+    a.add_argument("--ci", type=_level, required=True)
+    a.add_argument("--env-label", help="name of the env in the summaries (e.g. taxi_deep)")
+    a.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
+                                    "file, in order (obe.checks.check_run_table)")
+    a.add_argument("--choice", help="deep finals: the grid choice file the expected specs "
+                                    "take (network, hidden, bootstrap) from")
+    a.set_defaults(func=cmd_aggregate)
+
+    g = sub.add_parser("grid", help="grid-search tables -> scores, choice file, grid table")
+    g.add_argument("--runs", nargs="+", required=True)
+    g.add_argument("--ci", type=_level, required=True)
+    g.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
+                                    "file, in order")
+    g.add_argument("--scores", required=True, help="output .csv.gz of per-point scores")
+    g.add_argument("--choice", required=True, help="output JSON {algo: {network, hidden, bootstrap}}")
+    g.set_defaults(func=cmd_grid)
+
+    gt = sub.add_parser("grid-table", help="per-env grid scores + choices -> grid table")
+    gt.add_argument("--scores", nargs="+", required=True)
+    gt.add_argument("--choices", nargs="+", required=True)
+    gt.add_argument("--ci", type=_level, required=True)
+    gt.add_argument("--csv", required=True)
+    gt.add_argument("--md", required=True)
+    gt.set_defaults(func=cmd_grid_table)
+
+    tb = sub.add_parser("table", help="per-seed scores -> summary table (.csv + .md)")
+    tb.add_argument("--scores", nargs="+", required=True)
+    tb.add_argument("--half", choices=["tabular", "deep"], required=True)
+    tb.add_argument("--ci", type=_level, required=True)
+    tb.add_argument("--reps", type=_positive_int, required=True)
+    tb.add_argument("--seed", type=_nonneg_int, required=True)
+    tb.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
+                                     "of each --scores file, in order")
+    tb.add_argument("--csv", required=True)
+    tb.add_argument("--md", required=True)
+    tb.set_defaults(func=cmd_table)
+
+    rs = sub.add_parser("runs-summary", help="run tables -> per-seed scores -> summary table")
+    rs.add_argument("--runs", nargs="+", required=True)
+    rs.add_argument("--half", choices=["tabular", "deep"], required=True)
+    rs.add_argument("--ci", type=_level, required=True)
+    rs.add_argument("--reps", type=_positive_int, required=True)
+    rs.add_argument("--seed", type=_nonneg_int, required=True)
+    rs.add_argument("--csv", required=True)
+    rs.add_argument("--md", required=True)
+    rs.set_defaults(func=cmd_runs_summary)
+
+    se = sub.add_parser("sensitivity", help="per-reading summary tables -> sensitivity table, "
+                                            "report section")
+    se.add_argument("--readings", required=True, help="JSON: the config's sensitivity readings")
+    se.add_argument("--names", nargs="+", required=True, help="the readings, in report order")
+    se.add_argument("--summaries", nargs="+", required=True, help="their summary tables (.csv)")
+    se.add_argument("--csv", required=True)
+    se.add_argument("--md", required=True)
+    se.add_argument("--section", required=True, help="output: the report section (.md)")
+    se.add_argument("--figure", required=True,
+                    help="the sensitivity figure's path relative to the report (for its link)")
+    se.set_defaults(func=cmd_sensitivity)
+
+    tj = sub.add_parser("table-join", help="the tabular and deep summary tables as one")
+    tj.add_argument("--tabular", required=True, help="the tabular summary table (.csv)")
+    tj.add_argument("--deep", required=True, help="the deep summary table (.csv)")
+    tj.add_argument("--ci", type=_level, required=True, help="as the tables were made with")
+    tj.add_argument("--reps", type=_positive_int, required=True,
+                    help="as the tables were made with")
+    tj.add_argument("--csv", required=True)
+    tj.add_argument("--md", required=True)
+    tj.set_defaults(func=cmd_table_join)

@@ -1,0 +1,96 @@
+"""Helpers every command group shares: argument types with one message format, the thread
+setting of a job, and the deep finals' grid choice merged into their expected specs."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+
+
+def _int_at_least(low: int):
+    """argparse type: an integer >= ``low`` (one message format for every such argument)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{value} is not allowed: must be >= {low}")
+        return value
+
+    return parse
+
+
+_positive_int = _int_at_least(1)
+
+
+_nonneg_int = _int_at_least(0)
+
+
+def _level(text: str) -> float:
+    """argparse type: a confidence level strictly between 0 and 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: must lie in (0, 1), "
+                                         "e.g. 0.95")
+    return value
+
+
+def _threads(n: int) -> None:
+    """Make numba, torch and BLAS use exactly ``n`` threads (Snakemake's ``threads``)."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[var] = str(n)
+    import numba
+
+    numba.set_num_threads(n)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(n)
+
+
+def _with_choice(spec: dict, choice_path: str | None) -> dict:
+    """A deep spec with the grid choice file's (network, hidden, bootstrap) merged into its hyper."""
+    from obe.errors import InputError
+    from obe.results.summaries import read_choice
+
+    if not choice_path:
+        return spec
+    if spec.get("kind") != "deep":
+        raise InputError("--choice: only deep final runs read a grid choice file")
+    from obe.analysis.grid import merge_choice
+
+    choice = read_choice(choice_path, [spec.get("algo")])
+    try:
+        return dict(spec, hyper=merge_choice(spec["hyper"], choice, spec["algo"]))
+    except (ValueError, TypeError) as err:
+        raise InputError(f"--choice {choice_path}: {err}") from None
+
+
+def _expected_specs(runs: list, expect: str | None, choice: str | None = None) -> list:
+    """``--expect``: the DAG's run spec per ``--runs`` file (deep finals: with ``--choice``)."""
+    from obe.results.inputs import parse_expect
+
+    specs = parse_expect(expect, len(runs), "--expect", "run specs")
+    return [_with_choice(s, choice) if s is not None else None for s in specs]
+
+
+def _float_above(low: float, strict: bool):
+    """argparse type: a finite number > ``low`` (``strict``) or >= ``low``."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(
+                f"{value} is not allowed: must be a finite number {'>' if strict else '>='} {low:g}")
+        return value
+
+    return parse
+
+
+_positive_float = _float_above(0.0, strict=True)
+_nonneg_float = _float_above(0.0, strict=False)

@@ -1,0 +1,80 @@
+"""``python -m obe scaling-scores|scaling-table|scaling-plot|scaling-section``: the chain
+scaling study (:mod:`obe.analysis.scaling`) from run tables to its report section."""
+from __future__ import annotations
+
+import pandas as pd
+
+from obe.analysis.scaling import (chain_scores, figure_chain_scaling, scaling_markdown,
+                                  scaling_table, section_markdown)
+from obe.cli.common import _int_at_least, _level
+
+
+# --------------------------------------------------------------------------- command line
+def _cmd_scores(args) -> None:
+    from obe.results import write_table
+
+    write_table(chain_scores(args.runs), args.out)
+
+
+def _cmd_table(args) -> None:
+    from obe.results import atomic_write_text, write_table
+
+    df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit)
+    write_table(df, args.csv)
+    atomic_write_text(args.md, scaling_markdown(df, args.ci))
+
+
+def _cmd_plot(args) -> None:
+    figure_chain_scaling(_read_table(args.table), args.out, args.ci)
+
+
+def _read_table(path) -> pd.DataFrame:
+    # `not_reached` is a list of lengths or empty; everything else numeric or NaN
+    return pd.read_csv(path, dtype={"not_reached": str}, keep_default_na=False,
+                       na_values=["", "NaN", "nan"]).fillna({"not_reached": ""})
+
+
+def _cmd_section(args) -> None:
+    import os
+    from pathlib import Path
+
+    from obe.results import atomic_write_text
+
+    rel = os.path.relpath(Path(args.figure).resolve(), Path(args.report_dir).resolve())
+    text = section_markdown(_read_table(args.table), table_md=Path(args.table_md).read_text(),
+                            figure_rel=Path(rel).as_posix(), floor=args.floor,
+                            per_n2=args.per_n2, ci=args.ci)
+    atomic_write_text(args.out, text)
+
+
+def add_subcommands(sub) -> None:
+    """Register ``scaling-scores``, ``scaling-table``, ``scaling-plot``, ``scaling-section``."""
+    s = sub.add_parser("scaling-scores", help="chain run tables at any lengths -> per-seed scores")
+    s.add_argument("--runs", nargs="+", required=True)
+    s.add_argument("--out", required=True, help="output .csv.gz")
+    s.set_defaults(func=_cmd_scores)
+
+    t = sub.add_parser("scaling-table", help="per-seed scores -> chain scaling table (.csv + .md)")
+    t.add_argument("--scores", required=True)
+    t.add_argument("--ci", type=_level, required=True)
+    t.add_argument("--min-fit", type=_int_at_least(3), required=True, help="scaling.fit_min_lengths")
+    t.add_argument("--csv", required=True)
+    t.add_argument("--md", required=True)
+    t.set_defaults(func=_cmd_table)
+
+    p = sub.add_parser("scaling-plot", help="chain scaling table -> log-log figure")
+    p.add_argument("--table", required=True, help="the scaling table (.csv)")
+    p.add_argument("--ci", type=_level, required=True, help="as the table was made with")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=_cmd_plot)
+
+    r = sub.add_parser("scaling-section", help="chain scaling table -> report section (.md)")
+    r.add_argument("--table", required=True, help="the scaling table (.csv)")
+    r.add_argument("--table-md", required=True)
+    r.add_argument("--figure", required=True, help="the figure (.png) the section shows")
+    r.add_argument("--report-dir", required=True, help="folder of the report (figure links)")
+    r.add_argument("--floor", type=_int_at_least(1), required=True, help="scaling.budget.floor")
+    r.add_argument("--per-n2", type=float, required=True, help="scaling.budget.per_n2")
+    r.add_argument("--ci", type=_level, required=True, help="as the table was made with")
+    r.add_argument("--out", required=True)
+    r.set_defaults(func=_cmd_section)
