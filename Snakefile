@@ -31,8 +31,9 @@ report: "workflow/report/workflow.rst"
 # Every rule names its software environment with `conda:` (used under `--sdm conda`):
 # envs/obe.yaml, the same pins as pyproject.toml; rules in workflow/rules/ name it as
 # ../../envs/obe.yaml (a rule's paths are relative to its own file). Helper functions of the
-# rule files live in obe.dag; shell commands read only their rule's own input, output, params,
-# log and threads (`snakemake --lint` and `snakefmt --check .` are clean: tests/test_lint.py).
+# rule files live in obe.workflow (dag: paths, specs: run specs); shell commands read only their
+# rule's own input, output, params, log and threads (`snakemake --lint` and `snakefmt --check .`
+# are clean: tests/workflow/test_lint.py).
 
 
 try:  # one line per problem naming the key path, e.g. tabular/seeds/count; no traceback

@@ -9,7 +9,7 @@ floor torch's wheels need anyway): a cpXY wheel, an abi3 wheel with a lower mini
 pure-Python (py3-none-any) wheel, whose own `requires-python` admits that version. An sdist-only
 pin counts as not resolvable, except the few named in PURE_SDIST: pure-Python projects that
 publish no wheel, which pip builds locally into a py3-none-any wheel without a compiler (shown as
-"sdist"; tests/test_check_pins.py checks that the installed copy is such a wheel). Prints a
+"sdist"; tests/packaging/test_check_pins.py checks that the installed copy is such a wheel). Prints a
 table and exits 1 unless the versions on which every pin installs are exactly the ones
 `requires-python` admits, 2 if PyPI cannot be reached (each request has a timeout and three
 tries; a failure is reported, never waited out).

@@ -1,5 +1,5 @@
 # Conda environment for `snakemake --sdm conda`: the same pins as pyproject.toml
-# (tests/test_packaging.py checks that the two lists agree).
+# (tests/packaging/test_packaging.py checks that the two lists agree).
 name: obe
 channels:
   - conda-forge

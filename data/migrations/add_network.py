@@ -9,7 +9,7 @@ Their results do not change; their specs now say so, as the code writes them tod
 * grid runs and their benchmark files take the new names ``<algo>_<network>_h<H>_<boot>``.
 
 Only the one spec line of each packed table changes (the packed format stores it once); the
-rows are byte for byte the same. ``tests/test_published_data.py`` retrains committed deep seeds
+rows are byte for byte the same. ``tests/results/test_published_data.py`` retrains committed deep seeds
 from the migrated specs and requires the same rows. Run once from the repository root:
 ``python data/migrations/add_network.py`` (a second run finds nothing to do).
 """

@@ -13,7 +13,7 @@ from obe.workflow import dag
 from obe.workflow.config import load_config
 from obe.workflow.specs import reading_spec, tabular_spec
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 ENV = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ['PATH']}")
 CLEAN = "Congratulations, your workflow is in a good condition!"

@@ -40,7 +40,7 @@ from obe.environments.tabular import make_model
 from obe.results import EVAL_RETURN, TRAIN_RETURN, canonical_json
 from obe.training.tabular import train_tabular
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAPER, SMOKE = ROOT / "config" / "config.yaml", ROOT / "config" / "smoke.yaml"
 DOC = ROOT / "docs" / "reliability.md"
 SNAKEMAKE = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))

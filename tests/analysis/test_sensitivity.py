@@ -1,5 +1,5 @@
 """Sensitivity readings: specs (reuse of the main runs), strict validation, verdict table and
-the generated report section (kernel options against reference_run: tests/test_tabular.py)."""
+the generated report section (kernel options against reference_run: tests/algorithms/test_tabular.py)."""
 import subprocess
 import sys
 

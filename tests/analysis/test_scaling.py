@@ -17,7 +17,7 @@ from obe.workflow.specs import (scaling_lengths, scaling_reuses_main, scaling_sp
 from obe.analysis.scaling import fit_growth, scaling_markdown, scaling_table, section_markdown
 from obe.analysis.statistics import format_steps, km_median
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 # --------------------------------------------------------------------------- Kaplan-Meier

@@ -24,7 +24,7 @@ import pytest
 
 from obe.results.published import read_sums, unpack
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data"
 FIGURES = ROOT / "figures"
 pytestmark = pytest.mark.skipif(not (DATA / "run_info.json").exists(),

@@ -18,7 +18,7 @@ from obe.algorithms.tabular import TabularHyper, reference_run
 from obe.environments.tabular import TabularMDP, chain, frozen_lake
 from obe.operators import bonus, central_moment
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ORDERS = (2, 3, 4)
 
 

@@ -17,7 +17,7 @@ from obe.algorithms.deep import ODQN, ConvHeads, DeepHyper, seed_streams, taxi_i
 from obe.environments.tabular import taxi
 from obe.training.deep import train_deep_block
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TINY = dict(n_steps=400, n_members=4, hidden=8, bootstrap=True, mask_prob=2 / 3, batch_size=16,
             initial_replay=40, replay_capacity=200, target_update=20, lr=1e-3, adam_eps=1e-8,
             gamma=0.99, eval_every=100, eps_start=1.0, eps_end=0.05, eps_decay_fraction=0.5,

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from packaging.specifiers import SpecifierSet
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("check_pins", ROOT / ".ci" / "check_pins.py")
 cp = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(cp)
