@@ -3,7 +3,7 @@ by running this before and after it and comparing the output line for line.
 
 For every (env, algo) asked for, trains one block (``config/config.yaml`` final-run settings,
 the pinned hidden units or ``--hidden``, budget ``--steps``) with
-:func:`obe.train_deep.run_deep_block` and prints one JSON line with the SHA-256 of the tidy
+:func:`obe.training.deep.run_deep_block` and prints one JSON line with the SHA-256 of the tidy
 table (its CSV with every float written by ``repr``, i.e. exactly), of the trained
 online and target weights (raw bytes), of eta (ODQN), and the mean final evaluation return
 for the eye.

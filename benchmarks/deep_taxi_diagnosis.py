@@ -421,7 +421,7 @@ def torso_share(agent, batch, y: torch.Tensor) -> dict:
 # =============================================================================== traced run
 def traced_run(variant: str, hyper: dict, seeds: list[int], model_kw: dict,
                trace_every: int, record_at: list[int], out=emit, record_seed: int = 12345):
-    """Train like :func:`obe.train_deep.run_deep_block` (same loop, same streams) with tracing.
+    """Train like :func:`obe.training.deep.run_deep_block` (same loop, same streams) with tracing.
 
     Returns (evaluation returns (n_evals, P) at step 0 and every eval_every, the agent)."""
     cls, hyper = variant_setup(variant, hyper)

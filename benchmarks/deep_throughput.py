@@ -3,7 +3,7 @@
 Prints one JSON object per line:
 {"algo", "env", "seeds", "impl": "batched"|"reference"|"sb3", "seed_steps_per_s", ...}
 
-* "batched": :func:`obe.train_deep.train_deep_block` on a block of ``--seeds``
+* "batched": :func:`obe.training.deep.train_deep_block` on a block of ``--seeds``
   seeds, the whole loop (acting, environment, replay, learning, and the
   evaluation at step 0 and every ``eval_every`` steps), with the hyper-parameters
   of ``config/config.yaml`` (``final`` pinned hidden units, or ``--hidden``)

@@ -1,7 +1,7 @@
 """Deep targets on real training batches, and the Taxi diagnosis script's machinery.
 
 ``benchmarks/deep_taxi_diagnosis.py`` re-runs deep Taxi training with tracing; these tests
-pin that its loop *is* the training of :func:`obe.train_deep.train_deep_block` (same
+pin that its loop *is* the training of :func:`obe.training.deep.train_deep_block` (same
 evaluation returns), that the agents' eq.-13 targets, eq.-14 violation counts and eq.-15
 eta updates agree with an independent float64 numpy recomputation on batches drawn from a
 real replay memory, and that the diagnostic ablation does what it says.

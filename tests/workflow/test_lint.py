@@ -1,6 +1,6 @@
 """Snakemake's own conventions, as the Snakemake workflow catalog checks them: `snakemake --lint`
 reports nothing and `snakefmt --check .` passes (the Snakefile and workflow/rules/*.smk), and the
-rule files' path helpers (obe.dag) give the paths the rules produce."""
+rule files' path helpers (obe.workflow.dag) give the paths the rules produce."""
 import os
 import shutil
 import subprocess
@@ -45,7 +45,7 @@ def test_snakefmt_check_passes():
     assert "7 file(s) would be left unchanged" in out, out  # Snakefile and the six .smk
 
 
-# ---- obe.dag: the helpers the rule files import
+# ---- obe.workflow.dag: the helpers the rule files import
 @pytest.fixture(scope="module")
 def smoke():
     return load_config(ROOT / "config" / "config.yaml", ROOT / "config" / "smoke.yaml")

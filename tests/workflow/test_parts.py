@@ -1,4 +1,4 @@
-"""A deep regeneration made by parts: `obe.parts.deep_part` counts a table only if it holds
+"""A deep regeneration made by parts: `obe.workflow.parts.deep_part` counts a table only if it holds
 the run the DAG expects at its path, and `publish-part` -> `restore-tree` round-trips a part."""
 import gzip
 import json

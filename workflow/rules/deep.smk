@@ -1,7 +1,7 @@
 # Deep half (Sec. III): grid search on the grid seeds -> choice file -> final runs on the final
 # seeds -> summaries -> Fig. 3 deep panels, the grid table and the deep summary table.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, TAB_ENVS, canonical_json,
-# expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.dag.
+# expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.workflow.dag.
 from obe.catalog import ALL_NETWORKS, DEEP_ENV_LABEL  # noqa: E402
 from obe.workflow.specs import deep_envs, deep_final_blocks, deep_final_spec  # noqa: E402
 from obe.workflow.specs import deep_grid_spec, grid_points  # noqa: E402

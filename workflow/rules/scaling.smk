@@ -1,7 +1,7 @@
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N.
 # Included from the Snakefile; uses its globals R, F, P, STATS, RUN_INFO, TAB_ALGOS, TAB_BLOCKS,
-# canonical_json; the path helpers (both, scaling_run) are in obe.dag. Every job is a main chain
-# job with another n_states (obe.config.scaling_spec), trained by the same `python -m obe train`
+# canonical_json; the path helpers (both, scaling_run) are in obe.workflow.dag. Every job is a main chain
+# job with another n_states (obe.workflow.specs.scaling_spec), trained by the same `python -m obe train`
 # as the main runs; a job whose spec equals the main chain job's (N = 50 at the main budget)
 # reads the main run's file, so nothing is trained twice.
 from obe.workflow.specs import scaling_lengths, scaling_reuses_main, scaling_spec  # noqa: E402

@@ -1,7 +1,7 @@
 # Sensitivity of the tabular verdicts (config `sensitivity:`): each reading's runs -> one summary
 # table per reading -> the sensitivity table, figure and report section.
 # Included from the Snakefile; uses its globals R, F, STATS, RUN_INFO, canonical_json; the path
-# helpers (both, sens_jobs, sens_runs, sens_summary) are in obe.dag. A run whose spec under a
+# helpers (both, sens_jobs, sens_runs, sens_summary) are in obe.workflow.dag. A run whose spec under a
 # reading equals the main run's spec *is* the main run (same path), so nothing is trained twice
 # and the baseline retrains nothing.
 import os

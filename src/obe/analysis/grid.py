@@ -27,7 +27,7 @@ def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
     ev = runs[runs.metric == results.EVAL_RETURN].copy()
     cfg = ev.config.map(json.loads)
     # a deep run table's config: the hyper-parameters under "hyper", the env's settings (the
-    # network among them) at the top level (obe.train_deep.run_deep_block)
+    # network among them) at the top level (obe.training.deep.run_deep_block)
     ev["network"] = cfg.map(lambda c: c["network"])
     for key in ("hidden", "bootstrap"):
         ev[key] = cfg.map(lambda c, k=key: c["hyper"][k])

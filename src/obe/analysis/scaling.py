@@ -2,7 +2,7 @@
 
 The deep-exploration test of Osband et al. (2016, the paper's ref. [25]): an agent that explores
 deeply finds the far reward in a time polynomial in N, a dithering one in a time exponential in
-N. The runs are the main chain runs at other lengths (:func:`obe.config.scaling_spec`); this
+N. The runs are the main chain runs at other lengths (:func:`obe.workflow.specs.scaling_spec`); this
 module turns their per-seed scores into statistics, a table, a figure and the report section.
 
 Statistics (every one respects censoring: a seed that never saw the far reward within its budget
@@ -68,7 +68,7 @@ def fit_growth(lengths, medians, ci: float = 0.95, min_points: int = 3) -> dict:
 
 # --------------------------------------------------------------------------- data
 def chain_scores(paths) -> pd.DataFrame:
-    """Per-seed scores (:func:`obe.aggregate.per_seed_scores`) of chain run tables at any
+    """Per-seed scores (:func:`obe.analysis.aggregate.per_seed_scores`) of chain run tables at any
     lengths, with ``n_states`` read from each table's own run spec."""
     from obe.results.contract import read_run_tables
 

@@ -1,7 +1,7 @@
 """Sensitivity of the tabular verdicts to the readings of `sensitivity:` in the config.
 
 Each reading's runs go through the same training rule and kernel as the main runs and through
-the same summary table (:func:`obe.aggregate.summary_table`); the verdicts come from
+the same summary table (:func:`obe.analysis.aggregate.summary_table`); the verdicts come from
 :func:`obe.report.tabular_claim_checks`, the function the report uses, so the sensitivity table
 and the report cannot disagree. Analysis returns tables; :func:`figure_sensitivity` only draws.
 """

@@ -139,7 +139,8 @@ def cmd_table_join(args) -> None:
 
 
 def add_subcommands(sub) -> None:
-    """Register ``aggregate, grid, grid-table, table, runs-summary, table-join, sensitivity`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``aggregate``, ``grid``, ``grid-table``, ``table``, ``runs-summary``,
+    ``table-join`` and ``sensitivity`` on the ``python -m obe`` parser ``sub``."""
     a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")
     a.add_argument("--runs", nargs="+", required=True)
     a.add_argument("--curves", required=True)
@@ -147,7 +148,7 @@ def add_subcommands(sub) -> None:
     a.add_argument("--ci", type=_level, required=True)
     a.add_argument("--env-label", help="name of the env in the summaries (e.g. taxi_deep)")
     a.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
-                                    "file, in order (obe.checks.check_run_table)")
+                                    "file, in order (obe.results.contract.check_run_table)")
     a.add_argument("--choice", help="deep finals: the grid choice file the expected specs "
                                     "take (network, hidden, bootstrap) from")
     a.set_defaults(func=cmd_aggregate)

@@ -87,7 +87,8 @@ def cmd_check(args) -> None:
 
 
 def add_subcommands(sub) -> None:
-    """Register ``run-info, publish, publish-part, restore, restore-tree, sums, check`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``run-info``, ``publish``, ``publish-part``, ``restore``, ``restore-tree``,
+    ``sums`` and ``check`` on the ``python -m obe`` parser ``sub``."""
     ri = sub.add_parser("run-info", help="provenance of a results tree (Python, packages, CPU)")
     ri.add_argument("--source", choices=["train", "published"], required=True)
     ri.add_argument("--out", required=True)

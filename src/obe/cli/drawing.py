@@ -62,7 +62,7 @@ def cmd_report(args) -> None:
 
 
 def add_subcommands(sub) -> None:
-    """Register ``plot, report`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``plot`` and ``report`` on the ``python -m obe`` parser ``sub``."""
     pl = sub.add_parser("plot", help="draw one figure from summary tables")
     pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3",
                                      "sensitivity"])

@@ -46,7 +46,7 @@ def cmd_train(args) -> None:
 def add_subcommands(sub) -> None:
     """Register ``train`` on the ``python -m obe`` parser ``sub``."""
     t = sub.add_parser("train", help="run one training job (a run spec) and write its table")
-    t.add_argument("--spec", required=True, help="run spec as JSON (see obe.config)")
+    t.add_argument("--spec", required=True, help="run spec as JSON (see obe.workflow.config)")
     t.add_argument("--out", required=True, help="output .csv.gz")
     t.add_argument("--threads", type=_positive_int, required=True)
     t.add_argument("--choice", help="deep final runs: the grid rule's choice file (JSON)")

@@ -64,7 +64,7 @@ def spec_budget(spec: dict) -> tuple[int, int]:
 
 def recorded_spec(config: dict) -> dict:
     """The run spec a table records: tabular tables record the spec itself, deep tables
-    ``{..., "spec": spec}`` (see :func:`obe.cli.cmd_train`)."""
+    ``{..., "spec": spec}`` (see :func:`obe.cli.training.cmd_train`)."""
     return config["spec"] if "spec" in config else config
 
 

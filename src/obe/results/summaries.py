@@ -50,7 +50,7 @@ def _single_env(df: pd.DataFrame, path, env: str | None) -> str:
 
 
 def check_scores(df: pd.DataFrame, path, expect: dict | None = None) -> None:
-    """Per-seed scores of one env (:func:`obe.aggregate.per_seed_scores`). ``expect``:
+    """Per-seed scores of one env (:func:`obe.analysis.aggregate.per_seed_scores`). ``expect``:
     ``{"env", "algos", "seeds", "budget"}`` (:func:`expected_scores`) or ``None``."""
     expect = expect or {}
     _columns(df, path, SCORES_COLUMNS)
@@ -79,7 +79,7 @@ def check_scores(df: pd.DataFrame, path, expect: dict | None = None) -> None:
 
 
 def check_curves(df: pd.DataFrame, path, expect: dict | None = None) -> None:
-    """Learning curves of one env (:func:`obe.aggregate.curves`). NaN is allowed only where
+    """Learning curves of one env (:func:`obe.analysis.aggregate.curves`). NaN is allowed only where
     no seed has a value (``n = 0``: train_return of an interval in which no episode ended);
     inf never. ``expect``: ``{"env", "algos", "seeds"}`` or ``None``."""
     expect = expect or {}
@@ -117,7 +117,7 @@ def check_curves(df: pd.DataFrame, path, expect: dict | None = None) -> None:
 
 
 def check_grid_scores(df: pd.DataFrame, path, env: str | None = None) -> None:
-    """The grid search's per-point scores of one env (:func:`obe.grid.score_grid`)."""
+    """The grid search's per-point scores of one env (:func:`obe.analysis.grid.score_grid`)."""
     _columns(df, path, GRID_COLUMNS)
     _single_env(df, path, env)
     _finite(df, path, ["hidden", "n", "score", "ci_low", "ci_high"])
@@ -149,7 +149,7 @@ def read_choice(path, algos=None) -> dict:
 
 
 def check_summary(df: pd.DataFrame, path) -> None:
-    """A per-half summary table (:func:`obe.aggregate.summary_table`): one row per (env,
+    """A per-half summary table (:func:`obe.analysis.aggregate.summary_table`): one row per (env,
     algo), no inf, NaN only in the probability-of-improvement columns (the method's own row)
     and in the Kaplan-Meier columns (a median not reached within the budget)."""
     for col in ("env", "algo", "n"):

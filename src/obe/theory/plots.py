@@ -23,7 +23,7 @@ def _env_color(env: str):
 def figure_moment_scaling(points: pd.DataFrame, path) -> None:
     """Eq. 12: measured M_n(after)/M_n(before) against (1 - alpha)^n, and the errors.
 
-    ``points``: :func:`obe.theory.moment_points` (quantity Q~ only is drawn; Q is identical
+    ``points``: :func:`obe.theory.moments.moment_points` (quantity Q~ only is drawn; Q is identical
     up to rounding and is in the table).
     """
     _style()

@@ -71,7 +71,7 @@ def check_finite_tensors(named: dict, step: int, seeds) -> None:
 
 # =============================================================================== guards
 def check_finite_agent(agent, step: int, seeds, eval_return=None) -> None:
-    """Stop the job (:class:`obe.checks.NumericalError` naming the seed, the step and the
+    """Stop the job (:class:`obe.errors.NumericalError` naming the seed, the step and the
     values) if the population's online or target weights, ODQN's eta or the evaluation
     returns just computed hold a NaN or inf, so that none reaches a table."""
     named = {f"weights {k}": v for k, v in agent.params.items()}

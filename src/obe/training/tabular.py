@@ -1,7 +1,7 @@
 """One training job: one (environment, algorithm) over a block of seeds -> tidy table.
 
 The job is fully described by a *run spec* (plain JSON data, built from the
-validated config by :func:`obe.config.tabular_spec`): the model parameters,
+validated config by :func:`obe.workflow.specs.tabular_spec`): the model parameters,
 the hyper-parameters, the seeds and the step budget. Nothing else influences
 the result, so the same spec gives a bit-identical table.
 """

@@ -120,7 +120,7 @@ def load_smoke() -> dict:
 
 def check_config(config: dict, source: str = "config") -> None:
     """What the schema cannot express: contradictory settings and unwritable output folders.
-    Raises :class:`obe.config.ConfigError` naming the key path and what is allowed."""
+    Raises :class:`obe.errors.ConfigError` naming the key path and what is allowed."""
     def bad(key: str, problem: str):
         raise ConfigError(f"{source}: {key}: {problem}")
 
