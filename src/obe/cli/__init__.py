@@ -37,17 +37,18 @@ def _one_line(err: BaseException) -> str:
 
 def run(args) -> None:
     """Run a parsed command: the one error boundary of every command. The project's own errors
-    (a bad config, input file, argument or run spec; a NaN/inf in a learner) and the errors of
-    the environment (a missing, unreadable or damaged file, a folder where a file belongs, bad
-    JSON) print one line ``error: ...`` and exit with status 2, without a traceback (set
+    (a bad config, input file, argument or run spec; unusable published data; a NaN/inf in a
+    learner) and the errors of the environment (a missing, unreadable or damaged file, a folder
+    where a file belongs, bad JSON) print one line ``error: ...`` and exit with status 2, without a traceback (set
     ``OBE_TRACEBACK=1`` to see it); anything else is a bug and keeps its traceback."""
     import pandas as pd
 
     from obe.errors import ConfigError, InputError, NumericalError
+    from obe.results.published import PublishedError
 
     try:
         args.func(args)
-    except (ConfigError, InputError, NumericalError) as err:
+    except (ConfigError, InputError, NumericalError, PublishedError) as err:
         if os.environ.get("OBE_TRACEBACK"):
             raise
         for line in str(err).splitlines() or [type(err).__name__]:
