@@ -30,3 +30,15 @@ def with_network(hyper: dict, network: str) -> dict:
             for k in keys:
                 out.pop(k, None)
     return out
+
+
+# --------------------------------------------------------------------------- rules every stage checks
+def whole_periods(steps: int, every: int) -> bool:
+    """A run's budget is a positive number of whole evaluation periods (``every`` >= 1)."""
+    return steps >= 1 and every >= 1 and steps % every == 0
+
+
+def is_device(device) -> bool:
+    """A torch device a deep run may name: ``cpu``, ``cuda`` or ``cuda:N``."""
+    return isinstance(device, str) and (
+        device in ("cpu", "cuda") or (device.startswith("cuda:") and device[5:].isdigit()))

@@ -2,6 +2,7 @@
 the model and the hyper-parameters, as the learners will read them)."""
 from __future__ import annotations
 
+from obe.catalog import is_device, whole_periods
 from obe.errors import InputError
 from obe.results.inputs import _short
 
@@ -44,7 +45,7 @@ def validate_spec(spec, arg: str = "--spec") -> None:
             _keys(spec, SPEC_KEYS, "tabular run spec")
             steps, every = spec["steps"], spec["eval_every"]
             if not all(isinstance(v, int) and not isinstance(v, bool) for v in (steps, every)) \
-                    or steps < 1 or every < 1 or steps % every:
+                    or not whole_periods(steps, every):
                 raise ValueError(f"steps ({steps!r}) must be a positive multiple of eval_every "
                                  f"({every!r})")
             if not isinstance(spec["model"], dict) or not isinstance(spec["hyper"], dict):
@@ -72,9 +73,7 @@ def validate_spec(spec, arg: str = "--spec") -> None:
 
                 taxi(**spec["model"])
             device = spec["device"]
-            if not isinstance(device, str) or not (
-                    device in ("cpu", "cuda") or (device.startswith("cuda:")
-                                                  and device[5:].isdigit())):
+            if not is_device(device):
                 raise ValueError(f"device {device!r}; allowed: cpu, cuda, cuda:N")
     except (ValueError, TypeError, KeyError) as err:
         text = " ".join(str(err).split()) or type(err).__name__

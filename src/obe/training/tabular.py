@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 
+from obe.catalog import whole_periods
 from obe import results
 from obe.training.guards import check_finite_block
 from obe.algorithms.tabular import TabularHyper, evaluate_block, init_block, run_chunk
@@ -32,7 +33,7 @@ def train_tabular(spec: dict, progress: bool = False):
     """Run a tabular spec and return its tidy table (see :mod:`obe.results`)."""
     _check_keys(spec, SPEC_KEYS, "tabular run spec")
     steps, every = int(spec["steps"]), int(spec["eval_every"])
-    if steps <= 0 or every <= 0 or steps % every:
+    if not whole_periods(steps, every):
         raise ValueError(f"steps ({steps}) must be a positive multiple of eval_every ({every})")
     seeds = list(spec["seeds"])
     if not seeds:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import yaml
 
+from obe.catalog import is_device, whole_periods
 from obe.errors import ConfigError, _list
 from obe.results.table import _writable_dir
 
@@ -46,7 +47,7 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
     if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
         raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
     for env, block in config["tabular"]["envs"].items():
-        if block["steps"] % block["eval_every"]:
+        if not whole_periods(block["steps"], block["eval_every"]):
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
     _validate_sensitivity(config, source)
@@ -136,7 +137,7 @@ def check_config(config: dict, source: str = "config") -> None:
     common = deep["common"]
     for sec in ("grid", "final"):
         n = deep[sec]["n_steps"]
-        if n % common["eval_every"]:
+        if not whole_periods(n, common["eval_every"]):
             bad(f"deep/{sec}/n_steps", f"{n} must be a multiple of deep/common/eval_every "
                                        f"({common['eval_every']})")
     if not common["eta_min"] <= common["eta_init"] <= common["eta_max"]:
@@ -155,8 +156,7 @@ def check_config(config: dict, source: str = "config") -> None:
                 "deep/common/n_members"
             bad(where, f"ODQN needs >= 3 members (Q_E and >= 2 unbiased), got {m}")
     device = deep["device"]
-    if not (device == "cpu" or device == "cuda" or
-            (device.startswith("cuda:") and device[5:].isdigit())):
+    if not is_device(device):
         bad("deep/device", f"{device!r} is not a device; allowed: cpu, cuda, cuda:N")
     if "taxi" in deep["envs"] and "taxi" not in config["tabular"]["envs"]:
         bad("deep/envs/taxi", "deep Taxi is built from tabular/envs/taxi/model, which is "
