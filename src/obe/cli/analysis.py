@@ -59,9 +59,6 @@ def cmd_grid_table(args) -> None:
 def cmd_table(args) -> None:
     import pandas as pd
 
-    from obe.analysis import aggregate
-    from obe import results
-
     from obe.errors import InputError
     from obe.results.summaries import check_scores
     from obe.results.inputs import parse_expect, read_csv
@@ -76,6 +73,15 @@ def cmd_table(args) -> None:
     envs = [f.env.iloc[0] for f in frames]
     if len(set(envs)) != len(envs):
         raise InputError(f"--scores: two files hold the same env ({envs})")
+    _write_summary(scores, args)
+
+
+def _write_summary(scores, args) -> None:
+    """Per-seed scores -> the summary table of ``args.half`` (.csv and .md): ``table`` and
+    ``runs-summary`` write it the same way."""
+    from obe import results
+    from obe.analysis import aggregate
+
     df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
     results.write_table(df, args.csv)
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
@@ -83,13 +89,9 @@ def cmd_table(args) -> None:
 
 def cmd_runs_summary(args) -> None:
     from obe.analysis import aggregate
-    from obe import results
     from obe.results.contract import read_run_tables
 
-    scores = aggregate.per_seed_scores(read_run_tables(args.runs))
-    df = aggregate.summary_table(scores, args.half, args.ci, args.reps, args.seed)
-    results.write_table(df, args.csv)
-    results.atomic_write_text(args.md, aggregate.summary_markdown(df, args.half, args.ci, args.reps))
+    _write_summary(aggregate.per_seed_scores(read_run_tables(args.runs)), args)
 
 
 def cmd_sensitivity(args) -> None:
@@ -115,8 +117,6 @@ def cmd_sensitivity(args) -> None:
 
 
 def cmd_table_join(args) -> None:
-    import pandas as pd
-
     from obe.analysis import aggregate
     from obe import results
 
@@ -136,6 +136,16 @@ def cmd_table_join(args) -> None:
     results.write_table(df, args.csv)
     results.atomic_write_text(args.md, aggregate.summary_markdown(df, aggregate.BOTH, args.ci,
                                                                   args.reps))
+
+
+def _summary_arguments(p) -> None:
+    """The arguments of a summary table (``table``, ``runs-summary``): as _write_summary reads."""
+    p.add_argument("--half", choices=["tabular", "deep"], required=True)
+    p.add_argument("--ci", type=_level, required=True)
+    p.add_argument("--reps", type=_positive_int, required=True)
+    p.add_argument("--seed", type=_nonneg_int, required=True)
+    p.add_argument("--csv", required=True)
+    p.add_argument("--md", required=True)
 
 
 def add_subcommands(sub) -> None:
@@ -172,24 +182,14 @@ def add_subcommands(sub) -> None:
 
     tb = sub.add_parser("table", help="per-seed scores -> summary table (.csv + .md)")
     tb.add_argument("--scores", nargs="+", required=True)
-    tb.add_argument("--half", choices=["tabular", "deep"], required=True)
-    tb.add_argument("--ci", type=_level, required=True)
-    tb.add_argument("--reps", type=_positive_int, required=True)
-    tb.add_argument("--seed", type=_nonneg_int, required=True)
+    _summary_arguments(tb)
     tb.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
                                      "of each --scores file, in order")
-    tb.add_argument("--csv", required=True)
-    tb.add_argument("--md", required=True)
     tb.set_defaults(func=cmd_table)
 
     rs = sub.add_parser("runs-summary", help="run tables -> per-seed scores -> summary table")
     rs.add_argument("--runs", nargs="+", required=True)
-    rs.add_argument("--half", choices=["tabular", "deep"], required=True)
-    rs.add_argument("--ci", type=_level, required=True)
-    rs.add_argument("--reps", type=_positive_int, required=True)
-    rs.add_argument("--seed", type=_nonneg_int, required=True)
-    rs.add_argument("--csv", required=True)
-    rs.add_argument("--md", required=True)
+    _summary_arguments(rs)
     rs.set_defaults(func=cmd_runs_summary)
 
     se = sub.add_parser("sensitivity", help="per-reading summary tables -> sensitivity table, "
