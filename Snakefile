@@ -14,7 +14,7 @@ from snakemake.utils import validate
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 from obe.checks import expected_scores  # noqa: E402
-from obe.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
+from obe.config import ConfigError, check_yaml_files, tabular_blocks, tabular_spec  # noqa: E402
 from obe.config import validate as obe_validate  # noqa: E402
 from obe.dag import both, training_benchmarks  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
@@ -36,6 +36,7 @@ report: "workflow/report/workflow.rst"
 
 
 try:  # one line per problem naming the key path, e.g. tabular/seeds/count; no traceback
+    check_yaml_files(workflow.configfiles)  # a key written twice in a config file
     obe_validate(config, "config")
 except ConfigError as err:
     raise SystemExit("\n".join(f"error: {line}" for line in str(err).splitlines()))

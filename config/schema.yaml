@@ -12,9 +12,9 @@ $defs:
     additionalProperties: false
     required: [first, count]
     properties:
-      first: {type: integer, minimum: 0}
-      count: {type: integer, minimum: 1}
-  positive_int: {type: integer, minimum: 1}
+      first: {type: integer, minimum: 0, maximum: 4294967295}  # numpy SeedSequence entropy: uint32
+      count: {type: integer, minimum: 1, maximum: 100000}
+  positive_int: {type: integer, minimum: 1, maximum: 1000000000}  # steps, periods, sizes: 1e9 x any factor here fits int64
   grid_extension:
     type: object
     additionalProperties: false
@@ -22,10 +22,10 @@ $defs:
     properties:
       algo: {enum: [bdqn, dqn]}
       network: {enum: [conv, onehot, mlp]}
-      hidden: {type: integer, minimum: 1}
+      hidden: {type: integer, minimum: 1, maximum: 8192}
   gamma: {type: number, minimum: 0, exclusiveMaximum: 1}
   tabular_env_common: &env_common
-    oiql_init: {type: number}
+    oiql_init: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
     steps: {$ref: "#/$defs/positive_int"}
     eval_every: {$ref: "#/$defs/positive_int"}
 properties:
@@ -53,16 +53,16 @@ properties:
                    epsilon_init, epsilon_exponent, bootstrap_prob, alpha_offset, alpha_counter,
                    head_draw, oql_policy, eval_policy]
         properties: &tabular_hyper
-          n_members: {type: integer, minimum: 2}
-          eta: {type: number, exclusiveMinimum: 0}
-          init_mean: {type: number}
-          init_std: {type: number, minimum: 0}
+          n_members: {type: integer, minimum: 2, maximum: 1000}
+          eta: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
+          init_mean: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
+          init_std: {type: number, minimum: 0, maximum: 1.0e+6}
           alpha_init: {type: number, exclusiveMinimum: 0, maximum: 1}
-          alpha_exponent: {type: number, minimum: 0}
+          alpha_exponent: {type: number, minimum: 0, maximum: 10}
           epsilon_init: {type: number, minimum: 0, maximum: 1}
-          epsilon_exponent: {type: number, minimum: 0}
+          epsilon_exponent: {type: number, minimum: 0, maximum: 10}
           bootstrap_prob: {type: number, exclusiveMinimum: 0, maximum: 1}
-          alpha_offset: {type: number, minimum: 0}
+          alpha_offset: {type: number, minimum: 0, maximum: 1.0e+9}
           alpha_counter: {enum: [visit, member_update]}
           head_draw: {enum: [episode, step]}
           oql_policy: {enum: [head, mean]}
@@ -82,7 +82,7 @@ properties:
                 type: object
                 additionalProperties: false
                 properties:
-                  n_states: {type: integer, minimum: 3}
+                  n_states: {type: integer, minimum: 3, maximum: 100000}
                   gamma: {$ref: "#/$defs/gamma"}
                   horizon: {$ref: "#/$defs/positive_int"}
           taxi:
@@ -138,34 +138,34 @@ properties:
               type: object
               additionalProperties: false
               properties: *tabular_hyper
-            steps_factor: {$ref: "#/$defs/positive_int"}
+            steps_factor: {type: integer, minimum: 1, maximum: 100}
   stats:
     type: object
     additionalProperties: false
     required: [ci, bootstrap_resamples, bootstrap_seed]
     properties:
       ci: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
-      bootstrap_resamples: {type: integer, minimum: 100}
-      bootstrap_seed: {type: integer, minimum: 0}
+      bootstrap_resamples: {type: integer, minimum: 100, maximum: 10000000}
+      bootstrap_seed: {type: integer, minimum: 0, maximum: 4294967295}
   theory:
     type: object
     additionalProperties: false
     required: [seed, oql_trace, bonus_taylor, obe_operator]
     properties:
-      seed: {type: integer, minimum: 0}
+      seed: {type: integer, minimum: 0, maximum: 4294967295}
       oql_trace:
         type: object
         additionalProperties: false
         required: [steps, snapshot_every, orders, include_config_schedule, extra_schedules,
                    spread_floor, standardized_floor, rel_tol]
         properties:
-          steps: {type: integer, minimum: 1}
-          snapshot_every: {type: integer, minimum: 1}
+          steps: {$ref: "#/$defs/positive_int"}
+          snapshot_every: {$ref: "#/$defs/positive_int"}
           orders:
             type: array
             minItems: 1
             uniqueItems: true
-            items: {type: integer, minimum: 2}
+            items: {type: integer, minimum: 2, maximum: 16}  # float64 moments of order > 16 overflow
           include_config_schedule: {type: boolean}
           extra_schedules:
             type: array
@@ -176,10 +176,10 @@ properties:
               properties:
                 name: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}
                 alpha_init: {type: number, exclusiveMinimum: 0, maximum: 1}
-                alpha_exponent: {type: number, minimum: 0}
-          spread_floor: {type: number, exclusiveMinimum: 0}
-          standardized_floor: {type: number, minimum: 0}
-          rel_tol: {type: number, exclusiveMinimum: 0}
+                alpha_exponent: {type: number, minimum: 0, maximum: 10}
+          spread_floor: {type: number, exclusiveMinimum: 0, maximum: 0.1}  # above 0.1 most updates are skipped
+          standardized_floor: {type: number, minimum: 0, maximum: 0.1}
+          rel_tol: {type: number, exclusiveMinimum: 0, maximum: 1.0e-3}  # a looser pass mark makes eq. 12 vacuous
       bonus_taylor:
         type: object
         additionalProperties: false
@@ -194,12 +194,12 @@ properties:
             additionalProperties: false
             required: [min, max, num]
             properties:
-              min: {type: number, exclusiveMinimum: 0}
-              max: {type: number, exclusiveMinimum: 0}
-              num: {type: integer, minimum: 3}
-          eta_fit_max: {type: number, exclusiveMinimum: 0}
-          n_ensembles: {type: integer, minimum: 1}
-          value_std: {type: number, exclusiveMinimum: 0}
+              min: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
+              max: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
+              num: {type: integer, minimum: 3, maximum: 100000}
+          eta_fit_max: {type: number, exclusiveMinimum: 0, maximum: 1}  # the Taylor fit is for small eta
+          n_ensembles: {type: integer, minimum: 1, maximum: 10000000}
+          value_std: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
       obe_operator:
         type: object
         additionalProperties: false
@@ -208,19 +208,19 @@ properties:
         properties:
           extra_etas:
             type: array
-            items: {type: number, exclusiveMinimum: 0}
+            items: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
           families:
             type: array
             minItems: 1
             uniqueItems: true
             items: {enum: [independent, perturbation, shift, member_shift]}
-          n_pairs: {type: integer, minimum: 1}
-          value_std: {type: number, exclusiveMinimum: 0}
-          perturbation_std: {type: number, exclusiveMinimum: 0}
-          tol: {type: number, exclusiveMinimum: 0}
-          max_iter: {type: integer, minimum: 1}
-          n_random_inits: {type: integer, minimum: 1}
-          identity_tol: {type: number, exclusiveMinimum: 0}
+          n_pairs: {type: integer, minimum: 1, maximum: 1000000}
+          value_std: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
+          perturbation_std: {type: number, exclusiveMinimum: 0, maximum: 1}
+          tol: {type: number, exclusiveMinimum: 0, maximum: 1.0e-6}  # (O)VI stop: looser makes the fixed-point check vacuous
+          max_iter: {type: integer, minimum: 1, maximum: 100000000}
+          n_random_inits: {type: integer, minimum: 1, maximum: 10000}
+          identity_tol: {type: number, exclusiveMinimum: 0, maximum: 1.0e-6}  # a looser pass mark makes the identities vacuous
   deep:
     type: object
     additionalProperties: false
@@ -233,25 +233,25 @@ properties:
                    target_update, lr, adam_eps, gamma, eval_every, eps_start, eps_end,
                    eps_decay_fraction, chi, iota_max, eta_init, eta_min, eta_max, qe_init_scale]
         properties:
-          n_members: {type: integer, minimum: 2}
+          n_members: {type: integer, minimum: 2, maximum: 1000}
           mask_prob: {type: number, exclusiveMinimum: 0, maximum: 1}
           batch_size: {$ref: "#/$defs/positive_int"}
           initial_replay: {$ref: "#/$defs/positive_int"}
           replay_capacity: {$ref: "#/$defs/positive_int"}
           target_update: {$ref: "#/$defs/positive_int"}
-          lr: {type: number, exclusiveMinimum: 0}
-          adam_eps: {type: number, exclusiveMinimum: 0}
+          lr: {type: number, exclusiveMinimum: 0, maximum: 1}
+          adam_eps: {type: number, exclusiveMinimum: 0, maximum: 1}
           gamma: {$ref: "#/$defs/gamma"}
           eval_every: {$ref: "#/$defs/positive_int"}
           eps_start: {type: number, minimum: 0, maximum: 1}
           eps_end: {type: number, minimum: 0, maximum: 1}
           eps_decay_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
           chi: {type: number, minimum: 0, maximum: 1}
-          iota_max: {type: number, exclusiveMinimum: 0}
-          eta_init: {type: number, exclusiveMinimum: 0}
-          eta_min: {type: number, exclusiveMinimum: 0}
-          eta_max: {type: number, exclusiveMinimum: 0}
-          qe_init_scale: {type: number, minimum: 0}
+          iota_max: {type: number, exclusiveMinimum: 0, maximum: 1.0e+6}
+          eta_init: {type: number, exclusiveMinimum: 0, maximum: 1.0e+9}
+          eta_min: {type: number, exclusiveMinimum: 0, maximum: 1.0e+9}
+          eta_max: {type: number, exclusiveMinimum: 0, maximum: 1.0e+9}
+          qe_init_scale: {type: number, minimum: 0, maximum: 1.0e+3}
       envs:
         type: object
         additionalProperties: false
@@ -277,8 +277,8 @@ properties:
         required: [dqn, bdqn, odqn]
         properties:
           dqn: {type: object, additionalProperties: false, properties: {n_members: {const: 1}}}
-          bdqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2}}}
-          odqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2}}}
+          bdqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2, maximum: 1000}}}
+          odqn: {type: object, additionalProperties: false, properties: {n_members: {type: integer, minimum: 2, maximum: 1000}}}
       grid:
         type: object
         additionalProperties: false
@@ -354,13 +354,13 @@ properties:
         type: array
         minItems: 1
         uniqueItems: true
-        items: {type: integer, minimum: 3}
+        items: {type: integer, minimum: 3, maximum: 100000}
       budget:
         type: object
         additionalProperties: false
         required: [floor, per_n2]
         properties:
           floor: {$ref: "#/$defs/positive_int"}
-          per_n2: {type: number, minimum: 0}
+          per_n2: {type: number, minimum: 0, maximum: 1.0e+4}
       eval_every: {$ref: "#/$defs/positive_int"}
-      fit_min_lengths: {type: integer, minimum: 3}
+      fit_min_lengths: {type: integer, minimum: 3, maximum: 1000}

@@ -70,7 +70,7 @@ def test_smoke_selects_a_subset():
     ({"bad": {**_reading(), "colour": "red"}}, "all", "sensitivity/readings/bad"),
     ({"bad": _reading(hyper={"eta": 1.0}, algorithms=["ql"])}, "all",
      "sensitivity/readings/bad/hyper/eta: read by none"),
-    ({}, ["nope"], "sensitivity/selected: unknown reading 'nope'"),
+    ({}, ["nope"], "sensitivity/selected/0: unknown reading 'nope'"),
 ])
 def test_bad_reading_names_the_key_path(tmp_path, readings, selected, where):
     with pytest.raises(ConfigError, match=where.replace("/", "/")):

@@ -632,6 +632,20 @@ def check_config(config: dict, source: str = "config") -> None:
         if n % common["eval_every"]:
             bad(f"deep/{sec}/n_steps", f"{n} must be a multiple of deep/common/eval_every "
                                        f"({common['eval_every']})")
+    for sec in ("grid", "final"):
+        n = deep[sec]["n_steps"]
+        if common["initial_replay"] >= n:
+            bad("deep/common/initial_replay", f"{common['initial_replay']} random warm-up steps "
+                                              f"leave nothing to learn in deep/{sec}/n_steps "
+                                              f"({n}); must be below it")
+        if common["target_update"] > n - common["initial_replay"]:
+            bad("deep/common/target_update", f"{common['target_update']} gradient steps between "
+                                             f"target (and eta) updates: never reached in "
+                                             f"deep/{sec}/n_steps ({n}) minus initial_replay "
+                                             f"({common['initial_replay']})")
+    if common["eps_start"] < common["eps_end"]:
+        bad("deep/common/eps_start", f"{common['eps_start']} is below eps_end "
+                                     f"({common['eps_end']}): epsilon would rise during training")
     if not common["eta_min"] <= common["eta_init"] <= common["eta_max"]:
         bad("deep/common/eta_init", f"{common['eta_init']} must lie in [eta_min, eta_max] = "
                                     f"[{common['eta_min']}, {common['eta_max']}]")
@@ -686,8 +700,9 @@ def check_config(config: dict, source: str = "config") -> None:
                                             f"{needs[algo]} points; add {needs[algo]!r}")
         overlap = sorted(set(seed_list(grid["seeds"])) & set(seed_list(final["seeds"])))
         if overlap:
-            bad("deep/grid/seeds", f"overlap the final seeds ({_list(overlap)}); the grid "
-                                   "must pick on seeds disjoint from deep/final/seeds")
+            bad("deep/grid/seeds and deep/final/seeds",
+                f"share seeds {_list(overlap)}; the grid must pick on seeds disjoint from "
+                "deep/final/seeds (move deep/grid/seeds/first or deep/final/seeds/first)")
     else:
         for env in deep["envs"]:
             if env not in final["pin"]:

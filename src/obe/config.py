@@ -8,6 +8,7 @@ are pure and an unchanged config never triggers a rerun.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import yaml
@@ -20,6 +21,96 @@ class ConfigError(ValueError):
     """A config file that does not satisfy the schema; the message names the key."""
 
 
+def _as_list(value) -> list:
+    return value if isinstance(value, list) else [value]
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key written twice in one mapping (PyYAML, like
+    Snakemake's loader, silently keeps the last one)."""
+
+
+def _mapping_without_duplicates(loader, node, deep=False):
+    seen = {}
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor`: explicit keys override
+            continue
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise ConfigError(f"line {key_node.start_mark.line + 1}: key {key!r} is written "
+                              f"twice in one mapping (first on line {seen[key]}); the last "
+                              "would silently win")
+        seen[key] = key_node.start_mark.line + 1
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                              _mapping_without_duplicates)
+
+
+def read_yaml(path: str | Path):
+    """The YAML document at ``path``: duplicate keys, unreadable files and YAML syntax errors are
+    one :class:`ConfigError` line naming the file (every YAML file the project reads goes here)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot be read ({err.strerror or err})") from None
+    try:
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ConfigError(f"{path}: not valid YAML{where}: {problem}") from None
+
+
+def check_yaml_files(paths) -> None:
+    """Read each config file strictly (:func:`read_yaml`): the Snakefile calls this on
+    Snakemake's ``workflow.configfiles``, which Snakemake itself parsed letting a duplicated key
+    silently win."""
+    for path in paths:
+        read_yaml(path)
+
+
+def _same(a, b) -> bool:
+    """Equal and of the same JSON type: 2.0 is not the enum value 2, True is not 1."""
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return type(a) is type(b) and a == b
+    return a == b
+
+
+def strict_validator(schema: dict):
+    """A draft 2020-12 validator of ``schema`` in which an integer is an ``int`` (10.0 is not
+    one), a number is finite (NaN passes every comparison of plain JSON Schema, inf every
+    lower bound), and ``enum``/``const`` compare types too."""
+    from jsonschema import Draft202012Validator, ValidationError, validators
+
+    def is_integer(_, x):
+        return isinstance(x, int) and not isinstance(x, bool)
+
+    def is_number(_, x):
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+    def enum(_, allowed, instance, __):
+        if not any(_same(instance, a) for a in allowed):
+            yield ValidationError(f"{instance!r} is not one of {allowed!r}")
+
+    def const(_, allowed, instance, __):
+        if not _same(instance, allowed):
+            yield ValidationError(f"{allowed!r} was expected")
+
+    checker = Draft202012Validator.TYPE_CHECKER.redefine_many(
+        {"integer": is_integer, "number": is_number})
+    cls = validators.extend(Draft202012Validator, validators={"enum": enum, "const": const},
+                            type_checker=checker)
+    return cls(schema)
+
+
 def _path(err) -> str:
     return "/".join(str(p) for p in err.absolute_path) or "<root>"
 
@@ -27,12 +118,24 @@ def _path(err) -> str:
 def _describe(err) -> str:
     """One line for a schema error: the key path, what is wrong and what is allowed."""
     where = _path(err)
+    if err.validator in ("oneOf", "anyOf") and err.context:
+        deepest = max(len(e.absolute_path) for e in err.context)
+        if deepest > len(err.absolute_path):  # inside the alternative that got furthest
+            return _describe(next(e for e in err.context if len(e.absolute_path) == deepest))
+        return f"{where}: {err.instance!r} fits none of: " + "; ".join(
+            e.message for e in err.context)
     if err.validator == "additionalProperties" and isinstance(err.schema, dict):
         allowed = sorted(err.schema.get("properties", {}))
         unknown = sorted(set(err.instance) - set(allowed)) if isinstance(err.instance, dict) \
             else []
         return (f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
                 f"{', '.join(allowed)}")
+    if err.validator == "type" and isinstance(err.instance, float):
+        if not math.isfinite(err.instance):
+            return f"{where}: {err.instance!r} is not a finite number"
+        if err.instance.is_integer() and "integer" in _as_list(err.validator_value):
+            return (f"{where}: {err.instance!r} is a float where an integer is meant; write "
+                    f"{int(err.instance)}")
     if err.validator == "enum":
         return (f"{where}: {err.instance!r} is not allowed; allowed: "
                 f"{', '.join(map(str, err.validator_value))}")
@@ -41,10 +144,7 @@ def _describe(err) -> str:
 
 def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
     """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
-    import jsonschema
-
-    schema = yaml.safe_load(Path(schema_path).read_text())
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = strict_validator(read_yaml(schema_path))
     errors = sorted(validator.iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
     if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
         raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
@@ -66,10 +166,10 @@ def _validate_sensitivity(config: dict, source: str) -> None:
     sens = config["sensitivity"]
     readings = sens["readings"]
     if sens["selected"] != "all":
-        for name in sens["selected"]:
+        for i, name in enumerate(sens["selected"]):
             if name not in readings:
-                raise ConfigError(f"{source}: sensitivity/selected: unknown reading {name!r}; "
-                                  f"configured: {sorted(readings)}")
+                raise ConfigError(f"{source}: sensitivity/selected/{i}: unknown reading "
+                                  f"{name!r}; configured: {sorted(readings)}")
     algos = config["tabular"]["algorithms"]
     for name, r in readings.items():
         where = f"{source}: sensitivity/readings/{name}"
@@ -96,10 +196,10 @@ def merge(base: dict, overlay: dict) -> dict:
 
 
 def _read_mapping(path: Path) -> dict:
-    with path.open() as fh:
-        data = yaml.safe_load(fh)
+    data = read_yaml(path)
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
+        raise ConfigError(f"{path}: expected a mapping at the top level, got "
+                          f"{type(data).__name__}")
     return data
 
 
