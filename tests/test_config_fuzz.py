@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -228,3 +229,23 @@ def test_snakemake_prints_the_same_line(tmp_path, overlay, needle):
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0 and f"error: config: {needle}" in out, out[-2000:]
     assert "Traceback" not in out
+
+
+@pytest.mark.parametrize("index, name, needle", [
+    (1, "half", "extra_schedules/1/name: 'half' is taken (by an earlier schedule)"),
+    (0, "config", "extra_schedules/0/name: 'config' is taken (reserved"),
+])
+def test_theory_schedule_names_are_unique_before_any_job(index, name, needle):
+    config = copy.deepcopy(BASE)
+    config["theory"]["oql_trace"]["extra_schedules"][index]["name"] = name
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        validate(config, "config")
+
+
+def test_source_published_without_data_is_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "figures", "--configfile",
+                           str(SMOKE_OVERLAY), "--config", "source=published",
+                           f"data_dir={tmp_path}/none"], cwd=ROOT, capture_output=True, text=True)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0 and "Traceback" not in out and "File \"" not in out, out[-2000:]
+    assert f"error: config: source: 'published', but" in out and f"{tmp_path}/none" in out

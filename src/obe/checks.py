@@ -621,6 +621,19 @@ def check_config(config: dict, source: str = "config") -> None:
         reason = _writable_dir(config[key])
         if reason:
             bad(key, f"{config[key]!r} cannot be written ({reason}); choose a writable folder")
+    trace = config["theory"]["oql_trace"]
+    names = ["config"] if trace["include_config_schedule"] else []
+    for i, sch in enumerate(trace["extra_schedules"]):
+        if sch["name"] in names:
+            bad(f"theory/oql_trace/extra_schedules/{i}/name",
+                f"{sch['name']!r} is taken (" + ("reserved for the config's own schedule while "
+                "include_config_schedule is true" if sch["name"] == "config" and
+                trace["include_config_schedule"] else "by an earlier schedule") +
+                "); schedule names must be unique")
+        names.append(sch["name"])
+    if not names:
+        bad("theory/oql_trace/extra_schedules", "no schedule to trace (include_config_schedule "
+                                                "is false); add one")
     bt = config["theory"]["bonus_taylor"]["etas"]
     if not bt["min"] < bt["max"]:
         bad("theory/bonus_taylor/etas", f"min ({bt['min']}) must be below max ({bt['max']})")

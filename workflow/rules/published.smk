@@ -5,17 +5,15 @@
 import os
 import re
 
-from snakemake.exceptions import WorkflowError
-
 from obe.published import packed_path  # noqa: E402
 
 PACKED = {p: str(packed_path(p, R, DATA)) for p in PUBLISHED_RUNS + PUBLISHED_BENCH}
 _MISSING = [q for q in PACKED.values() if not os.path.exists(q)]
 if _MISSING:
-    raise WorkflowError(
-        f"source=published: {len(_MISSING)} published tables missing under {DATA}/ (first: "
-        f"{_MISSING[0]}); restore them with `git checkout -- {DATA}`, or train with "
-        "--config source=train"
+    raise SystemExit(  # one line, as the config errors: no traceback of the rule file
+        f"error: config: source: 'published', but {len(_MISSING)} published tables are missing "
+        f"under data_dir {DATA}/ (first: {_MISSING[0]}); restore them with `git checkout -- "
+        f"{DATA}`, or train with --config source=train"
     )
 
 
