@@ -6,13 +6,13 @@ the config gives each job are :mod:`obe.workflow.specs`.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
-
-import yaml
 
 from obe.catalog import is_device, whole_periods
 from obe.errors import ConfigError, _list
 from obe.results.table import _writable_dir
+from obe.workflow.strict import _as_list, read_yaml, strict_validator
 
 REPO = Path(__file__).resolve().parents[3]
 SCHEMA = REPO / "config" / "schema.yaml"
@@ -25,12 +25,24 @@ def _path(err) -> str:
 def _describe(err) -> str:
     """One line for a schema error: the key path, what is wrong and what is allowed."""
     where = _path(err)
+    if err.validator in ("oneOf", "anyOf") and err.context:
+        deepest = max(len(e.absolute_path) for e in err.context)
+        if deepest > len(err.absolute_path):  # inside the alternative that got furthest
+            return _describe(next(e for e in err.context if len(e.absolute_path) == deepest))
+        return f"{where}: {err.instance!r} fits none of: " + "; ".join(
+            e.message for e in err.context)
     if err.validator == "additionalProperties" and isinstance(err.schema, dict):
         allowed = sorted(err.schema.get("properties", {}))
         unknown = sorted(set(err.instance) - set(allowed)) if isinstance(err.instance, dict) \
             else []
         return (f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
                 f"{', '.join(allowed)}")
+    if err.validator == "type" and isinstance(err.instance, float):
+        if not math.isfinite(err.instance):
+            return f"{where}: {err.instance!r} is not a finite number"
+        if err.instance.is_integer() and "integer" in _as_list(err.validator_value):
+            return (f"{where}: {err.instance!r} is a float where an integer is meant; write "
+                    f"{int(err.instance)}")
     if err.validator == "enum":
         return (f"{where}: {err.instance!r} is not allowed; allowed: "
                 f"{', '.join(map(str, err.validator_value))}")
@@ -39,10 +51,7 @@ def _describe(err) -> str:
 
 def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
     """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
-    import jsonschema
-
-    schema = yaml.safe_load(Path(schema_path).read_text())
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = strict_validator(read_yaml(schema_path))
     errors = sorted(validator.iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
     if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
         raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
@@ -62,10 +71,10 @@ def _validate_sensitivity(config: dict, source: str) -> None:
     sens = config["sensitivity"]
     readings = sens["readings"]
     if sens["selected"] != "all":
-        for name in sens["selected"]:
+        for i, name in enumerate(sens["selected"]):
             if name not in readings:
-                raise ConfigError(f"{source}: sensitivity/selected: unknown reading {name!r}; "
-                                  f"configured: {sorted(readings)}")
+                raise ConfigError(f"{source}: sensitivity/selected/{i}: unknown reading "
+                                  f"{name!r}; configured: {sorted(readings)}")
     algos = config["tabular"]["algorithms"]
     for name, r in readings.items():
         where = f"{source}: sensitivity/readings/{name}"
@@ -92,11 +101,19 @@ def merge(base: dict, overlay: dict) -> dict:
 
 
 def _read_mapping(path: Path) -> dict:
-    with path.open() as fh:
-        data = yaml.safe_load(fh)
+    data = read_yaml(path)
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
+        raise ConfigError(f"{path}: expected a mapping at the top level, got "
+                          f"{type(data).__name__}")
     return data
+
+
+def check_yaml_files(paths) -> None:
+    """Read each config file strictly (:func:`read_yaml`): the Snakefile calls this on
+    Snakemake's ``workflow.configfiles``, which Snakemake itself parsed letting a duplicated key
+    silently win."""
+    for path in paths:
+        read_yaml(path)
 
 
 def load_config(path: str | Path, *overlays: str | Path) -> dict:
@@ -129,10 +146,32 @@ def check_config(config: dict, source: str = "config") -> None:
         reason = _writable_dir(config[key])
         if reason:
             bad(key, f"{config[key]!r} cannot be written ({reason}); choose a writable folder")
-    bt = config["theory"]["bonus_taylor"]["etas"]
+    _check_theory(config["theory"], bad)
+    _check_deep_common(config, bad)
+    _check_deep_grid(config, bad)
+
+
+def _check_theory(theory: dict, bad) -> None:
+    trace = theory["oql_trace"]
+    names = ["config"] if trace["include_config_schedule"] else []
+    for i, sch in enumerate(trace["extra_schedules"]):
+        if sch["name"] in names:
+            taken = ("reserved for the config's own schedule while include_config_schedule is "
+                     "true" if sch["name"] == "config" and trace["include_config_schedule"]
+                     else "by an earlier schedule")
+            bad(f"theory/oql_trace/extra_schedules/{i}/name",
+                f"{sch['name']!r} is taken ({taken}); schedule names must be unique")
+        names.append(sch["name"])
+    if not names:
+        bad("theory/oql_trace/extra_schedules", "no schedule to trace (include_config_schedule "
+                                                "is false); add one")
+    bt = theory["bonus_taylor"]["etas"]
     if not bt["min"] < bt["max"]:
         bad("theory/bonus_taylor/etas", f"min ({bt['min']}) must be below max ({bt['max']})")
 
+
+def _check_deep_common(config: dict, bad) -> None:
+    """The deep settings against the budget and each other."""
     deep = config["deep"]
     common = deep["common"]
     for sec in ("grid", "final"):
@@ -140,6 +179,18 @@ def check_config(config: dict, source: str = "config") -> None:
         if not whole_periods(n, common["eval_every"]):
             bad(f"deep/{sec}/n_steps", f"{n} must be a multiple of deep/common/eval_every "
                                        f"({common['eval_every']})")
+        if common["initial_replay"] >= n:
+            bad("deep/common/initial_replay", f"{common['initial_replay']} random warm-up steps "
+                                              f"leave nothing to learn in deep/{sec}/n_steps "
+                                              f"({n}); must be below it")
+        if common["target_update"] > n - common["initial_replay"]:
+            bad("deep/common/target_update", f"{common['target_update']} gradient steps between "
+                                             f"target (and eta) updates: never reached in "
+                                             f"deep/{sec}/n_steps ({n}) minus initial_replay "
+                                             f"({common['initial_replay']})")
+    if common["eps_start"] < common["eps_end"]:
+        bad("deep/common/eps_start", f"{common['eps_start']} is below eps_end "
+                                     f"({common['eps_end']}): epsilon would rise during training")
     if not common["eta_min"] <= common["eta_init"] <= common["eta_max"]:
         bad("deep/common/eta_init", f"{common['eta_init']} must lie in [eta_min, eta_max] = "
                                     f"[{common['eta_min']}, {common['eta_max']}]")
@@ -161,6 +212,11 @@ def check_config(config: dict, source: str = "config") -> None:
     if "taxi" in deep["envs"] and "taxi" not in config["tabular"]["envs"]:
         bad("deep/envs/taxi", "deep Taxi is built from tabular/envs/taxi/model, which is "
                               "missing; add tabular/envs/taxi or drop deep/envs/taxi")
+
+
+def _check_deep_grid(config: dict, bad) -> None:
+    """The grid's extensions, and what the final runs need of the grid (or of the pins)."""
+    deep = config["deep"]
     # checked with use_grid false too: a bad extension is an error before it is ever used
     grid = deep["grid"]
     for env, exts in grid["extend"].items():
@@ -193,8 +249,9 @@ def check_config(config: dict, source: str = "config") -> None:
                                             f"{needs[algo]} points; add {needs[algo]!r}")
         overlap = sorted(set(seed_list(grid["seeds"])) & set(seed_list(final["seeds"])))
         if overlap:
-            bad("deep/grid/seeds", f"overlap the final seeds ({_list(overlap)}); the grid "
-                                   "must pick on seeds disjoint from deep/final/seeds")
+            bad("deep/grid/seeds and deep/final/seeds",
+                f"share seeds {_list(overlap)}; the grid must pick on seeds disjoint from "
+                "deep/final/seeds (move deep/grid/seeds/first or deep/final/seeds/first)")
     else:
         for env in deep["envs"]:
             if env not in final["pin"]:
