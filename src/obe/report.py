@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from obe.results import atomic_write_text
+from obe.results.inputs import read_csv
 
 #: A claim is "reproduced" when it holds in every environment it is made for, "partly" when
 #: it holds in some, "not reproduced" when in none.
@@ -320,7 +321,7 @@ def resources_table(bench_files, cores: int = 2) -> str:
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
           deep_md=None, grid_md=None) -> None:
-    summary = pd.read_csv(tabular_csv)
+    summary = read_csv(tabular_csv, "tabular summary table", columns=("env", "algo"))
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     parts = [
         "# Reproduction report: Exploration Driven by an Optimistic Bellman Equation\n",
@@ -334,7 +335,8 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         if str(p).endswith(".png"):
             parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
     if deep_csv:
-        parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(pd.read_csv(deep_csv))),
+        parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
+                      read_csv(deep_csv, "deep summary table", columns=("env", "algo")))),
                   "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
         if grid_md:
             parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]

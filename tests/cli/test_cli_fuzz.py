@@ -10,6 +10,8 @@ subcommand is fuzzed without editing this file. In-process (``obe.cli.run``, the
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 from pathlib import Path
 
@@ -106,47 +108,68 @@ def _snapshot(root: Path) -> set:
     return {(str(p.relative_to(root)), p.is_dir() or p.stat().st_size) for p in root.rglob("*")}
 
 
-#: Bad values a command may rightly accept (exit 0): a missing path is a valid *output* (the
-#: command writes it); these are the other accepted (command, option, kind) with the reason.
+#: Bad values a command may rightly accept (exit 0), with the reason. Besides these, a command
+#: may succeed when the bad path was an *output* it wrote (a missing path, or a file it
+#: overwrote): the test sees that from the file having been written.
 ACCEPTED = {
     ("restore-tree", "--data", "folder"): "an empty data folder restores nothing, and says so",
+    ("check", "--sums", "empty"): "no checksum recorded: the verdict reports every file as new",
+    ("check", "--sums", "missing"): "no checksum file: nothing published for this config yet "
+                                    "(a smoke run), which the verdict reports",
+    ("check", "--sums", "under-a-file"): "no checksum file: nothing published for this config "
+                                         "yet (a smoke run), which the verdict reports",
+    **{("restore", "--packed", kind): "a published file that is not a packed table (.csv.xz) "
+                                      "is stored and restored as it is (a benchmark .tsv)"
+       for kind in ("empty", "garbled", "not-json")},
 }
 
 
-def _outcome(case, tmp: Path, capsys):
+def _verdict(case, tmp: Path) -> str | None:
+    """None if the command behaved (one line, exit 2, nothing written; or a rightful success),
+    else what went wrong. Any exception but SystemExit propagates: a traceback fails the test."""
     prefix, target, bad = case
     sub = dict(COMMANDS)[prefix]
     argv = _argv(prefix, sub, target, bad, tmp)
     before = _snapshot(tmp)
-    cwd = os.getcwd()
+    err, cwd = io.StringIO(), os.getcwd()
     os.chdir(tmp)  # nothing may appear in the working folder either
     try:
-        try:
-            run(PARSER.parse_args(argv))
-            code = 0
-        except SystemExit as exit_:
-            code = exit_.code
+        with contextlib.redirect_stderr(err):
+            try:
+                run(PARSER.parse_args(argv))
+                code = 0
+            except SystemExit as exit_:
+                code = exit_.code
     finally:
         os.chdir(cwd)
-    return argv, code, capsys.readouterr().err, before
+    err = err.getvalue()
+    new = {name for name, _ in _snapshot(tmp) - before}
+    option = _options(sub)[target].option_strings[0]
+    target_rel = next((str(Path(t).relative_to(tmp)) for t in argv
+                       if t.startswith(str(tmp / f"arg{target}_"))), None)
+    if code in (0, None):
+        if target_rel and any(n.startswith(target_rel) for n in new):
+            return None  # an output, written: a missing or existing file is fine there
+        if (prefix[0], option, bad) in ACCEPTED:
+            return None
+        return f"exit 0 on a bad {option} ({bad}): {argv}"
+    lines = [ln for ln in err.splitlines() if "error:" in ln]
+    if code != 2 or len(lines) != 1 or "Traceback" in err:
+        return f"exit {code}, {len(lines)} error lines: {argv}\n{err[-600:]}"
+    names = [t for t in argv if t.startswith("--") or t.startswith(str(tmp))]
+    if not any(n in lines[0] or n.lstrip("-") in lines[0] for n in names):
+        return f"names no argument or file: {lines[0]}"
+    if new:
+        return f"wrote {sorted(new)} before failing: {argv}"
+    return None
 
 
 @settings(max_examples=250, derandomize=True, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.sampled_from(CASES))
-def test_bad_argument_gives_one_line_exit_2_and_writes_nothing(tmp_path_factory, capsys, case):
-    prefix, target, bad = case
-    tmp = tmp_path_factory.mktemp("cli")
-    argv, code, err, before = _outcome(case, tmp, capsys)  # any other exception fails the test
-    option = _options(dict(COMMANDS)[prefix])[target].option_strings[0]
-    if code in (0, None) and (bad == "missing" or (prefix[0], option, bad) in ACCEPTED):
-        return  # a valid output path, or a value the command rightly accepts
-    lines = [ln for ln in err.splitlines() if "error:" in ln]
-    assert code == 2, (argv, code, err[-500:])
-    assert len(lines) == 1 and "Traceback" not in err, (argv, err)
-    names = [t for t in argv if t.startswith("--") or t.startswith(str(tmp))]
-    assert any(n in lines[0] or n.lstrip("-") in lines[0] for n in names), (argv, lines[0])
-    assert _snapshot(tmp) == before, (argv, "wrote", _snapshot(tmp) - before)
+def test_bad_argument_gives_one_line_exit_2_and_writes_nothing(tmp_path_factory, case):
+    problem = _verdict(case, tmp_path_factory.mktemp("cli"))
+    assert problem is None, problem
 
 
 def test_every_subcommand_is_fuzzed():

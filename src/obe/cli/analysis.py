@@ -107,7 +107,10 @@ def cmd_sensitivity(args) -> None:
     unknown = [n for n in args.names if n not in readings]
     if unknown:
         raise SystemExit(f"sensitivity: --names {unknown} are not in --readings {sorted(readings)}")
-    summaries = {n: pd.read_csv(p) for n, p in zip(args.names, args.summaries)}
+    from obe.results.inputs import read_csv
+
+    summaries = {n: read_csv(p, f"summary table of reading {n}", columns=("env", "algo"))
+                 for n, p in zip(args.names, args.summaries)}
     table = sensitivity.sensitivity_table(summaries, {n: readings[n] for n in args.names})
     results.write_table(table, args.csv)
     results.atomic_write_text(args.md, sensitivity.sensitivity_markdown(table))

@@ -8,8 +8,9 @@ import os
 import sys
 
 
-def _int_at_least(low: int):
-    """argparse type: an integer >= ``low`` (one message format for every such argument)."""
+def _int_at_least(low: int, high: int = 10 ** 9):
+    """argparse type: an integer in [``low``, ``high``] (one message format for every such
+    argument; the default ceiling keeps every count and period far from int64 overflow)."""
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -17,6 +18,8 @@ def _int_at_least(low: int):
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if value < low:
             raise argparse.ArgumentTypeError(f"{value} is not allowed: must be >= {low}")
+        if value > high:
+            raise argparse.ArgumentTypeError(f"{value} is not allowed: must be <= {high}")
         return value
 
     return parse
@@ -46,6 +49,11 @@ def _threads(n: int) -> None:
         os.environ[var] = str(n)
     import numba
 
+    from obe.errors import InputError
+
+    if n > numba.config.NUMBA_NUM_THREADS:
+        raise InputError(f"--threads {n}: more than the {numba.config.NUMBA_NUM_THREADS} "
+                         "threads numba can start here (NUMBA_NUM_THREADS, else the CPU count)")
     numba.set_num_threads(n)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(n)

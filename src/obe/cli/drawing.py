@@ -35,7 +35,8 @@ def cmd_plot(args) -> None:
     elif args.kind == "sensitivity":
         from obe.analysis.sensitivity import figure_sensitivity
 
-        figure_sensitivity(pd.read_csv(args.table), args.out)
+        figure_sensitivity(read_csv(args.table, "sensitivity table", columns=("reading",)),
+                           args.out)
     elif args.kind == "fig3":
         envs = args.envs or []
         need("--envs", envs, None)

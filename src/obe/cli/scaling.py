@@ -7,6 +7,7 @@ import pandas as pd
 from obe.analysis.scaling import (chain_scores, figure_chain_scaling, scaling_markdown,
                                   scaling_table, section_markdown)
 from obe.cli.common import _int_at_least, _level
+from obe.results.inputs import read_csv
 
 
 # --------------------------------------------------------------------------- command line
@@ -19,7 +20,8 @@ def _cmd_scores(args) -> None:
 def _cmd_table(args) -> None:
     from obe.results import atomic_write_text, write_table
 
-    df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit)
+    df = scaling_table(read_csv(args.scores, "chain-scaling scores table",
+                                columns=("algo", "n_states")), args.ci, args.min_fit)
     write_table(df, args.csv)
     atomic_write_text(args.md, scaling_markdown(df, args.ci))
 
@@ -30,8 +32,9 @@ def _cmd_plot(args) -> None:
 
 def _read_table(path) -> pd.DataFrame:
     # `not_reached` is a list of lengths or empty; everything else numeric or NaN
-    return pd.read_csv(path, dtype={"not_reached": str}, keep_default_na=False,
-                       na_values=["", "NaN", "nan"]).fillna({"not_reached": ""})
+    return read_csv(path, "chain-scaling table", columns=("algo", "not_reached"),
+                    dtype={"not_reached": str}, keep_default_na=False,
+                    na_values=["", "NaN", "nan"]).fillna({"not_reached": ""})
 
 
 def _cmd_section(args) -> None:

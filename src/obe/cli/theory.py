@@ -26,8 +26,15 @@ from obe.cli.common import _int_at_least, _nonneg_float, _positive_float
 from obe.results.inputs import parse_json_arg, read_csv
 
 
-def _read(paths) -> pd.DataFrame:
-    return pd.concat([read_csv(p, "theory table", allow_empty=True) for p in paths],
+#: The columns the commands read of each kind of theory table (the trace's and the Taylor data's).
+UPDATES = ("env", "schedule", "eta", "step", "s", "a", "n", "m2_init", "u_sample")
+CELLS = ("env", "schedule", "eta", "step", "s", "a", "n", "m2", "q_e", "u_model")
+IDENTITY = ("env", "schedule", "step", "reading", "max_abs_error")
+TAYLOR = ("ensemble", "gamma", "eta", "u", "m2")
+
+
+def _read(paths, columns=(), what: str = "theory table") -> pd.DataFrame:
+    return pd.concat([read_csv(p, what, allow_empty=True, columns=columns) for p in paths],
                      ignore_index=True)
 
 
@@ -79,7 +86,7 @@ def cmd_trace(args) -> None:
 def cmd_moment_table(args) -> None:
     from obe.theory.moments import moment_scaling_table
 
-    df = moment_scaling_table(_read(args.updates), args.orders, args.spread_floor,
+    df = moment_scaling_table(_read(args.updates, UPDATES, "trace updates table"), args.orders, args.spread_floor,
                                      args.standardized_floor, args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
@@ -108,7 +115,7 @@ def cmd_moment_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.moments import moment_points
 
-    pts = moment_points(_read(args.updates), args.orders, args.spread_floor,
+    pts = moment_points(_read(args.updates, UPDATES, "trace updates table"), args.orders, args.spread_floor,
                                args.standardized_floor)
     theory_plots.figure_moment_scaling(pts, args.out)
 
@@ -116,7 +123,7 @@ def cmd_moment_figure(args) -> None:
 def cmd_visits_table(args) -> None:
     from obe.theory.moments import bonus_visits_table
 
-    df = bonus_visits_table(_read(args.updates), _read(args.cells), args.spread_floor,
+    df = bonus_visits_table(_read(args.updates, UPDATES, "trace updates table"), _read(args.cells, CELLS, "trace cells table"), args.spread_floor,
                                    args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
@@ -143,8 +150,8 @@ def cmd_visits_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.moments import bonus_by_visits, m2_product_points
 
-    theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args.updates)),
-                                        bonus_by_visits(_read(args.cells)), args.out)
+    theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args.updates, UPDATES, "trace updates table")),
+                                        bonus_by_visits(_read(args.cells, CELLS, "trace cells table")), args.out)
 
 
 def cmd_taylor(args) -> None:
@@ -160,7 +167,7 @@ def cmd_taylor(args) -> None:
 def cmd_taylor_table(args) -> None:
     from obe.theory.taylor import taylor_fit_table
 
-    df = taylor_fit_table(_read(args.data), args.eta_fit_max)
+    df = taylor_fit_table(_read(args.data, TAYLOR, "Taylor data table"), args.eta_fit_max)
     cols = {"gamma": ("gamma", "g"), "ensembles": ("ensembles", ""),
             "etas_in_fit": ("etas in fit", ""), "c1_mean": ("fitted c1 (mean)", ".6f"),
             "c1_min": ("min", ".6f"), "c1_max": ("max", ".6f"),
@@ -181,7 +188,7 @@ def cmd_taylor_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.taylor import taylor_fit_table
 
-    data = _read(args.data)
+    data = _read(args.data, TAYLOR, "Taylor data table")
     theory_plots.figure_bonus_taylor(data, taylor_fit_table(data, args.eta_fit_max), args.out)
 
 
@@ -199,7 +206,7 @@ def cmd_obe_operator(args) -> None:
     fixed = fixed_point_table(models, spec["n_members"], spec["etas"], spec["value_std"],
                                      spec["tol"], spec["max_iter"], spec["n_random_inits"],
                                      spec["seed"])
-    identity = identity_table(_read(args.updates), _read(args.identity))
+    identity = identity_table(_read(args.updates, UPDATES, "trace updates table"), _read(args.identity, IDENTITY, "trace identity table"))
     df = obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
     cols = {"check": ("check", ""), "env": ("env", ""), "eta": ("eta", "g"),
             "setting": ("setting", ""), "n": ("n", ""), "measured": ("measured", ".6g"),

@@ -29,10 +29,12 @@ def check_writable(path, arg: str) -> None:
 
 
 # =============================================================================== reading
-def read_csv(path, what: str = "table", allow_empty: bool = False) -> pd.DataFrame:
+def read_csv(path, what: str = "table", allow_empty: bool = False, columns=(),
+             **read_options) -> pd.DataFrame:
     """The CSV (or gzip-compressed CSV) table at ``path``; :class:`InputError` if it cannot be
     read: missing, a folder, unreadable, empty (unless ``allow_empty``: a header and no rows),
-    truncated or garbled."""
+    truncated or garbled, or without one of ``columns``. ``read_options`` go to
+    :func:`pandas.read_csv`."""
     p = Path(path)
     if not p.exists():
         _fail(p, f"no such {what}", "run the rule that makes it (snakemake builds missing "
@@ -42,12 +44,15 @@ def read_csv(path, what: str = "table", allow_empty: bool = False) -> pd.DataFra
     if not os.access(p, os.R_OK):
         _fail(p, f"{what} is not readable (permission denied)", "fix its permissions")
     try:
-        df = pd.read_csv(p)
+        df = pd.read_csv(p, **read_options)
     except (EOFError, OSError, zlib.error, UnicodeDecodeError, pd.errors.ParserError,
             pd.errors.EmptyDataError) as err:
         kind = "gzip-compressed CSV" if p.name.endswith(".gz") else "CSV"
         reason = " ".join(str(err).split()) or type(err).__name__
         _fail(p, f"damaged {what}: cannot be read as {kind} ({reason})")
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        _fail(p, f"not a {what}: column(s) {missing} missing (has {list(df.columns)[:8]})")
     if df.empty and not allow_empty:
         _fail(p, f"empty {what} (a header and no rows)")
     return df

@@ -34,10 +34,19 @@ class PublishedError(ValueError):
     """Published data or a checksum file that cannot be used; the message names the file."""
 
 
+def _relative(path, root, what: str) -> Path:
+    """``path`` relative to ``root``, or a :class:`PublishedError` naming both."""
+    try:
+        return Path(path).relative_to(root)
+    except ValueError:
+        raise PublishedError(f"{path}: not under the {what} {root}; give paths under it") \
+            from None
+
+
 def packed_path(run_path: str | Path, results_root: str | Path, data_root: str | Path) -> Path:
     """``results/<rel>.csv.gz`` -> ``data/<rel>.csv.xz``; any other file (a job's benchmark
     ``.tsv``) keeps its name and is stored as it is."""
-    rel = Path(run_path).relative_to(results_root)
+    rel = _relative(run_path, results_root, "results root")
     if not rel.name.endswith(".csv.gz"):
         return Path(data_root) / rel
     return Path(data_root) / rel.parent / (rel.name[: -len(".csv.gz")] + PACKED_SUFFIX)
@@ -118,7 +127,7 @@ def _read_published(packed_file: Path) -> bytes:
 def results_path(packed_file: str | Path, data_root: str | Path,
                  results_root: str | Path) -> Path:
     """Inverse of :func:`packed_path`: ``data/<rel>.csv.xz`` -> ``results/<rel>.csv.gz``."""
-    rel = Path(packed_file).relative_to(data_root)
+    rel = _relative(packed_file, data_root, "data root")
     if rel.name.endswith(PACKED_SUFFIX):
         rel = rel.parent / (rel.name[: -len(PACKED_SUFFIX)] + ".csv.gz")
     return Path(results_root) / rel
@@ -208,7 +217,12 @@ def read_sums(path) -> dict[str, str]:
         raise PublishedError(f"{path}: missing checksum file; restore it with "
                              f"`git checkout -- {path}`")
     sums = {}
-    for i, line in enumerate(path.read_text().splitlines(), 1):
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise PublishedError(f"{path}: not a `sha256sum` checksum file (not UTF-8 text)") \
+            from None
+    for i, line in enumerate(text.splitlines(), 1):
         digest, sep, name = line.partition("  ")
         if not sep or len(digest) != 64:
             raise PublishedError(f"{path}:{i}: not a `sha256sum` line: {line[:60]!r}")

@@ -88,6 +88,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     not the temp file's 0600, so others on a shared file system can read the results.
     A folder that cannot be written is an :class:`obe.errors.InputError` naming it."""
     path = Path(path)
+    if path.is_dir():  # else the rename fails after the work, naming the temp file
+        raise InputError(f"{path}: is a folder; give a file path for this output") from None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
