@@ -324,9 +324,12 @@ deep:
 # chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
 # with the budget below) reads the main run instead of training again.
 scaling:
-  lengths: [10, 20, 30, 40, 50, 60, 80, 100]  # [ours] the issue's lengths: 10x range, around the paper's 50
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400]  # [ours] issue 12: 10-100,
+                           #        10x around the paper's 50; issue 24: to 400, where the fits
+                           #        put OQL's crossover with QL
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
-                           #        eval_every: 200k for N <= 50, then 288k, 512k, 800k
+                           #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
+                           #        1.8M, 3.2M, 7.2M, 12.8M
     floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
     per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
                            #        keeps up with; measured (figures/table_chain_scaling.md): the
@@ -335,5 +338,11 @@ scaling:
                            #        (0.31M, 0.35M) are inside 800k; slower growth is right-censored,
                            #        which the Kaplan-Meier estimate handles
   eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
+  max_evals: 200           # [ours] period(N) = the smallest multiple of eval_every with at most 200
+                           #        evaluations per run: 4000 up to N = 100 (those runs unchanged),
+                           #        12k, 16k, 36k, 64k at N = 150-400; the exact evaluation costs
+                           #        ~N^2 a call, so a fixed 4000 would make N = 400 cost ~N^4 (3,200
+                           #        evaluations, ~2x the training); the steps to the far reward
+                           #        are counted every step and the final return is at the budget
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
                            #        t-interval needs n - 2 >= 1 degrees of freedom)

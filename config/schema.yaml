@@ -348,7 +348,7 @@ properties:
   scaling:
     type: object
     additionalProperties: false
-    required: [lengths, budget, eval_every, fit_min_lengths]
+    required: [lengths, budget, eval_every, max_evals, fit_min_lengths]
     properties:
       lengths:
         type: array
@@ -363,4 +363,5 @@ properties:
           floor: {$ref: "#/$defs/positive_int"}
           per_n2: {type: number, minimum: 0}
       eval_every: {$ref: "#/$defs/positive_int"}
+      max_evals: {$ref: "#/$defs/positive_int"}
       fit_min_lengths: {type: integer, minimum: 3}

@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke, scaling_lengths,
-                        scaling_reuses_main, scaling_spec, scaling_steps, tabular_blocks,
-                        tabular_spec)
+from obe.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke, scaling_eval_every,
+                        scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
+                        tabular_blocks, tabular_spec)
 from obe.scaling import (fit_growth, format_steps, km_median, scaling_markdown, scaling_table,
                          section_markdown)
 
@@ -168,9 +168,13 @@ def test_n50_spec_is_the_main_chain_spec():
 
 def test_budget_rule_and_a_changed_main_budget_breaks_reuse():
     cfg = load_config(PAPER_CONFIG)
-    every = cfg["scaling"]["eval_every"]
+    base, max_evals = cfg["scaling"]["eval_every"], cfg["scaling"]["max_evals"]
     for n in scaling_lengths(cfg):
-        steps = scaling_steps(cfg, n)
+        steps, every = scaling_steps(cfg, n), scaling_eval_every(cfg, n)
+        assert scaling_spec(cfg, n, "oql", 0)["eval_every"] == every
+        # the period: the smallest multiple of the base with at most max_evals evaluations
+        assert every % base == 0 and steps // every <= max_evals
+        assert every == base or steps // (every - base) > max_evals
         assert steps % every == 0
         assert steps >= max(cfg["scaling"]["budget"]["floor"],
                             cfg["scaling"]["budget"]["per_n2"] * n * n)
@@ -180,6 +184,24 @@ def test_budget_rule_and_a_changed_main_budget_breaks_reuse():
     assert not scaling_reuses_main(cfg, 50, "oql", 0)
     with pytest.raises(ConfigError, match="scaling/lengths"):
         scaling_spec(cfg, 55, "oql", 0)
+
+
+def test_the_evaluation_period_does_not_change_training():
+    """A longer chain's runs evaluate less often (scaling.max_evals); the learner must be the same:
+    equal evaluations at the common steps, equal steps to the far reward."""
+    from obe import results
+    from obe.train import train_tabular
+
+    cfg = load_config(PAPER_CONFIG)
+    for algo in ("ql", "oql"):
+        spec = dict(scaling_spec(cfg, 20, algo, 0), seeds=list(range(6)), steps=24000)
+        a, b = (train_tabular(dict(spec, eval_every=e)) for e in (4000, 12000))
+        ev = [t[t.metric == results.EVAL_RETURN][["seed", "step", "value"]] for t in (a, b)]
+        both = ev[0].merge(ev[1], on=["seed", "step"])
+        assert len(both) == 6 * 3 and (both.value_x == both.value_y).all()
+        hit = [t[t.metric == results.STEPS_TO_MAX].sort_values("seed").value.to_numpy()
+               for t in (a, b)]
+        assert np.array_equal(*hit) and len(hit[0]) == 6
 
 
 def test_dag_reads_the_main_runs_at_n50():

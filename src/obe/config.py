@@ -205,15 +205,32 @@ def scaling_lengths(config: dict) -> list[int]:
     return sorted(int(n) for n in config["scaling"]["lengths"])
 
 
-def scaling_steps(config: dict, n: int) -> int:
-    """Training steps at chain length ``n``: ``max(floor, per_n2 * n^2)`` rounded up to a
-    multiple of ``scaling.eval_every`` (the rule and its reason are in config/config.yaml)."""
+def _scaling_raw_steps(config: dict, n: int) -> float:
+    sc = config["scaling"]
+    return max(float(sc["budget"]["floor"]), float(sc["budget"]["per_n2"]) * int(n) ** 2)
+
+
+def scaling_eval_every(config: dict, n: int) -> int:
+    """Evaluation period at chain length ``n`` (issue 24): the smallest multiple of
+    ``scaling.eval_every`` that gives at most ``scaling.max_evals`` evaluations of the raw budget
+    (so ``eval_every`` itself up to N = 100, as the main chain runs; a longer chain's exact
+    evaluation costs ~N^2 per call, which would otherwise make it ~N^4 per run). Training does
+    not depend on it: the learner's state after t steps is the same for any period (tested)."""
     import math
 
     sc = config["scaling"]
-    every = int(sc["eval_every"])
-    raw = max(float(sc["budget"]["floor"]), float(sc["budget"]["per_n2"]) * int(n) ** 2)
-    return int(math.ceil(raw / every - 1e-12)) * every
+    base = int(sc["eval_every"])
+    return base * max(1, int(math.ceil(_scaling_raw_steps(config, n) / (base * int(sc["max_evals"]))
+                                       - 1e-12)))
+
+
+def scaling_steps(config: dict, n: int) -> int:
+    """Training steps at chain length ``n``: ``max(floor, per_n2 * n^2)`` rounded up to a
+    multiple of :func:`scaling_eval_every` (the rule and its reason are in config/config.yaml)."""
+    import math
+
+    every = scaling_eval_every(config, n)
+    return int(math.ceil(_scaling_raw_steps(config, n) / every - 1e-12)) * every
 
 
 def scaling_spec(config: dict, n: int, algo: str, block: int) -> dict:
@@ -230,7 +247,7 @@ def scaling_spec(config: dict, n: int, algo: str, block: int) -> dict:
     model = {k: v for k, v in spec["model"].items() if k != "horizon"}
     model["n_states"] = int(n)
     spec.update(model=model, steps=scaling_steps(config, n),
-                eval_every=int(config["scaling"]["eval_every"]))
+                eval_every=scaling_eval_every(config, n))
     return spec
 
 
