@@ -235,7 +235,8 @@ def test_smoke_scaling_pipeline_runs_and_is_deterministic(tmp_path):
     main(["scaling-scores", "--runs", *runs, "--out", str(tmp_path / "scores.csv.gz")])
     for name in ("a", "b"):
         main(["scaling-table", "--scores", str(tmp_path / "scores.csv.gz"), "--ci", "0.95",
-              "--min-fit", "3", "--csv", str(tmp_path / f"{name}.csv"),
+              "--min-fit", "3", "--resamples", "200", "--seed", "0",
+              "--csv", str(tmp_path / f"{name}.csv"),
               "--md", str(tmp_path / f"{name}.md")])
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     table = pd.read_csv(tmp_path / "a.csv")

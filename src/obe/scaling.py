@@ -38,6 +38,8 @@ _HALF = 0.5 + 1e-9
 #: The paper's method: the conclusion compares every other algorithm's exponent with its one.
 METHOD = "oql"
 ALGO_ORDER = ("ql", "oiql", "bql", "oql")
+#: Issue 24: the algorithms whose median time METHOD's is compared with, length by length.
+CROSSOVER_WITH = ("ql", "oiql")
 GROWTH = ("power law", "exponential", "too few lengths")
 
 
@@ -138,10 +140,13 @@ def chain_scores(paths) -> pd.DataFrame:
     return df.sort_values(["n_states", "algo", "seed"]).reset_index(drop=True)
 
 
-def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame:
+def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int, resamples: int = 0,
+                  seed: int = 0) -> pd.DataFrame:
     """Per (N, algo): seeds, budget, fraction reached/censored, KM median [CI], final return
     [Student-t CI]; per algorithm (repeated on its rows) the growth fit of :func:`fit_growth`
-    and the lengths where the median was not reached."""
+    and the lengths where the median was not reached; with ``resamples`` > 0 also the
+    bootstrap over seeds (:mod:`obe.scaling_bootstrap`): the exponent's percentile CI and, on
+    the rows of each of :data:`CROSSOVER_WITH`, its crossover with :data:`METHOD`."""
     from .aggregate import t_interval
 
     rows = []
@@ -162,9 +167,30 @@ def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame
         fit["not_reached"] = " ".join(str(n) for n in g.n_states[g.km_median.isna()])
         fits.append({"algo": algo, **fit})
     df = df.merge(pd.DataFrame(fits), on="algo")
+    if resamples:
+        df = df.merge(_bootstrap_columns(scores, df, ci, resamples, seed), on="algo", how="left")
     order = {a: i for i, a in enumerate(ALGO_ORDER)}
     df["_o"] = df.algo.map(order).fillna(99)
     return df.sort_values(["_o", "n_states"]).drop(columns="_o").reset_index(drop=True)
+
+
+def _bootstrap_columns(scores: pd.DataFrame, df: pd.DataFrame, ci: float, resamples: int,
+                       seed: int) -> pd.DataFrame:
+    """Per algo: the bootstrap exponent interval and the crossover columns (issue 24)."""
+    from . import scaling_bootstrap as sb
+
+    boot = sb.resample_medians(scores, resamples, seed)
+    fit_lengths = {}
+    for algo, g in df.groupby("algo"):
+        lengths, point, _, _ = boot[algo]
+        km = g.set_index("n_states").km_median.reindex(lengths).to_numpy()
+        if not np.array_equal(point, km, equal_nan=True):  # the fast median must be KM's
+            raise ValueError(f"{algo}: bootstrap medians {point} differ from the KM medians {km}")
+        if g.growth.iloc[0] != GROWTH[2]:
+            fit_lengths[algo] = g.n_states[g.km_median.notna()].tolist()
+    out = sb.bootstrap_exponents(boot, fit_lengths, ci).assign(exponent_boot_resamples=resamples)
+    cross = sb.crossovers(boot, METHOD, CROSSOVER_WITH, fit_lengths, ci)
+    return out.merge(cross, on="algo", how="left") if len(cross) else out
 
 
 # --------------------------------------------------------------------------- text
@@ -195,14 +221,29 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
         lines.append(f"| {r.n_states} | {r.budget:,} | {r.algo.upper()} | {r.n} | "
                      f"{r.fraction_reached:.0%} | {km} | {r.final_return:.3f} "
                      f"[{r.final_ci_low:.3f}, {r.final_ci_high:.3f}] |")
+    boot = "exponent_boot_low" in df.columns
     lines += ["", f"| algo | lengths fitted | exponent k, median ~ N^k [{pct}% CI] | "
-                  "RSS power law / exponential | growth | median not reached at N |",
-              "|---|---|---|---|---|---|"]
+                  + (f"k: bootstrap over seeds, {pct}% CI | " if boot else "")
+                  + "RSS power law / exponential | growth | median not reached at N |",
+              "|---|---|---|---|---|---|" + ("---|" if boot else "")]
     for algo, r in _fits(df).iterrows():
         rss = ("—" if not np.isfinite(r.power_rss) else f"{r.power_rss:.3f} / {r.exp_rss:.3f}")
         span = (f" (N = {int(r.fit_n_min)}-{int(r.fit_n_max)})" if r.fit_lengths else "")
-        lines.append(f"| {algo.upper()} | {r.fit_lengths}{span} | {_exponent(r)} | {rss} | {r.growth} | "
-                     f"{r.not_reached or '—'} |")
+        lines.append(f"| {algo.upper()} | {r.fit_lengths}{span} | {_exponent(r)} | "
+                     + (f"{_boot_exponent(r)} | " if boot else "")
+                     + f"{rss} | {r.growth} | {r.not_reached or '—'} |")
+    if "crossover_kind" in df.columns:
+        lines += ["", f"| pair | crossover N of the medians [{pct}% CI] | how | sign changes "
+                      f"of log(median ratio) over N | {_label(METHOD)} faster at "
+                      f"N = {int(df.n_states.max())} |", "|---|---|---|---|---|"]
+        fits = _fits(df)
+        for algo in _algos(fits.index):
+            r = fits.loc[algo]
+            if not isinstance(r.crossover_kind, str):
+                continue
+            lines.append(f"| {_label(METHOD)} vs {_label(algo)} | {_crossover_value(r)} | "
+                         f"{_CROSS_HOW[r.crossover_kind]} | {int(r.crossover_sign_changes)} | "
+                         f"{'yes' if r.crossover_faster_at_max else 'no'} |")
     caption = (
         f"\n*Steps to the far reward: training steps until s_N's reward 1 was first observed. "
         f"Seeds that never observed it within the budget are right-censored at the budget; the "
@@ -216,8 +257,52 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
         f"least squares of log(median) on log(N) over the lengths with a reached median, with the "
         f"regression's Student-t {pct}% CI (n - 2 dof: scatter about the power law, not the "
         f"seeds' sampling error); growth: the better fit (smaller residual sum of squares of "
-        f"log(median)) of a power law and an exponential, log(median) on N.*\n")
+        f"log(median)) of a power law and an exponential, log(median) on N."
+        + (f" Bootstrap over seeds: the seeds of every (N, algo) resampled with replacement, "
+           f"independently, {int(df.exponent_boot_resamples.iloc[0]):,} times (seeded), the KM "
+           f"medians and the fit redone on each; percentile {pct}% CI (replicates with a median "
+           f"not reached at a fitted length left out: "
+           + ", ".join(f"{a.upper()} {int(r.exponent_boot_dropped)}"
+                       for a, r in _fits(df).iterrows() if np.isfinite(r.exponent_boot_low))
+           + ")." if boot else "")
+        + (f" Crossover: the N where {_label(METHOD)}'s median stops being the larger: between "
+           f"the two measured lengths where the log of the ratio of the medians changes sign, "
+           f"log-linearly interpolated (a median not reached counts as the budget); where it "
+           f"never changes sign, where the two power-law fits meet (an extrapolation, only if "
+           f"{_label(METHOD)}'s exponent is the smaller); its CI is the same statistic over the "
+           f"bootstrap replicates (\"> N\": in more than {(1 - ci) / 2:.1%} of them it does not "
+           f"happen)." if "crossover_kind" in df.columns else "")
+        + "*\n")
     return "\n".join(lines) + "\n" + caption
+
+
+def _boot_exponent(r) -> str:
+    if not np.isfinite(r.exponent_boot_low):
+        return "—"
+    return f"[{r.exponent_boot_low:.2f}, {r.exponent_boot_high:.2f}]"
+
+
+_CROSS_HOW = {"measured": "measured (the medians cross between measured lengths)",
+              "extrapolated": "no crossover within the lengths; where the power-law fits meet",
+              "none": "no crossover within the lengths; the fits do not converge",
+              "always faster": "none to find: not slower at the shortest length"}
+
+
+def _crossover_value(r) -> str:
+    """``N [low, high]``; an open end: "> longest length" (measured: no crossing within the
+    lengths in that many replicates), "never" (extrapolated: the replicates' fits diverge),
+    "< shortest length" (not slower there already)."""
+    if not np.isfinite(r.crossover_n):
+        return "—"
+
+    def end(x):
+        if np.isposinf(x):
+            return f"> {int(r.crossover_n_max)}" if r.crossover_kind == "measured" else "never"
+        if np.isneginf(x):
+            return f"< {int(r.crossover_n_min)}"
+        return f"{x:,.0f}"
+
+    return f"{r.crossover_n:,.0f} [{end(r.crossover_ci_low)}, {end(r.crossover_ci_high)}]"
 
 
 def _label(algo: str) -> str:
@@ -321,10 +406,57 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
                        + ", ".join(f"{_label(a)} (k = {fits.loc[a].exponent:.2f})" for a in poly))
     if other:
         summary.append("not shown polynomial: " + ", ".join(map(_label, other)))
+    cross = _crossover_text(df, pct)
     return "\n".join([
         intro, f"![chain_scaling]({figure_rel})\n", table_md,
         "**Conclusion** (generated from the fits above):\n", *bullets, "",
-        "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), ""])
+        "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), "",
+        *([f"**Crossover** (generated from the table above): {cross}", ""] if cross else [])])
+
+
+def _crossover_text(df: pd.DataFrame, pct: int) -> str:
+    """One sentence per pair of :data:`CROSSOVER_WITH` (issue 24), from the crossover columns."""
+    if "crossover_kind" not in df.columns:
+        return ""
+    fits, a = _fits(df), _label(METHOD)
+    n_max = int(df.n_states.max())
+    med = df.pivot(index="n_states", columns="algo", values="km_median").sort_index()
+    out = []
+    for algo in _algos(fits.index):
+        r = fits.loc[algo]
+        if not isinstance(r.crossover_kind, str):
+            continue
+        b, ci = _label(algo), _crossover_value(r)
+        ci = ci[ci.index("["):] if "[" in ci else ""
+        if r.crossover_kind == "measured":
+            lo = max(n for n in med.index if n < r.crossover_n)
+            hi = min(n for n in med.index if n > r.crossover_n)
+            text = (f"{a} overtakes {b}: {a}'s median time falls below {b}'s between N = {lo} "
+                    f"and N = {hi}, crossing at N = {r.crossover_n:,.0f} ({pct}% CI "
+                    f"{ci}, bootstrap over seeds)")
+            if int(r.crossover_sign_changes) > 1:
+                text += (f"; the ratio of the medians changes sign {int(r.crossover_sign_changes)} "
+                         "times over the lengths, so the crossing is not clean")
+            text += (f"; {a} is faster at N = {n_max}" if r.crossover_faster_at_max else
+                     f"; {b} is faster again at N = {n_max}")
+        elif r.crossover_kind == "always faster":
+            text = f"{a}'s median is not above {b}'s at N = {int(med.index.min())} already"
+        else:
+            x, y = med.loc[n_max, METHOD], med.loc[n_max, algo]
+            ratio = (f" ({a}'s median {x / y:.1f} times {b}'s at N = {n_max})"
+                     if np.isfinite(x) and np.isfinite(y) else "")
+            text = f"no crossover of {a} with {b} within N <= {n_max}{ratio}"
+            if r.crossover_kind == "extrapolated":
+                where = ("beyond the measured lengths (an extrapolation)"
+                         if r.crossover_n > n_max else
+                         "inside the measured lengths, where the medians themselves do not "
+                         "cross: the power laws do not describe both there")
+                text += (f"; the two power-law fits meet at N = {r.crossover_n:,.0f} ({pct}% CI "
+                         f"{ci}, bootstrap over seeds), {where}")
+            else:
+                text += f"; the power-law fits do not converge ({a}'s exponent is not the smaller)"
+        out.append(text + ".")
+    return " ".join(s[0].upper() + s[1:] for s in out)
 
 
 # --------------------------------------------------------------------------- figure
@@ -392,7 +524,7 @@ def _cmd_scores(args) -> None:
 def _cmd_table(args) -> None:
     from .results import atomic_write_text, write_table
 
-    df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit)
+    df = scaling_table(pd.read_csv(args.scores), args.ci, args.min_fit, args.resamples, args.seed)
     write_table(df, args.csv)
     atomic_write_text(args.md, scaling_markdown(df, args.ci))
 
@@ -431,6 +563,9 @@ def add_subcommands(sub) -> None:
     t.add_argument("--scores", required=True)
     t.add_argument("--ci", type=float, required=True)
     t.add_argument("--min-fit", type=int, required=True, help="scaling.fit_min_lengths")
+    t.add_argument("--resamples", type=int, required=True,
+                   help="stats.bootstrap_resamples (0: no bootstrap, no crossover)")
+    t.add_argument("--seed", type=int, required=True, help="stats.bootstrap_seed")
     t.add_argument("--csv", required=True)
     t.add_argument("--md", required=True)
     t.set_defaults(func=_cmd_table)

@@ -86,7 +86,8 @@ rule scaling_scores:
 
 
 rule table_chain_scaling:
-    """Per (N, algo): fraction reached, Kaplan-Meier median [CI], final return; growth fits."""
+    """Per (N, algo): fraction reached, Kaplan-Meier median [CI], final return; growth fits with
+    bootstrap-over-seeds CIs; OQL's crossover with QL and OIQL (issue 24)."""
     input:
         data=f"{R}/summary/scaling/chain_scores.csv.gz",
         info=RUN_INFO,
@@ -112,9 +113,12 @@ rule table_chain_scaling:
     params:
         ci=STATS["ci"],
         min_fit=SC["fit_min_lengths"],
+        resamples=STATS["bootstrap_resamples"],
+        seed=STATS["bootstrap_seed"],
     shell:
         "python -m obe scaling-table --scores {input.data} --ci {params.ci} "
-        "--min-fit {params.min_fit} --csv {output.csv} --md {output.md} > {log} 2>&1"
+        "--min-fit {params.min_fit} --resamples {params.resamples} --seed {params.seed} "
+        "--csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule fig_chain_scaling:
