@@ -101,3 +101,18 @@ def test_deep_taxi_claim_names_the_ensembles_failure_when_only_dqn_learns():
     assert "none learned" not in taxi["measured"]
     # an ensemble that learns: the plain verdict
     assert deep_claims(_deep_summary(taxi_final=2.0, dqn_final=4.3))[0]["verdict"] == "reproduced"
+
+
+def test_resources_table_row_for_the_long_chains(tmp_path):
+    """Issue 24: the training at N > 100 gets its own row beside the whole scaling group."""
+    b = tmp_path / "benchmarks" / "train_scaling"
+    files = [_bench(b / "chain100_oql_block0.tsv", 5.0, 300.0),
+             _bench(b / "chain150_oql_block0.tsv", 20.0, 310.0),
+             _bench(b / "chain400_bql_block0.tsv", 200.0, 320.0)]
+    cells = [[c.strip() for c in line.strip("|").split("|")]
+             for line in resources_table(files, cores=2).splitlines()]
+    rows = {c[0]: c for c in cells}
+    long = rows["of which the training at N > 100 (issue 24)"]
+    assert long[2:5] == ["2", "220", "200"]
+    whole = [c for k, c in rows.items() if k.startswith("Beyond the paper: time to the far")][0]
+    assert whole[2:4] == ["3", "225"]

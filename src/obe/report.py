@@ -247,7 +247,8 @@ def hyper_table(config_path: str | Path) -> str:
 
 
 #: Claim groups of the report -> the snakemake target that checks them -> the rules whose
-#: ``benchmark:`` files (``results/benchmarks/<rule>/...``) make up its cost.
+#: ``benchmark:`` files (``results/benchmarks/<rule>/...``) make up its cost [-> a predicate on
+#: the job name: a row for part of a rule's jobs].
 CLAIM_TARGETS = (
     ("Fig. 1 (entropic map)", "figures/fig1_entropic_map.pdf", ("fig1_entropic_map",)),
     ("Tabular claims (Fig. 3 tabular panels, summary table)", "figures/table_tabular_summary.md",
@@ -264,7 +265,17 @@ CLAIM_TARGETS = (
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",
       "section_scaling")),
+    ("of which the training at N > 100 (issue 24)",
+     "figures/table_chain_scaling.md", ("train_scaling",), lambda job: _chain_n(job) > 100),
 )
+
+
+def _chain_n(job: str) -> int:
+    """N of a chain-scaling training job's benchmark name ``chain<N>_<algo>_block<b>``."""
+    import re
+
+    m = re.match(r"chain(\d+)_", job)
+    return int(m.group(1)) if m else -1
 
 
 def _bench_rows(bench_files) -> list[tuple[str, str, float, float, float]]:
@@ -306,8 +317,8 @@ def resources_table(bench_files, cores: int = 2) -> str:
              f"longest job, CPU s | wall on {cores} idle cores, s (>=) | measured wall s (sum) "
              "| peak RSS MB |",
              "|---|---|---|---|---|---|---|---|"]
-    for title, target, rules in CLAIM_TARGETS:
-        group = [r for r in rows if r[0] in rules]
+    for title, target, rules, *only in CLAIM_TARGETS:
+        group = [r for r in rows if r[0] in rules and (not only or only[0](r[1]))]
         if group:
             lines.append(row(title, target, group))
     lines.append(row("**everything**", "figures", rows))
