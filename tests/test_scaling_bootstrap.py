@@ -86,7 +86,7 @@ def test_crossing_by_hand():
 
 @pytest.mark.parametrize("lengths,kind", [((25, 50, 80, 160, 320), "measured"),
                                           ((10, 20, 40, 60), "extrapolated")])
-def test_crossover_of_two_power_laws(lengths, kind):
+def test_crossover_of_two_power_laws(lengths, kind, tmp_path):
     """Medians 100 N^2 (A, OQL) and N^3 (B, QL) meet at N = 100: measured where the lengths
     bracket it, extrapolated from the fits where they do not; the CI covers 100 either way."""
     scores = _scores({"_lengths": lengths, "oql": (100.0, 2.0), "ql": (1.0, 3.0),
@@ -107,6 +107,17 @@ def test_crossover_of_two_power_laws(lengths, kind):
         assert f"No crossover of OQL with QL within N <= {max(lengths)}" in cross
         assert "beyond the measured lengths (an extrapolation)" in cross
     assert "| OQL vs QL |" in md and "| OQL vs OIQL |" in md
+    # the table's CSV (as the figure and section rules read it) gives the same section, and the
+    # figure draws with the crossover line
+    from obe.results import write_table
+    from obe.scaling import _read_table, figure_chain_scaling
+
+    write_table(df, tmp_path / "t.csv")
+    back = _read_table(tmp_path / "t.csv")
+    assert section_markdown(back, table_md=md, figure_rel="f.png", floor=1, per_n2=1.0,
+                            ci=0.95) == text
+    figure_chain_scaling(back, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 0
 
 
 def test_no_bootstrap_without_resamples():

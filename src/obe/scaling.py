@@ -462,7 +462,8 @@ def _crossover_text(df: pd.DataFrame, pct: int) -> str:
 # --------------------------------------------------------------------------- figure
 def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
     """Log-log: KM median steps to the far reward against N per algorithm with its CI band,
-    medians not reached marked at the budget, the budget, and reference slopes N^2 and 2^N."""
+    medians not reached marked at the budget, the budget, reference slopes N^2 and 2^N, and a
+    vertical line where OQL's median crosses another's between measured lengths."""
     import matplotlib.pyplot as plt
 
     from .plots import LABEL, PALETTE, _style, save
@@ -487,6 +488,12 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
         if (~ok).any():
             ax.plot(x[~ok], g.budget.to_numpy()[~ok], "^", color=PALETTE[algo], ms=7, mfc="none",
                     mew=1.2)
+    if "crossover_kind" in df.columns:  # issue 24: where OQL's median crosses another's
+        for algo, r in _fits(df).iterrows():
+            if r.crossover_kind == "measured":
+                ax.axvline(r.crossover_n, color=PALETTE.get(algo, "0.3"), ls="--", lw=0.8,
+                           alpha=0.8, label=f"{_label(METHOD)} = {_label(algo)}, "
+                                            f"N = {r.crossover_n:,.0f}")
     ax.plot(budget.n_states, budget.budget, ":", color="0.4", lw=1, label="budget")
     ax.plot([], [], "^", color="0.3", mfc="none", label="median not reached (> budget)")
     reached = df[df.km_median.notna()]
