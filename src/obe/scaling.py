@@ -414,6 +414,16 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
         *([f"**Crossover** (generated from the table above): {cross}", ""] if cross else [])])
 
 
+def _local_exponent(med: pd.DataFrame, algo: str):
+    """(N_i, N_j, k): the slope of log(median) on log(N) between the two longest lengths,
+    if both medians are reached; else None."""
+    m = med[algo].iloc[-2:]
+    if len(m) < 2 or not np.isfinite(m).all():
+        return None
+    n0, n1 = (int(x) for x in m.index)
+    return n0, n1, float(np.log(m.iloc[1] / m.iloc[0]) / np.log(n1 / n0))
+
+
 def _crossover_text(df: pd.DataFrame, pct: int) -> str:
     """One sentence per pair of :data:`CROSSOVER_WITH` (issue 24), from the crossover columns."""
     if "crossover_kind" not in df.columns:
@@ -455,6 +465,11 @@ def _crossover_text(df: pd.DataFrame, pct: int) -> str:
                          f"{ci}, bootstrap over seeds), {where}")
             else:
                 text += f"; the power-law fits do not converge ({a}'s exponent is not the smaller)"
+            local = [_local_exponent(med, x) for x in (METHOD, algo)]
+            if all(local) and local[0][:2] == local[1][:2]:
+                text += (f"; between the two longest lengths, N = {local[0][0]}-{local[0][1]}, "
+                         f"the medians grow as N^{local[0][2]:.2f} ({a}) and N^{local[1][2]:.2f} "
+                         f"({b})")
         out.append(text + ".")
     return " ".join(s[0].upper() + s[1:] for s in out)
 
