@@ -344,5 +344,10 @@ scaling:
                            #        ~N^2 a call, so a fixed 4000 would make N = 400 cost ~N^4 (3,200
                            #        evaluations, ~2x the training); the steps to the far reward
                            #        are counted every step and the final return is at the budget
+  max_n: {bql: 200}        # [ours] longest length per algorithm (others: every length). BQL's median
+                           #        is not reached from N = 50 on (0-3% of its seeds reach the far
+                           #        reward at N = 50-150): its runs at N = 300, 400 would only
+                           #        confirm that, at ~half of those lengths' cost, which the shared
+                           #        machine of issue 24's session could not spare
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
                            #        t-interval needs n - 2 >= 1 degrees of freedom)

@@ -364,4 +364,7 @@ properties:
           per_n2: {type: number, minimum: 0}
       eval_every: {$ref: "#/$defs/positive_int"}
       max_evals: {$ref: "#/$defs/positive_int"}
+      max_n:
+        type: object
+        additionalProperties: {type: integer, minimum: 3}
       fit_min_lengths: {type: integer, minimum: 3}

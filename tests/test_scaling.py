@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke, scaling_eval_every,
+from obe.config import (PAPER_CONFIG, ConfigError, load_config, load_smoke, scaling_algos,
+                        scaling_eval_every,
                         scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
                         tabular_blocks, tabular_spec)
 from obe.scaling import (fit_growth, format_steps, km_median, scaling_markdown, scaling_table,
@@ -186,6 +187,19 @@ def test_budget_rule_and_a_changed_main_budget_breaks_reuse():
         scaling_spec(cfg, 55, "oql", 0)
 
 
+def test_max_n_drops_an_algorithm_past_its_length():
+    cfg = load_config(PAPER_CONFIG)
+    algos = cfg["tabular"]["algorithms"]
+    cfg["scaling"]["max_n"] = {"bql": 60}
+    assert scaling_algos(cfg, 60) == algos
+    assert scaling_algos(cfg, 80) == [a for a in algos if a != "bql"]
+    with pytest.raises(ConfigError, match="scaling/max_n"):
+        scaling_spec(cfg, 80, "bql", 0)
+    cfg["scaling"]["max_n"] = {"dqn": 60}
+    with pytest.raises(ConfigError, match="not in tabular/algorithms"):
+        scaling_algos(cfg, 10)
+
+
 def test_the_evaluation_period_does_not_change_training():
     """A longer chain's runs evaluate less often (scaling.max_evals); the learner must be the same:
     equal evaluations at the common steps, equal steps to the far reward."""
@@ -213,7 +227,8 @@ def test_dag_reads_the_main_runs_at_n50():
               if len(line.split()) == 2 and line.split()[-1].isdigit()}
     cfg = load_config(PAPER_CONFIG)
     n_algo_blocks = len(cfg["tabular"]["algorithms"]) * len(tabular_blocks(cfg))
-    assert counts["train_scaling"] == (len(scaling_lengths(cfg)) - 1) * n_algo_blocks
+    assert counts["train_scaling"] == len(tabular_blocks(cfg)) * sum(
+        len(scaling_algos(cfg, n)) for n in scaling_lengths(cfg) if n != 50)
     assert counts["train_tabular"] == n_algo_blocks  # the chain runs, shared with the main DAG
 
 

@@ -205,6 +205,16 @@ def scaling_lengths(config: dict) -> list[int]:
     return sorted(int(n) for n in config["scaling"]["lengths"])
 
 
+def scaling_algos(config: dict, n: int) -> list[str]:
+    """The tabular algorithms run at chain length ``n``: all of ``tabular.algorithms`` except
+    those whose ``scaling.max_n`` is below ``n`` (issue 24)."""
+    cap = config["scaling"].get("max_n") or {}
+    unknown = set(cap) - set(config["tabular"]["algorithms"])
+    if unknown:
+        raise ConfigError(f"scaling/max_n: {sorted(unknown)} not in tabular/algorithms")
+    return [a for a in config["tabular"]["algorithms"] if int(n) <= int(cap.get(a, n))]
+
+
 def _scaling_raw_steps(config: dict, n: int) -> float:
     sc = config["scaling"]
     return max(float(sc["budget"]["floor"]), float(sc["budget"]["per_n2"]) * int(n) ** 2)
@@ -243,6 +253,9 @@ def scaling_spec(config: dict, n: int, algo: str, block: int) -> dict:
                           f"{scaling_lengths(config)}")
     if "chain" not in config["tabular"]["envs"]:
         raise ConfigError("scaling runs are built from tabular/envs/chain, which is missing")
+    if algo not in scaling_algos(config, n):
+        raise ConfigError(f"{algo} does not run at chain length {n} (scaling/max_n: "
+                          f"{config['scaling'].get('max_n')})")
     spec = tabular_spec(config, "chain", algo, block)
     model = {k: v for k, v in spec["model"].items() if k != "horizon"}
     model["n_states"] = int(n)

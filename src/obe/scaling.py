@@ -392,7 +392,8 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
         f"Here every tabular algorithm runs on the N-Chain for N = {', '.join(map(str, lengths))} "
         f"with the main hyper-parameters and seeds ({int(df.n.min())} per length and algorithm), "
         f"horizon N + 9, and a budget of max({floor:,}, {per_n2:g} N^2) steps (a length whose "
-        "runs equal the main chain runs reads them). Seeds that never see the far reward are "
+        "runs equal the main chain runs reads them)" + _shorter(df) + ". Seeds that never see "
+        "the far reward are "
         f"right-censored at the budget (Kaplan-Meier medians, {pct}% CIs); a median that is not "
         "reached is reported as such, never as the budget.\n")
     bullets, poly, other = [], [], []
@@ -422,6 +423,15 @@ def _local_exponent(med: pd.DataFrame, algo: str):
         return None
     n0, n1 = (int(x) for x in m.index)
     return n0, n1, float(np.log(m.iloc[1] / m.iloc[0]) / np.log(n1 / n0))
+
+
+def _shorter(df: pd.DataFrame) -> str:
+    """", except X (up to N = n only)" for algorithms not run at every length (scaling.max_n)."""
+    top = int(df.n_states.max())
+    last = df.groupby("algo").n_states.max()
+    short = [f"{_label(a)} (up to N = {int(last[a])} only, `scaling.max_n`)"
+             for a in _algos(last.index) if last[a] < top]
+    return (", except " + ", ".join(short)) if short else ""
 
 
 def _crossover_text(df: pd.DataFrame, pct: int) -> str:

@@ -1,10 +1,15 @@
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N.
-# Included from the Snakefile; uses its globals R, F, P, STATS, RUN_INFO, TAB_ALGOS, TAB_BLOCKS,
+# Included from the Snakefile; uses its globals R, F, P, STATS, RUN_INFO, TAB_BLOCKS,
 # canonical_json; the path helpers (both, scaling_run) are in obe.dag. Every job is a main chain
 # job with another n_states (obe.config.scaling_spec), trained by the same `python -m obe train`
 # as the main runs; a job whose spec equals the main chain job's (N = 50 at the main budget)
 # reads the main run's file, so nothing is trained twice.
-from obe.config import scaling_lengths, scaling_reuses_main, scaling_spec  # noqa: E402
+from obe.config import (
+    scaling_algos,
+    scaling_lengths,
+    scaling_reuses_main,
+    scaling_spec,
+)  # noqa: E402
 from obe.dag import both, scaling_run  # noqa: E402
 
 SC = config["scaling"]
@@ -12,18 +17,29 @@ SC_LENGTHS = scaling_lengths(config)
 SC_REUSED = {
     (n, a, b)
     for n in SC_LENGTHS
-    for a in TAB_ALGOS
+    for a in scaling_algos(config, n)
     for b in TAB_BLOCKS
     if scaling_reuses_main(config, n, a, b)
 }
 SC_TRAINED = sorted(
-    {n for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS if (n, a, b) not in SC_REUSED}
+    {
+        n
+        for n in SC_LENGTHS
+        for a in scaling_algos(config, n)
+        for b in TAB_BLOCKS
+        if (n, a, b) not in SC_REUSED
+    }
 )
 SC_SECTION = f"{R}/report/section_scaling.md"
 SC_TITLE = "Beyond the paper: scaling with chain length"
 
 
-SC_RUNS = [scaling_run(config, n, a, b) for n in SC_LENGTHS for a in TAB_ALGOS for b in TAB_BLOCKS]
+SC_RUNS = [
+    scaling_run(config, n, a, b)
+    for n in SC_LENGTHS
+    for a in scaling_algos(config, n)
+    for b in TAB_BLOCKS
+]
 
 SCALING_FIGURES = both(f"{F}/chain_scaling.{{ext}}") + [
     f"{F}/table_chain_scaling.md",
@@ -34,7 +50,7 @@ SCALING_BENCHMARKS = (
     [
         f"{R}/benchmarks/train_scaling/chain{n}_{a}_block{b}.tsv"
         for n in SC_LENGTHS
-        for a in TAB_ALGOS
+        for a in scaling_algos(config, n)
         for b in TAB_BLOCKS
         if (n, a, b) not in SC_REUSED
     ]
