@@ -324,12 +324,14 @@ deep:
 # chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
 # with the budget below) reads the main run instead of training again.
 scaling:
-  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400]  # [ours] issue 12: 10-100,
-                           #        10x around the paper's 50; issue 24: to 400, where the fits
-                           #        put OQL's crossover with QL
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300]  # [ours] issue 12: 10-100, 10x
+                           #        around the paper's 50; issue 24: past 100, where the fits put
+                           #        OQL's crossover with QL (N = 400 asked for: not trained, the
+                           #        shared machine gave each job ~4% of a core: QL, OQL, OIQL
+                           #        there are ~500 CPU-s on an idle core, estimated from 40k steps)
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
                            #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
-                           #        1.8M, 3.2M, 7.2M, 12.8M
+                           #        1.8M, 3.2M, 7.2M (12.8M at N = 400)
     floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
     per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
                            #        keeps up with; measured (figures/table_chain_scaling.md): the
@@ -340,13 +342,13 @@ scaling:
   eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
   max_evals: 200           # [ours] period(N) = the smallest multiple of eval_every with at most 200
                            #        evaluations per run: 4000 up to N = 100 (those runs unchanged),
-                           #        12k, 16k, 36k, 64k at N = 150-400; the exact evaluation costs
+                           #        12k, 16k, 36k at N = 150-300 (64k at 400); the exact evaluation costs
                            #        ~N^2 a call, so a fixed 4000 would make N = 400 cost ~N^4 (3,200
                            #        evaluations, ~2x the training); the steps to the far reward
                            #        are counted every step and the final return is at the budget
   max_n: {bql: 200}        # [ours] longest length per algorithm (others: every length). BQL's median
                            #        is not reached from N = 50 on (0-3% of its seeds reach the far
-                           #        reward at N = 50-150): its runs at N = 300, 400 would only
+                           #        reward at N = 50-200): its runs at N = 300, 400 would only
                            #        confirm that, at ~half of those lengths' cost, which the shared
                            #        machine of issue 24's session could not spare
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
