@@ -324,15 +324,14 @@ deep:
 # chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
 # with the budget below) reads the main run instead of training again.
 scaling:
-  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200]  # [ours] issue 12: 10-100, 10x around
-                           #        the paper's 50; issue 24: 150, 200, past the crossover the fits
-                           #        put at N ~ 120. 300 and 400 were asked for and not finished:
-                           #        the shared machine gave each job ~4% of a core (QL and OIQL at
-                           #        N = 300 are in data/partial/scaling_n300/; QL, OQL, OIQL at
-                           #        N = 400 are ~500 CPU-s on an idle core, estimated from 40k steps)
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300]  # [ours] issue 12: 10-100, 10x
+                           #        around the paper's 50; issue 24: past 100, where the fits put
+                           #        OQL's crossover with QL. N = 400 was asked for and not finished:
+                           #        the shared machine gave each job ~4% of a core (QL, OQL, OIQL
+                           #        there are ~500 CPU-s on an idle core, estimated from 40k steps)
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
                            #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
-                           #        1.8M, 3.2M
+                           #        1.8M, 3.2M, 7.2M
     floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
     per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
                            #        keeps up with; measured (figures/table_chain_scaling.md): the
@@ -340,14 +339,23 @@ scaling:
                            #        0.31M at N = 200, >= 10x inside the budget; QL's and OQL's
                            #        medians are inside it too (N = 200: 1.95M, 1.78M of 3.2M) but
                            #        near it (22% and 38% of their seeds censored at N = 200); slower
-                           #        growth is right-censored, which the Kaplan-Meier estimate handles
+                           #        growth is right-censored, which the Kaplan-Meier estimate handles.
+                           #        At N = 300 no median is reached in 7.2M (QL 12%, OQL 2%, OIQL 0%
+                           #        of the seeds): likely the discount, not the budget (optimism seen
+                           #        d states away is 0.99^d, below the near reward's 0.1 = 0.001 /
+                           #        (1 - 0.99) past d ~ 229; not checked with another gamma)
   eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
   max_evals: 200           # [ours] period(N) = the smallest multiple of eval_every with at most 200
                            #        evaluations per run: 4000 up to N = 100 (those runs unchanged),
-                           #        12k, 16k at N = 150, 200 (36k, 64k at 300, 400); the exact
+                           #        12k, 16k, 36k at N = 150, 200, 300 (64k at 400); the exact
                            #        evaluation costs ~N^2 a call, so a fixed 4000 would make a run
                            #        cost ~N^4 (3,200 evaluations at N = 400, ~2x the training); the
                            #        steps to the far reward are counted every step and the final
                            #        return is at the budget
+  max_n: {bql: 200}        # [ours] longest length per algorithm (the others: every length). BQL's
+                           #        median is not reached from N = 50 on (0-3% of its seeds see the
+                           #        far reward at N = 50-200): its N = 300 run would only confirm it,
+                           #        at ~40% of that length's cost, which the loaded machine of issue
+                           #        24's session could not spare
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
                            #        t-interval needs n - 2 >= 1 degrees of freedom)

@@ -243,7 +243,7 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
                 continue
             lines.append(f"| {_label(METHOD)} vs {_label(algo)} | {_crossover_value(r)} | "
                          f"{_CROSS_HOW[r.crossover_kind]} | {int(r.crossover_sign_changes)} | "
-                         f"{'yes' if r.crossover_faster_at_max else 'no'} |")
+                         f"{_faster_at_max(df, algo, r)} |")
     caption = (
         f"\n*Steps to the far reward: training steps until s_N's reward 1 was first observed. "
         f"Seeds that never observed it within the budget are right-censored at the budget; the "
@@ -274,6 +274,13 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
            f"happen)." if "crossover_kind" in df.columns else "")
         + "*\n")
     return "\n".join(lines) + "\n" + caption
+
+
+def _faster_at_max(df: pd.DataFrame, algo: str, r) -> str:
+    top = df[df.n_states == df.n_states.max()].set_index("algo").km_median
+    if not (np.isfinite(top.get(METHOD, np.nan)) or np.isfinite(top.get(algo, np.nan))):
+        return "— (neither median reached)"
+    return "yes" if r.crossover_faster_at_max else "no"
 
 
 def _boot_exponent(r) -> str:
@@ -457,14 +464,20 @@ def _crossover_text(df: pd.DataFrame, pct: int) -> str:
             if int(r.crossover_sign_changes) > 1:
                 text += (f"; the ratio of the medians changes sign {int(r.crossover_sign_changes)} "
                          "times over the lengths, so the crossing is not clean")
-            text += (f"; {a} is faster at N = {n_max}" if r.crossover_faster_at_max else
-                     f"; {b} is faster again at N = {n_max}")
+            x, y = med.loc[n_max, METHOD], med.loc[n_max, algo]
+            if not (np.isfinite(x) or np.isfinite(y)):
+                text += f"; at N = {n_max} neither median is reached within the budget"
+            else:
+                text += (f"; {a} is faster at N = {n_max}" if r.crossover_faster_at_max else
+                         f"; {b} is faster again at N = {n_max}")
         elif r.crossover_kind == "always faster":
             text = f"{a}'s median is not above {b}'s at N = {int(med.index.min())} already"
         else:
             x, y = med.loc[n_max, METHOD], med.loc[n_max, algo]
             ratio = (f" ({a}'s median {x / y:.1f} times {b}'s at N = {n_max})"
                      if np.isfinite(x) and np.isfinite(y) else "")
+            if not (np.isfinite(x) or np.isfinite(y)):
+                ratio = f" (at N = {n_max} neither median is reached within the budget)"
             text = f"no crossover of {a} with {b} within N <= {n_max}{ratio}"
             if r.crossover_kind == "extrapolated":
                 where = ("beyond the measured lengths (an extrapolation)"
