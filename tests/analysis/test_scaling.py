@@ -12,8 +12,9 @@ import pytest
 
 from obe.workflow.config import PAPER_CONFIG, load_config, load_smoke
 from obe.errors import ConfigError
-from obe.workflow.specs import (scaling_lengths, scaling_reuses_main, scaling_spec, scaling_steps,
-                                tabular_blocks, tabular_spec)
+from obe.workflow.specs import (scaling_algos, scaling_eval_every, scaling_lengths,
+                                scaling_reuses_main, scaling_spec, scaling_steps, tabular_blocks,
+                                tabular_spec)
 from obe.analysis.scaling import fit_growth, scaling_markdown, scaling_table, section_markdown
 from obe.analysis.statistics import format_steps, km_median
 
@@ -169,9 +170,13 @@ def test_n50_spec_is_the_main_chain_spec():
 
 def test_budget_rule_and_a_changed_main_budget_breaks_reuse():
     cfg = load_config(PAPER_CONFIG)
-    every = cfg["scaling"]["eval_every"]
+    base, max_evals = cfg["scaling"]["eval_every"], cfg["scaling"]["max_evals"]
     for n in scaling_lengths(cfg):
-        steps = scaling_steps(cfg, n)
+        steps, every = scaling_steps(cfg, n), scaling_eval_every(cfg, n)
+        assert scaling_spec(cfg, n, "oql", 0)["eval_every"] == every
+        # the period: the smallest multiple of the base with at most max_evals evaluations
+        assert every % base == 0 and steps // every <= max_evals
+        assert every == base or steps // (every - base) > max_evals
         assert steps % every == 0
         assert steps >= max(cfg["scaling"]["budget"]["floor"],
                             cfg["scaling"]["budget"]["per_n2"] * n * n)
@@ -183,6 +188,37 @@ def test_budget_rule_and_a_changed_main_budget_breaks_reuse():
         scaling_spec(cfg, 55, "oql", 0)
 
 
+def test_max_n_drops_an_algorithm_past_its_length():
+    cfg = load_config(PAPER_CONFIG)
+    algos = cfg["tabular"]["algorithms"]
+    cfg["scaling"]["max_n"] = {"bql": 60}
+    assert scaling_algos(cfg, 60) == algos
+    assert scaling_algos(cfg, 80) == [a for a in algos if a != "bql"]
+    with pytest.raises(ConfigError, match="scaling/max_n"):
+        scaling_spec(cfg, 80, "bql", 0)
+    cfg["scaling"]["max_n"] = {"dqn": 60}
+    with pytest.raises(ConfigError, match="not in tabular/algorithms"):
+        scaling_algos(cfg, 10)
+
+
+def test_the_evaluation_period_does_not_change_training():
+    """A longer chain's runs evaluate less often (scaling.max_evals); the learner must be the same:
+    equal evaluations at the common steps, equal steps to the far reward."""
+    from obe import results
+    from obe.training.tabular import train_tabular
+
+    cfg = load_config(PAPER_CONFIG)
+    for algo in ("ql", "oql"):
+        spec = dict(scaling_spec(cfg, 20, algo, 0), seeds=list(range(6)), steps=24000)
+        a, b = (train_tabular(dict(spec, eval_every=e)) for e in (4000, 12000))
+        ev = [t[t.metric == results.EVAL_RETURN][["seed", "step", "value"]] for t in (a, b)]
+        both = ev[0].merge(ev[1], on=["seed", "step"])
+        assert len(both) == 6 * 3 and (both.value_x == both.value_y).all()
+        hit = [t[t.metric == results.STEPS_TO_MAX].sort_values("seed").value.to_numpy()
+               for t in (a, b)]
+        assert np.array_equal(*hit) and len(hit[0]) == 6
+
+
 def test_dag_reads_the_main_runs_at_n50():
     snakemake = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
     out = subprocess.run([snakemake, "figures/table_chain_scaling.md", "-n", "-F", "--quiet",
@@ -192,7 +228,8 @@ def test_dag_reads_the_main_runs_at_n50():
               if len(line.split()) == 2 and line.split()[-1].isdigit()}
     cfg = load_config(PAPER_CONFIG)
     n_algo_blocks = len(cfg["tabular"]["algorithms"]) * len(tabular_blocks(cfg))
-    assert counts["train_scaling"] == (len(scaling_lengths(cfg)) - 1) * n_algo_blocks
+    assert counts["train_scaling"] == len(tabular_blocks(cfg)) * sum(
+        len(scaling_algos(cfg, n)) for n in scaling_lengths(cfg) if n != 50)
     assert counts["train_tabular"] == n_algo_blocks  # the chain runs, shared with the main DAG
 
 
@@ -214,7 +251,8 @@ def test_smoke_scaling_pipeline_runs_and_is_deterministic(tmp_path):
     main(["scaling-scores", "--runs", *runs, "--out", str(tmp_path / "scores.csv.gz")])
     for name in ("a", "b"):
         main(["scaling-table", "--scores", str(tmp_path / "scores.csv.gz"), "--ci", "0.95",
-              "--min-fit", "3", "--csv", str(tmp_path / f"{name}.csv"),
+              "--min-fit", "3", "--resamples", "200", "--seed", "0",
+              "--csv", str(tmp_path / f"{name}.csv"),
               "--md", str(tmp_path / f"{name}.md")])
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     table = pd.read_csv(tmp_path / "a.csv")

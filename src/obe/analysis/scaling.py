@@ -37,6 +37,8 @@ from obe.analysis.statistics import format_steps, km_median, t_interval
 #: The paper's method: the conclusion compares every other algorithm's exponent with its one.
 METHOD = "oql"
 ALGO_ORDER = ("ql", "oiql", "bql", "oql")
+#: Issue 24: the algorithms whose median time METHOD's is compared with, length by length.
+CROSSOVER_WITH = ("ql", "oiql")
 GROWTH = ("power law", "exponential", "too few lengths")
 
 
@@ -90,10 +92,13 @@ def chain_scores(paths) -> pd.DataFrame:
     return df.sort_values(["n_states", "algo", "seed"]).reset_index(drop=True)
 
 
-def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame:
+def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int, resamples: int = 0,
+                  seed: int = 0) -> pd.DataFrame:
     """Per (N, algo): seeds, budget, fraction reached/censored, KM median [CI], final return
     [Student-t CI]; per algorithm (repeated on its rows) the growth fit of :func:`fit_growth`
-    and the lengths where the median was not reached."""
+    and the lengths where the median was not reached; with ``resamples`` > 0 also the
+    bootstrap over seeds (:mod:`obe.analysis.scaling_bootstrap`): the exponent's percentile CI
+    and, on the rows of each of :data:`CROSSOVER_WITH`, its crossover with :data:`METHOD`."""
     rows = []
     for (n, algo), g in scores.groupby(["n_states", "algo"], sort=True):
         if g.budget.nunique() != 1:
@@ -112,9 +117,30 @@ def scaling_table(scores: pd.DataFrame, ci: float, min_fit: int) -> pd.DataFrame
         fit["not_reached"] = " ".join(str(n) for n in g.n_states[g.km_median.isna()])
         fits.append({"algo": algo, **fit})
     df = df.merge(pd.DataFrame(fits), on="algo")
+    if resamples:
+        df = df.merge(_bootstrap_columns(scores, df, ci, resamples, seed), on="algo", how="left")
     order = {a: i for i, a in enumerate(ALGO_ORDER)}
     df["_o"] = df.algo.map(order).fillna(99)
     return df.sort_values(["_o", "n_states"]).drop(columns="_o").reset_index(drop=True)
+
+
+def _bootstrap_columns(scores: pd.DataFrame, df: pd.DataFrame, ci: float, resamples: int,
+                       seed: int) -> pd.DataFrame:
+    """Per algo: the bootstrap exponent interval and the crossover columns (issue 24)."""
+    from obe.analysis import scaling_bootstrap as sb
+
+    boot = sb.resample_medians(scores, resamples, seed)
+    fit_lengths = {}
+    for algo, g in df.groupby("algo"):
+        lengths, point, _, _ = boot[algo]
+        km = g.set_index("n_states").km_median.reindex(lengths).to_numpy()
+        if not np.array_equal(point, km, equal_nan=True):  # the fast median must be KM's
+            raise ValueError(f"{algo}: bootstrap medians {point} differ from the KM medians {km}")
+        if g.growth.iloc[0] != GROWTH[2]:
+            fit_lengths[algo] = g.n_states[g.km_median.notna()].tolist()
+    out = sb.bootstrap_exponents(boot, fit_lengths, ci).assign(exponent_boot_resamples=resamples)
+    cross = sb.crossovers(boot, METHOD, CROSSOVER_WITH, fit_lengths, ci)
+    return out.merge(cross, on="algo", how="left") if len(cross) else out
 
 
 def _fits(df: pd.DataFrame) -> pd.DataFrame:
@@ -139,14 +165,29 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
         lines.append(f"| {r.n_states} | {r.budget:,} | {r.algo.upper()} | {r.n} | "
                      f"{r.fraction_reached:.0%} | {km} | {r.final_return:.3f} "
                      f"[{r.final_ci_low:.3f}, {r.final_ci_high:.3f}] |")
+    boot = "exponent_boot_low" in df.columns
     lines += ["", f"| algo | lengths fitted | exponent k, median ~ N^k [{pct}% CI] | "
-                  "RSS power law / exponential | growth | median not reached at N |",
-              "|---|---|---|---|---|---|"]
+                  + (f"k: bootstrap over seeds, {pct}% CI | " if boot else "")
+                  + "RSS power law / exponential | growth | median not reached at N |",
+              "|---|---|---|---|---|---|" + ("---|" if boot else "")]
     for algo, r in _fits(df).iterrows():
         rss = ("—" if not np.isfinite(r.power_rss) else f"{r.power_rss:.3f} / {r.exp_rss:.3f}")
         span = (f" (N = {int(r.fit_n_min)}-{int(r.fit_n_max)})" if r.fit_lengths else "")
-        lines.append(f"| {algo.upper()} | {r.fit_lengths}{span} | {_exponent(r)} | {rss} | {r.growth} | "
-                     f"{r.not_reached or '—'} |")
+        lines.append(f"| {algo.upper()} | {r.fit_lengths}{span} | {_exponent(r)} | "
+                     + (f"{_boot_exponent(r)} | " if boot else "")
+                     + f"{rss} | {r.growth} | {r.not_reached or '—'} |")
+    if "crossover_kind" in df.columns:
+        lines += ["", f"| pair | crossover N of the medians [{pct}% CI] | how | sign changes "
+                      f"of log(median ratio) over N | {_label(METHOD)} faster at "
+                      f"N = {int(df.n_states.max())} |", "|---|---|---|---|---|"]
+        fits = _fits(df)
+        for algo in _algos(fits.index):
+            r = fits.loc[algo]
+            if not isinstance(r.crossover_kind, str):
+                continue
+            lines.append(f"| {_label(METHOD)} vs {_label(algo)} | {_crossover_value(r)} | "
+                         f"{_CROSS_HOW[r.crossover_kind]} | {int(r.crossover_sign_changes)} | "
+                         f"{_faster_at_max(df, algo, r)} |")
     caption = (
         f"\n*Steps to the far reward: training steps until s_N's reward 1 was first observed. "
         f"Seeds that never observed it within the budget are right-censored at the budget; the "
@@ -160,8 +201,59 @@ def scaling_markdown(df: pd.DataFrame, ci: float) -> str:
         f"least squares of log(median) on log(N) over the lengths with a reached median, with the "
         f"regression's Student-t {pct}% CI (n - 2 dof: scatter about the power law, not the "
         f"seeds' sampling error); growth: the better fit (smaller residual sum of squares of "
-        f"log(median)) of a power law and an exponential, log(median) on N.*\n")
+        f"log(median)) of a power law and an exponential, log(median) on N."
+        + (f" Bootstrap over seeds: the seeds of every (N, algo) resampled with replacement, "
+           f"independently, {int(df.exponent_boot_resamples.iloc[0]):,} times (seeded), the KM "
+           f"medians and the fit redone on each; percentile {pct}% CI (replicates with a median "
+           f"not reached at a fitted length left out: "
+           + ", ".join(f"{a.upper()} {int(r.exponent_boot_dropped)}"
+                       for a, r in _fits(df).iterrows() if np.isfinite(r.exponent_boot_low))
+           + ")." if boot else "")
+        + (f" Crossover: the N where {_label(METHOD)}'s median stops being the larger: between "
+           f"the two measured lengths where the log of the ratio of the medians changes sign, "
+           f"log-linearly interpolated (a median not reached counts as the budget); where it "
+           f"never changes sign, where the two power-law fits meet (an extrapolation, only if "
+           f"{_label(METHOD)}'s exponent is the smaller); its CI is the same statistic over the "
+           f"bootstrap replicates (\"> N\": in more than {(1 - ci) / 2:.1%} of them it does not "
+           f"happen)." if "crossover_kind" in df.columns else "")
+        + "*\n")
     return "\n".join(lines) + "\n" + caption
+
+
+def _faster_at_max(df: pd.DataFrame, algo: str, r) -> str:
+    top = df[df.n_states == df.n_states.max()].set_index("algo").km_median
+    if not (np.isfinite(top.get(METHOD, np.nan)) or np.isfinite(top.get(algo, np.nan))):
+        return "— (neither median reached)"
+    return "yes" if r.crossover_faster_at_max else "no"
+
+
+def _boot_exponent(r) -> str:
+    if not np.isfinite(r.exponent_boot_low):
+        return "—"
+    return f"[{r.exponent_boot_low:.2f}, {r.exponent_boot_high:.2f}]"
+
+
+_CROSS_HOW = {"measured": "measured (the medians cross between measured lengths)",
+              "extrapolated": "no crossover within the lengths; where the power-law fits meet",
+              "none": "no crossover within the lengths; the fits do not converge",
+              "always faster": "none to find: not slower at the shortest length"}
+
+
+def _crossover_value(r) -> str:
+    """``N [low, high]``; an open end: "> longest length" (measured: no crossing within the
+    lengths in that many replicates), "never" (extrapolated: the replicates' fits diverge),
+    "< shortest length" (not slower there already)."""
+    if not np.isfinite(r.crossover_n):
+        return "—"
+
+    def end(x):
+        if np.isposinf(x):
+            return f"> {int(r.crossover_n_max)}" if r.crossover_kind == "measured" else "never"
+        if np.isneginf(x):
+            return f"< {int(r.crossover_n_min)}"
+        return f"{x:,.0f}"
+
+    return f"{r.crossover_n:,.0f} [{end(r.crossover_ci_low)}, {end(r.crossover_ci_high)}]"
 
 
 def _label(algo: str) -> str:
@@ -251,7 +343,8 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
         f"Here every tabular algorithm runs on the N-Chain for N = {', '.join(map(str, lengths))} "
         f"with the main hyper-parameters and seeds ({int(df.n.min())} per length and algorithm), "
         f"horizon N + 9, and a budget of max({floor:,}, {per_n2:g} N^2) steps (a length whose "
-        "runs equal the main chain runs reads them). Seeds that never see the far reward are "
+        "runs equal the main chain runs reads them)" + _shorter(df) + ". Seeds that never see "
+        "the far reward are "
         f"right-censored at the budget (Kaplan-Meier medians, {pct}% CIs); a median that is not "
         "reached is reported as such, never as the budget.\n")
     bullets, poly, other = [], [], []
@@ -265,16 +358,94 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
                        + ", ".join(f"{_label(a)} (k = {fits.loc[a].exponent:.2f})" for a in poly))
     if other:
         summary.append("not shown polynomial: " + ", ".join(map(_label, other)))
+    cross = _crossover_text(df, pct)
     return "\n".join([
         intro, f"![chain_scaling]({figure_rel})\n", table_md,
         "**Conclusion** (generated from the fits above):\n", *bullets, "",
-        "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), ""])
+        "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), "",
+        *([f"**Crossover** (generated from the table above): {cross}", ""] if cross else [])])
+
+
+def _local_exponent(med: pd.DataFrame, algo: str):
+    """(N_i, N_j, k): the slope of log(median) on log(N) between the two longest lengths,
+    if both medians are reached; else None."""
+    m = med[algo].iloc[-2:]
+    if len(m) < 2 or not np.isfinite(m).all():
+        return None
+    n0, n1 = (int(x) for x in m.index)
+    return n0, n1, float(np.log(m.iloc[1] / m.iloc[0]) / np.log(n1 / n0))
+
+
+def _shorter(df: pd.DataFrame) -> str:
+    """", except X (up to N = n only)" for algorithms not run at every length (scaling.max_n)."""
+    top = int(df.n_states.max())
+    last = df.groupby("algo").n_states.max()
+    short = [f"{_label(a)} (up to N = {int(last[a])} only, `scaling.max_n`)"
+             for a in _algos(last.index) if last[a] < top]
+    return (", except " + ", ".join(short)) if short else ""
+
+
+def _crossover_text(df: pd.DataFrame, pct: int) -> str:
+    """One sentence per pair of :data:`CROSSOVER_WITH` (issue 24), from the crossover columns."""
+    if "crossover_kind" not in df.columns:
+        return ""
+    fits, a = _fits(df), _label(METHOD)
+    n_max = int(df.n_states.max())
+    med = df.pivot(index="n_states", columns="algo", values="km_median").sort_index()
+    out = []
+    for algo in _algos(fits.index):
+        r = fits.loc[algo]
+        if not isinstance(r.crossover_kind, str):
+            continue
+        b, ci = _label(algo), _crossover_value(r)
+        ci = ci[ci.index("["):] if "[" in ci else ""
+        if r.crossover_kind == "measured":
+            lo = max(n for n in med.index if n < r.crossover_n)
+            hi = min(n for n in med.index if n > r.crossover_n)
+            text = (f"{a} overtakes {b}: {a}'s median time falls below {b}'s between N = {lo} "
+                    f"and N = {hi}, crossing at N = {r.crossover_n:,.0f} ({pct}% CI "
+                    f"{ci}, bootstrap over seeds)")
+            if int(r.crossover_sign_changes) > 1:
+                text += (f"; the ratio of the medians changes sign {int(r.crossover_sign_changes)} "
+                         "times over the lengths, so the crossing is not clean")
+            x, y = med.loc[n_max, METHOD], med.loc[n_max, algo]
+            if not (np.isfinite(x) or np.isfinite(y)):
+                text += f"; at N = {n_max} neither median is reached within the budget"
+            else:
+                text += (f"; {a} is faster at N = {n_max}" if r.crossover_faster_at_max else
+                         f"; {b} is faster again at N = {n_max}")
+        elif r.crossover_kind == "always faster":
+            text = f"{a}'s median is not above {b}'s at N = {int(med.index.min())} already"
+        else:
+            x, y = med.loc[n_max, METHOD], med.loc[n_max, algo]
+            ratio = (f" ({a}'s median {x / y:.1f} times {b}'s at N = {n_max})"
+                     if np.isfinite(x) and np.isfinite(y) else "")
+            if not (np.isfinite(x) or np.isfinite(y)):
+                ratio = f" (at N = {n_max} neither median is reached within the budget)"
+            text = f"no crossover of {a} with {b} within N <= {n_max}{ratio}"
+            if r.crossover_kind == "extrapolated":
+                where = ("beyond the measured lengths (an extrapolation)"
+                         if r.crossover_n > n_max else
+                         "inside the measured lengths, where the medians themselves do not "
+                         "cross: the power laws do not describe both there")
+                text += (f"; the two power-law fits meet at N = {r.crossover_n:,.0f} ({pct}% CI "
+                         f"{ci}, bootstrap over seeds), {where}")
+            else:
+                text += f"; the power-law fits do not converge ({a}'s exponent is not the smaller)"
+            local = [_local_exponent(med, x) for x in (METHOD, algo)]
+            if all(local) and local[0][:2] == local[1][:2]:
+                text += (f"; between the two longest lengths, N = {local[0][0]}-{local[0][1]}, "
+                         f"the medians grow as N^{local[0][2]:.2f} ({a}) and N^{local[1][2]:.2f} "
+                         f"({b})")
+        out.append(text + ".")
+    return " ".join(s[0].upper() + s[1:] for s in out)
 
 
 # --------------------------------------------------------------------------- figure
 def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
     """Log-log: KM median steps to the far reward against N per algorithm with its CI band,
-    medians not reached marked at the budget, the budget, and reference slopes N^2 and 2^N."""
+    medians not reached marked at the budget, the budget, reference slopes N^2 and 2^N, and a
+    vertical line where OQL's median crosses another's between measured lengths."""
     import matplotlib.pyplot as plt
 
     from obe.plots import LABEL, PALETTE, _style, save
@@ -299,6 +470,12 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
         if (~ok).any():
             ax.plot(x[~ok], g.budget.to_numpy()[~ok], "^", color=PALETTE[algo], ms=7, mfc="none",
                     mew=1.2)
+    if "crossover_kind" in df.columns:  # issue 24: where OQL's median crosses another's
+        for algo, r in _fits(df).iterrows():
+            if r.crossover_kind == "measured":
+                ax.axvline(r.crossover_n, color=PALETTE.get(algo, "0.3"), ls="--", lw=0.8,
+                           alpha=0.8, label=f"{_label(METHOD)} = {_label(algo)}, "
+                                            f"N = {r.crossover_n:,.0f}")
     ax.plot(budget.n_states, budget.budget, ":", color="0.4", lw=1, label="budget")
     ax.plot([], [], "^", color="0.3", mfc="none", label="median not reached (> budget)")
     reached = df[df.km_median.notna()]

@@ -21,7 +21,8 @@ def _cmd_table(args) -> None:
     from obe.results import atomic_write_text, write_table
 
     df = scaling_table(read_csv(args.scores, "chain-scaling scores table",
-                                columns=("algo", "n_states")), args.ci, args.min_fit)
+                                columns=("algo", "n_states")), args.ci, args.min_fit,
+                       args.resamples, args.seed)
     write_table(df, args.csv)
     atomic_write_text(args.md, scaling_markdown(df, args.ci))
 
@@ -61,6 +62,10 @@ def add_subcommands(sub) -> None:
     t.add_argument("--scores", required=True)
     t.add_argument("--ci", type=_level, required=True)
     t.add_argument("--min-fit", type=_int_at_least(3), required=True, help="scaling.fit_min_lengths")
+    t.add_argument("--resamples", type=_int_at_least(0), required=True,
+                   help="stats.bootstrap_resamples (0: no bootstrap, no crossover)")
+    t.add_argument("--seed", type=_int_at_least(0, 2 ** 32 - 1), required=True,
+                   help="stats.bootstrap_seed")
     t.add_argument("--csv", required=True)
     t.add_argument("--md", required=True)
     t.set_defaults(func=_cmd_table)
