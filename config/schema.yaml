@@ -67,6 +67,8 @@ properties:
           head_draw: {enum: [episode, step]}
           oql_policy: {enum: [head, mean]}
           eval_policy: {enum: [vote, mean]}
+          qe_terminal: {enum: [absorbing, continuing]}
+          qe_init: {type: number}
       envs:
         type: object
         additionalProperties: false

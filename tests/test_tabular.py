@@ -16,7 +16,7 @@ from obe.train import train_tabular
 BASE = dict(n_members=10, eta=10.0, init_mean=0.0, init_std=2.0, init_value=1.0, alpha_init=1.0,
             alpha_exponent=0.3, epsilon_init=1.0, epsilon_exponent=0.5, bootstrap_prob=1.0,
             alpha_offset=0.0, alpha_counter="visit", head_draw="episode", oql_policy="head",
-            eval_policy="vote")
+            eval_policy="vote", qe_terminal="absorbing", qe_init=0.0)
 
 
 def hyper(algo, **kw):
@@ -126,6 +126,9 @@ OPTION_CASES = [
     ("bql", dict(head_draw="step", bootstrap_prob=0.7)),
     ("oql", dict(head_draw="step")),
     ("oql", dict(oql_policy="mean")),
+    ("oql", dict(qe_terminal="continuing")),
+    ("oql", dict(qe_terminal="continuing", head_draw="step")),
+    ("oql", dict(qe_init=3.0)),
 ]
 
 
@@ -151,13 +154,79 @@ def test_kernel_matches_reference_loop_for_every_option(algo, kw, model_fn):
 
 
 def test_option_changes_the_run():
-    """Each option is really read: the final tables differ from the baseline's."""
+    """Each option is really read: the final tables differ from the baseline's. (OQL enters
+    Taxi's goal rarely early on: 31 of seeds 0-31 never do in 3,000 steps, seed 2 does, so
+    qe_terminal is checked there.)"""
     model = taxi()
     for algo, kw in OPTION_CASES:
+        seed, steps = (2, 3000) if "qe_terminal" in kw else (3, 2000)
         base = run_block(hyper(algo, **{k: v for k, v in kw.items() if k == "bootstrap_prob"}),
-                         model, [3], 2000)[0]
-        other = run_block(hyper(algo, **kw), model, [3], 2000)[0]
+                         model, [seed], steps)[0]
+        other = run_block(hyper(algo, **kw), model, [seed], steps)[0]
         assert not np.array_equal(base.q, other.q), (algo, kw)
+
+
+def test_qe_continuing_target_reads_the_start_state():
+    """qe_terminal continuing: a transition into the absorbing goal updates Q~ towards r and
+    Q_E towards eq. 11 at the start state (oql_targets there), not towards 0; on a chain
+    (nothing absorbing) the reading is the baseline bit for bit."""
+    from obe.algorithms.tabular import _update_oql, qe_restart_state
+
+    model = taxi()
+    h = hyper("oql", qe_terminal="continuing")
+    s0 = qe_restart_state(h, model)
+    assert s0 == int(np.flatnonzero(model.start)[0]) and qe_restart_state(hyper("oql"), model) == -1
+    rng = np.random.default_rng(1)
+    M, S, A = 4, model.n_states, model.n_actions
+    q, q_e = rng.normal(size=(M, S, A)), rng.normal(size=(S, A)) ** 2
+    goal = int(np.flatnonzero(model.terminal)[0])
+    for restart, want_e in ((s0, oql_targets(q[:, s0], q_e[s0], 0.0, False, model.gamma, 10.0)[1]),
+                            (-1, 0.0)):
+        q2, qe2 = q.copy(), q_e.copy()
+        _update_oql(q2, qe2, 7, 2, 3.0, goal, True, np.ones(M + 1), model.gamma, 10.0,
+                    np.empty(2 * M), restart)
+        np.testing.assert_allclose(q2[:, 7, 2], 3.0, rtol=0, atol=0)
+        assert qe2[7, 2] == pytest.approx(want_e, abs=1e-12)
+    assert want_e == 0.0 and oql_targets(q[:, s0], q_e[s0], 0.0, False, model.gamma, 10.0)[1] > 0
+    base = run_block(hyper("oql"), chain(), [2], 1500)[0]
+    cont = run_block(h, chain(), [2], 1500)[0]
+    assert np.array_equal(base.q, cont.q) and np.array_equal(base.q_e, cont.q_e)
+
+
+def test_qe_continuing_needs_one_start_state():
+    from obe.algorithms.tabular import qe_restart_state
+    from obe.environments.tabular import TabularMDP
+
+    m = chain()
+    two = TabularMDP("two", m.next_state, m.prob, m.reward, m.terminal,
+                     np.r_[0.5, 0.5, np.zeros(m.n_states - 2)], m.horizon, m.gamma, m.max_reward)
+    with pytest.raises(ValueError, match="one start state"):
+        qe_restart_state(hyper("oql", qe_terminal="continuing"), two)
+
+
+def test_qe_init_fills_q_e_only_for_oql():
+    from obe.algorithms.tabular import init_tables, seed_streams
+
+    model = taxi()
+    q0, qe0 = init_tables(hyper("oql"), model, seed_streams(4)[0])
+    q3, qe3 = init_tables(hyper("oql", qe_init=3.0), model, seed_streams(4)[0])
+    assert np.array_equal(q0, q3) and not qe0.any() and (qe3 == 3.0).all()
+
+
+def test_optional_options_stay_out_of_baseline_specs():
+    """Options added after the committed runs appear in a spec only off their baseline value,
+    so every earlier spec (and the committed tables checked against it) is unchanged."""
+    from obe.algorithms.tabular import OPTIONAL
+    from obe.config import PAPER_CONFIG, load_config, tabular_spec
+
+    cfg = load_config(PAPER_CONFIG)
+    for algo in ("ql", "oiql", "bql", "oql"):
+        assert not set(OPTIONAL) & set(tabular_spec(cfg, "taxi", algo, 0)["hyper"])
+    cfg["tabular"]["hyper"]["qe_terminal"] = "continuing"
+    spec = tabular_spec(cfg, "taxi", "oql", 0)
+    assert spec["hyper"]["qe_terminal"] == "continuing" and "qe_init" not in spec["hyper"]
+    assert TabularHyper.from_relevant("oql", **spec["hyper"]).qe_terminal == "continuing"
+    assert "qe_terminal" not in tabular_spec(cfg, "taxi", "bql", 0)["hyper"]
 
 
 def test_lab_counter_alpha_sequence_two_visits():
@@ -224,6 +293,8 @@ def test_mean_evaluation_policy():
     (dict(oql_policy="max"), "oql_policy must be one of"),
     (dict(eval_policy="best"), "eval_policy must be one of"),
     (dict(alpha_offset=-1.0), "alpha_offset must be >= 0"),
+    (dict(qe_terminal="episodic"), "qe_terminal must be one of"),
+    (dict(qe_init=float("inf")), "qe_init must be finite"),
 ])
 def test_bad_reading_option(bad, msg):
     with pytest.raises(ValueError, match=msg):

@@ -188,11 +188,13 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     _require("tabular algorithm", algo, tab["algorithms"])
     seeds = _seed_block(tab["seeds"], tab["block_size"], block, "seed block")
     e = tab["envs"][env]
-    from .algorithms.tabular import RELEVANT
+    from .algorithms.tabular import OPTIONAL, RELEVANT
 
-    available = dict(tab["hyper"], init_value=float(e["oiql_init"]))
-    # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else
-    hyper = {k: available[k] for k in sorted(RELEVANT[algo])}
+    available = dict(OPTIONAL, **tab["hyper"], init_value=float(e["oiql_init"]))
+    # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else;
+    # an option newer than the committed runs only where it differs from its baseline value
+    hyper = {k: available[k] for k in sorted(RELEVANT[algo])
+             if not (k in OPTIONAL and available[k] == OPTIONAL[k])}
     return {
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
         "seeds": seeds, "steps": e["steps"], "eval_every": e["eval_every"],

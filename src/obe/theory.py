@@ -24,8 +24,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from .algorithms.tabular import (INERT, OPTIONS, RELEVANT, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
-                                 definition1_target, init_tables, oql_targets, seed_streams)
+from .algorithms.tabular import (INERT, OPTIONAL, OPTIONS, RELEVANT, U_HEAD, U_START, U_TIE,
+                                 U_TRANS, TabularHyper, definition1_target, init_tables,
+                                 oql_targets, seed_streams)
 from .environments.tabular import TabularMDP, make_model
 from .operators import bonus, central_moment, check_eta, log_mean_exp
 
@@ -86,7 +87,7 @@ def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
         # the trace implements the baseline reading only (per-visit rate, episode head, vote):
         # the reading options stay out of its spec and take their baseline values
         oql_keys = sorted(RELEVANT["oql"] - {"alpha_init", "alpha_exponent"} - set(OPTIONS)
-                          - {"alpha_offset"})
+                          - {"alpha_offset"} - set(OPTIONAL))
         hyper = {k: tab["hyper"][k] for k in oql_keys}
         t = th["oql_trace"]
         return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),

@@ -54,6 +54,12 @@ class TabularHyper:
     head_draw: str = "episode"      # BQL/OQL behaviour head drawn per "episode" or per "step"
     oql_policy: str = "head"        # OQL behaviour: greedy on Q~_head + Q_E, or on "mean"_m Q~_m + Q_E
     eval_policy: str = "vote"       # evaluation: majority "vote" of the members, or greedy on "mean"
+    # Readings added after the committed runs (:data:`OPTIONAL`: absent from a run spec at
+    # their default, so every earlier spec, and so every committed table, is unchanged):
+    qe_terminal: str = "absorbing"  # OQL: Q_E's target on entering an absorbing state is 0
+    #                                 ("absorbing"), or "continuing": eq. 11 evaluated at the
+    #                                 next episode's start state (Q~'s target stays r)
+    qe_init: float = 0.0            # OQL: initial value of every Q_E cell (the paper: 0)
 
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
@@ -78,6 +84,8 @@ class TabularHyper:
             raise ValueError(f"init_std must be >= 0, got {self.init_std}")
         if self.alpha_offset < 0:
             raise ValueError(f"alpha_offset must be >= 0, got {self.alpha_offset}")
+        if not math.isfinite(self.qe_init):
+            raise ValueError(f"qe_init must be finite, got {self.qe_init}")
         for name, allowed in OPTIONS.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {list(allowed)}, "
@@ -93,7 +101,7 @@ class TabularHyper:
         if algo not in RELEVANT:
             raise ValueError(f"unknown tabular algorithm {algo!r}; known: {list(ALGORITHMS)}")
         extra = set(kw) - RELEVANT[algo]
-        missing = RELEVANT[algo] - set(kw)
+        missing = RELEVANT[algo] - set(kw) - set(OPTIONAL)  # an optional key defaults
         if extra or missing:
             raise ValueError(f"{algo}: hyper-parameters must be exactly {sorted(RELEVANT[algo])}; "
                              f"unexpected {sorted(extra)}, missing {sorted(missing)}")
@@ -119,7 +127,12 @@ OPTIONS = {
     "head_draw": ("episode", "step"),
     "oql_policy": ("head", "mean"),
     "eval_policy": ("vote", "mean"),
+    "qe_terminal": ("absorbing", "continuing"),
 }
+#: Options added after the committed runs, with their baseline values. A run spec carries one
+#: only when it differs from this value (``obe.config.tabular_spec``), so adding an option
+#: changes no earlier spec; a spec without it runs the baseline value.
+OPTIONAL = {"qe_terminal": "absorbing", "qe_init": 0.0}
 
 _ALPHA = {"alpha_init", "alpha_exponent", "alpha_offset"}
 _ENSEMBLE = {"alpha_counter", "head_draw", "eval_policy"}
@@ -128,13 +141,14 @@ RELEVANT = {
     "ql": {"init_mean", "init_std", "epsilon_init", "epsilon_exponent"} | _ALPHA,
     "oiql": {"init_value"} | _ALPHA,
     "bql": {"n_members", "init_mean", "init_std", "bootstrap_prob"} | _ALPHA | _ENSEMBLE,
-    "oql": {"n_members", "eta", "init_mean", "init_std", "oql_policy"} | _ALPHA | _ENSEMBLE,
+    "oql": ({"n_members", "eta", "init_mean", "init_std", "oql_policy"} | _ALPHA | _ENSEMBLE
+            | set(OPTIONAL)),
 }
 #: Values of the fields an algorithm never reads (see TabularHyper.from_relevant).
 INERT = dict(n_members=1, eta=0.0, init_mean=0.0, init_std=0.0, init_value=0.0, alpha_init=1.0,
              alpha_exponent=0.0, epsilon_init=0.0, epsilon_exponent=0.0, bootstrap_prob=1.0,
              alpha_offset=0.0, alpha_counter="visit", head_draw="episode", oql_policy="head",
-             eval_policy="vote")
+             eval_policy="vote", **OPTIONAL)
 
 
 # --------------------------------------------------------------------------- state
@@ -163,13 +177,28 @@ def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
 
 
 def init_tables(hyper: TabularHyper, model: TabularMDP, init_rng: np.random.Generator):
-    """Initial (Q, Q_E) of one seed: N(mean, std) draws, OIQL's constant, Q_E = 0."""
+    """Initial (Q, Q_E) of one seed: N(mean, std) draws, OIQL's constant, Q_E = qe_init (0 in
+    the paper; zeros for the other algorithms, which never read it)."""
     M, S, A = hyper.n_members, model.n_states, model.n_actions
     if hyper.algo == "oiql":
         q = np.full((M, S, A), hyper.init_value)
     else:
         q = init_rng.normal(hyper.init_mean, hyper.init_std, size=(M, S, A))
-    return q, np.zeros((S, A))
+    q_e = np.full((S, A), float(hyper.qe_init)) if hyper.algo == "oql" else np.zeros((S, A))
+    return q, q_e
+
+
+def qe_restart_state(hyper: TabularHyper, model: TabularMDP) -> int:
+    """The state whose values Q_E's target reads on entering an absorbing state: -1 (none: the
+    target is 0) unless ``qe_terminal`` is "continuing", then the start state, which must be
+    unique (every tabular env of the paper has one start state)."""
+    if hyper.algo != "oql" or hyper.qe_terminal == "absorbing":
+        return -1
+    starts = np.flatnonzero(model.start > 0)
+    if len(starts) != 1:
+        raise ValueError(f"qe_terminal continuing needs one start state; {model.name} has "
+                         f"{len(starts)}")
+    return int(starts[0])
 
 
 def init_block(hyper: TabularHyper, model: TabularMDP, seeds) -> tuple[BlockState, list]:
@@ -287,12 +316,18 @@ def _update_bql(q, s, a, r, s2, done, rates, gamma, u, boot_p):
 
 
 @numba.njit(cache=True)
-def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch):
-    """Optimistic QL in the explicit split of eqs. 9-11 (derivation: :func:`oql_targets`)."""
+def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch, restart):
+    """Optimistic QL in the explicit split of eqs. 9-11 (derivation: :func:`oql_targets`).
+
+    ``restart`` >= 0 (``qe_terminal`` continuing): on entering an absorbing state Q_E's target
+    is eq. 11 at the state ``restart`` (the next episode's start), Q~'s stays r; -1: both
+    targets of an absorbing transition have no future (y~ = r, y_E = 0)."""
     M, _, A = q.shape
     y_tilde = r
     y_e = 0.0
-    if not done:
+    if done and restart >= 0:
+        s2 = restart
+    if not done or restart >= 0:
         # scratch[:M]  = gamma * max_a' (Q~_m + Q_E)(s', a')   (Q_m of Definition 1)
         # scratch[M:2M] = gamma * max_a' Q~_m(s', a')           (V~'_m of eq. 10)
         for m in range(M):
@@ -316,7 +351,8 @@ def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch):
         for m in range(M):
             v_bar += scratch[M + m]
         v_bar /= M                                    # gamma mean_m V~'_m        (eq. 9)
-        y_tilde = r + v_bar
+        if not done:
+            y_tilde = r + v_bar
         y_e = lme - v_bar                             # eq. 11, bracketed as Q = Q~ + Q_E
     for m in range(M):
         q[m, s, a] += rates[m] * (y_tilde - q[m, s, a])  # eq. 9: one target for all members
@@ -327,7 +363,7 @@ def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch):
 def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
                step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, horizon,
                gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member, head_step, oql_mean,
-               eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count):
+               eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count, qe_restart):
     B, T, _ = uniforms.shape
     M, S, A = q.shape[1], q.shape[2], q.shape[3]
     K = next_state.shape[2]
@@ -363,7 +399,8 @@ def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_r
             elif code == BQL:
                 _update_bql(q[b], s, a, r, s2, done, rates, gamma, u, boot_p)
             else:
-                _update_oql(q[b], q_e[b], s, a, r, s2, done, rates, gamma, eta, scratch)
+                _update_oql(q[b], q_e[b], s, a, r, s2, done, rates, gamma, eta, scratch,
+                            qe_restart)
             ep_ret[b] += r
             t_ep[b] += 1
             if first_max[b] < 0 and r >= max_reward:
@@ -393,7 +430,8 @@ def run_chunk(hyper: TabularHyper, model: TabularMDP, state: BlockState, step_rn
                hyper.alpha_init, hyper.alpha_exponent, float(hyper.alpha_offset),
                hyper.alpha_counter == "member_update", hyper.head_draw == "step",
                hyper.oql_policy == "mean", hyper.epsilon_init, hyper.epsilon_exponent,
-               hyper.bootstrap_prob, model.max_reward - 1e-9, ret_sum, ret_count)
+               hyper.bootstrap_prob, model.max_reward - 1e-9, ret_sum, ret_count,
+               qe_restart_state(hyper, model))
     state.step += n_steps
 
 
@@ -557,6 +595,7 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
     cum = model.cum_prob
     need_reset, s, head, t_ep, ep_ret = True, 0, 0, 0, 0.0
     first_max, returns = -1, []
+    restart = qe_restart_state(hyper, model)
 
     def argmax_tie(row, u):
         ties = np.flatnonzero(row == row.max())
@@ -614,6 +653,9 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
                     q[m, s, a] += alphas[m] * (r + model.gamma * v - q[m, s, a])
         else:
             y_tilde, y_e = oql_targets(q[:, s2], q_e[s2], r, done, model.gamma, hyper.eta)
+            if done and restart >= 0:  # Q_E continues into the next episode's start state
+                y_e = oql_targets(q[:, restart], q_e[restart], 0.0, False, model.gamma,
+                                  hyper.eta)[1]
             q[:, s, a] += alphas * (y_tilde - q[:, s, a])
             q_e[s, a] += alpha * (y_e - q_e[s, a])
         ep_ret += r
