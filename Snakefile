@@ -106,6 +106,7 @@ PUBLISHED_FIGURES = (
     + THEORY_FIGURES
     + DEEP_FIGURES
     + SENS_FIGURES
+    + MECH_FIGURES
     + SCALING_FIGURES
     + both(f"{F}/fig3.{{ext}}")
 )
@@ -162,6 +163,7 @@ rule figures:
         THEORY_FIGURES,
         DEEP_FIGURES,
         SENS_FIGURES,
+        MECH_FIGURES,
         SCALING_FIGURES,
         both(f"{F}/fig3.{{ext}}"),
         CHECK,
@@ -409,12 +411,14 @@ rule report:
         ],
         scaling=SC_SECTION,
         sensitivity=SENS_SECTION,
+        mechanism=MECH_SECTION if MECH_JOBS else [],
         check=CHECK,
         benchmarks=TAB_BENCHMARKS
         + DEEP_BENCHMARKS
         + THEORY_BENCHMARKS
         + SCALING_BENCHMARKS
-        + SENS_BENCHMARKS,
+        + SENS_BENCHMARKS
+        + MECH_BENCHMARKS,
     output:
         md=report(
             f"{P}/report.md",
@@ -436,6 +440,7 @@ rule report:
         # the figures directory F, read off an input (not a hardcoded prefix of the inputs)
         figures_dir=lambda w, input: os.path.dirname(input.tabular_csv),
         sens_title=SENS_TITLE,
+        mech=lambda w, input: (f"--section '{MECH_TITLE}={input.mechanism}'" if MECH_JOBS else ""),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
     shell:
@@ -444,5 +449,6 @@ rule report:
         "--figures-dir {params.figures_dir} --benchmarks {input.benchmarks} "
         "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
         "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
+        "{params.mech} "
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.grid_md} > {log} 2>&1"

@@ -37,6 +37,8 @@ tabular:
                            #        when an episode ends, as in BDQN [25])
     oql_policy: head       # [paper] pi_o = argmax Q~ + Q_E with Q~ the episode's head (as BQL)
     eval_policy: vote      # [paper] "we use majority voting" (Sec. II-B b) for the ensembles
+    qe_terminal: absorbing # [paper] OQL: entering the absorbing goal, Q_E's target is 0 (no future beyond a terminal state); continuing: a reading
+    qe_init: 0.0           # [paper] "Q_E of OQL is initialized to 0" (Sec. III-a)
   envs:
     chain:
       model:
@@ -163,6 +165,36 @@ sensitivity:
       algorithms: [ql, oiql, bql, oql]
       hyper: {}
       steps_factor: 2
+    qe_continuing:         # [ours] issue 23: the non-episodic exploration value of intrinsic-reward methods
+      source: ours
+      reason: "entering the absorbing goal, Q_E's target is eq. 11 at the next episode's start state (Q~'s stays r)"
+      algorithms: [oql]
+      hyper: {qe_terminal: continuing}
+      steps_factor: 1
+    budget_x2_head_per_step:  # [ours] issue 23: the two readings that helped most, combined
+      source: ours
+      reason: "twice the step budget, BQL and OQL drawing their head at every step"
+      algorithms: [ql, oiql, bql, oql]
+      hyper: {head_draw: step}
+      steps_factor: 2
+    qe_continuing_head_per_step:  # [ours] issue 23: Q_E through the goal, head drawn per step
+      source: ours
+      reason: "qe_continuing with OQL's head drawn at every step"
+      algorithms: [oql]
+      hyper: {qe_terminal: continuing, head_draw: step}
+      steps_factor: 1
+    qe_init_untried:       # [ours] issue 23, from the trace (figures/table_taxi_mechanism.md): half the pairs stay untried
+      source: ours
+      reason: "Q_E starts at 2.06 = sd 2 x E[max of 4 N(0, 1)]: an untried action as attractive in expectation as a tried one (Q~ of a tried pair bootstraps from a max over random members)"
+      algorithms: [oql]
+      hyper: {qe_init: 2.0587507460079286}
+      steps_factor: 1
+    qe_init_15:            # [ours] issue 23: the trace's untried pairs, with the strongest optimism Taxi allows
+      source: ours
+      reason: "Q_E starts at 15 (Taxi's largest reward, OIQL's constant there): an untried action at least as attractive as any tried one"
+      algorithms: [oql]
+      hyper: {qe_init: 15.0}
+      steps_factor: 1
 
 stats:
   ci: 0.95                 # [paper] 95% confidence intervals

@@ -260,6 +260,8 @@ CLAIM_TARGETS = (
     ("Sensitivity of the tabular verdicts (readings; the baseline is the main runs)",
      "figures/table_sensitivity.md",
      ("train_sensitivity", "summary_sensitivity", "table_sensitivity", "fig_sensitivity")),
+    ("Why optimism fails on Taxi: the tabular mechanism trace (issue 23; the runs are the "
+     "main and sensitivity runs)", "figures/table_taxi_mechanism.md", ("taxi_mechanism",)),
     ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",

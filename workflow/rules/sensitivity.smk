@@ -10,6 +10,7 @@ import shlex
 
 from obe.config import reading_spec, sensitivity_readings  # noqa: E402
 from obe.dag import both, sens_jobs, sens_runs, sens_summary  # noqa: E402
+from obe.taxi_mechanism import trace_jobs  # noqa: E402
 
 SENS = config["sensitivity"]
 SENS_READINGS = sensitivity_readings(config)
@@ -142,3 +143,47 @@ rule fig_sensitivity:
         "../../envs/obe.yaml"
     shell:
         "python -m obe plot sensitivity --table {input} --out {output} > {log} 2>&1"
+
+
+# Why optimism fails on Taxi (issue 23): the main QL/OQL runs and the selected OQL readings of
+# obe.taxi_mechanism.TRACED, retraced with counters (each seed checked equal to its run table).
+MECH_JOBS = trace_jobs(config) if "taxi" in config["tabular"]["envs"] else []
+MECH_FIGURES = (
+    [f"{F}/table_taxi_mechanism.md", f"{F}/table_taxi_mechanism.csv"] if MECH_JOBS else []
+)
+MECH_SECTION = f"{R}/report/section_taxi_mechanism.md"
+MECH_TITLE = "Why optimism fails on Taxi: the tabular mechanism"
+MECH_BENCHMARKS = [f"{R}/benchmarks/taxi_mechanism/taxi.tsv"] if MECH_JOBS else []
+
+
+rule taxi_mechanism:
+    """The traced Taxi runs -> the mechanism table and the report section."""
+    input:
+        runs=[path for _, _, path in MECH_JOBS],
+        info=RUN_INFO,
+    output:
+        md=report(
+            f"{F}/table_taxi_mechanism.md",
+            caption="../report/taxi_mechanism.rst",
+            category="Sensitivity",
+            subcategory="Taxi mechanism",
+        ),
+        csv=report(
+            f"{F}/table_taxi_mechanism.csv",
+            caption="../report/taxi_mechanism.rst",
+            category="Sensitivity",
+            subcategory="Taxi mechanism",
+        ),
+        section=MECH_SECTION,
+    log:
+        f"{R}/logs/taxi_mechanism/taxi.log",
+    benchmark:
+        f"{R}/benchmarks/taxi_mechanism/taxi.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    threads: 1
+    params:
+        jobs=shlex.quote(canonical_json([[label, spec] for label, spec, _ in MECH_JOBS])),
+    shell:
+        "python -m obe.taxi_mechanism --jobs {params.jobs} --runs {input.runs} "
+        "--csv {output.csv} --md {output.md} --section {output.section} > {log} 2>&1"
