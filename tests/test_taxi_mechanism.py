@@ -105,5 +105,5 @@ def test_failure_order_and_generated_section():
     for lab in ("QL", "OQL"):
         saw = float(table[table.quantity == "seeds that saw 15"][lab].iloc[0])
         assert saw + counts[counts.quantity.isin(FAILURES)][lab].sum() == len(seeds)
-    text = section_markdown(table)
+    text = section_markdown(table, steps)
     assert "Which actions the optimistic policy ever tries" in text and "- OQL:" in text

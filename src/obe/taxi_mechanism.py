@@ -282,7 +282,7 @@ def failure_of(row) -> str | None:
     return FAILURES[3]
 
 
-def mechanism_table(seeds_df: pd.DataFrame) -> pd.DataFrame:
+def mechanism_table(seeds_df: pd.DataFrame, early_step: int = SNAPSHOT) -> pd.DataFrame:
     """Rows: the quantities of issue 23, item 1; one column per traced run (seed means unless
     the row says otherwise)."""
     labels = list(dict.fromkeys(seeds_df.traced))
@@ -321,7 +321,7 @@ def mechanism_table(seeds_df: pd.DataFrame) -> pd.DataFrame:
                 f"{k} aboard, steps {lo // 1000}k-{hi // 1000}k",
                 lambda g, k=k, lo=lo, hi=hi: float(g[f"entries_{k}_{lo // 1000}k_{hi // 1000}k"]
                                                    .mean()))
-    for when, title in (("early", f"values at {SNAPSHOT // 1000}k"), ("end", "values at the end")):
+    for when, title in (("early", f"values at {early_step:,}"), ("end", "values at the end")):
         add(title, "share of live pairs never tried",
             lambda g, w=when: float(g[f"{w}_untried_fraction"].mean()))
         for name in ("tried", "untried"):
@@ -337,7 +337,7 @@ def mechanism_table(seeds_df: pd.DataFrame) -> pd.DataFrame:
         lambda g: float(g.end_goal_qe_3.mean()))
     add("values at the end", "three aboard, next to the goal: mean Q_E of the other moves",
         lambda g: float(g.end_other_qe_mean_3.mean()))
-    add("values", f"Q_E goal move - other moves, next to the goal, at {SNAPSHOT // 1000}k",
+    add("values", "Q_E goal move - other moves, next to the goal, early",
         lambda g: float(g.early_qe_goal_minus_other.mean()))
     add("values", "Q_E goal move - other moves, next to the goal, at the end",
         lambda g: float(g.end_qe_goal_minus_other.mean()))
@@ -382,10 +382,10 @@ def table_markdown(table: pd.DataFrame, n_seeds: int, n_steps: int) -> str:
 QT_TRIED, QT_UNTRIED = "Q~ (members' mean), tried pairs", "Q~ (members' mean), untried pairs"
 
 
-def section_markdown(table: pd.DataFrame) -> str:
+def section_markdown(table: pd.DataFrame, n_steps: int, early_step: int = SNAPSHOT) -> str:
     """The report section, every number read from the table (QL = the control)."""
     labels = [c for c in table.columns if c not in ("group", "quantity")]
-    early = f"values at {SNAPSHOT // 1000}k"
+    early = f"values at {early_step:,}"
 
     def v(q, lab, group=None):
         rows = table[(table.quantity == q) & ((table.group == group) if group else True)]
@@ -407,13 +407,13 @@ def section_markdown(table: pd.DataFrame) -> str:
     if {"QL", "OQL"} <= set(labels):
         lines += [
             "- **Which actions the optimistic policy ever tries.** After "
-            f"{SNAPSHOT // 1000}k steps OQL has never tried {v('share of live pairs never tried', 'OQL', early):.0%} "
+            f"{early_step:,} steps OQL has never tried {v('share of live pairs never tried', 'OQL', early):.0%} "
             f"of the live state-action pairs (QL {v('share of live pairs never tried', 'QL', early):.0%}), "
-            f"after 200k still {v('share of live pairs never tried', 'OQL', 'values at the end'):.0%} "
+            f"after {n_steps:,} still {v('share of live pairs never tried', 'OQL', 'values at the end'):.0%} "
             f"(QL {v('share of live pairs never tried', 'QL', 'values at the end'):.0%}). A tried pair's Q~ "
             "bootstraps from a max over the members' random initial values (mean_m max_a' "
             "Q~_m(s')), so it sits above an untried one's (few rewards are seen by then): at "
-            f"{SNAPSHOT // 1000}k, Q~ {v(QT_TRIED, 'OQL', early):.2f} "
+            f"{early_step:,}, Q~ {v(QT_TRIED, 'OQL', early):.2f} "
             f"against {v(QT_UNTRIED, 'OQL', early):.2f}, while Q_E, "
             f"the optimism, is {v('Q_E, tried pairs', 'OQL', early):.2f} on tried pairs and "
             f"{v('Q_E, untried pairs', 'OQL', early):.2f} on untried ones: greedy on Q~_head + Q_E, "
@@ -429,8 +429,8 @@ def section_markdown(table: pd.DataFrame) -> str:
             f"visits (QL {v('share of visits with 0 aboard that tried the goal move', 'QL'):.2%}); "
             "once tried, its Q~ is r = 0 with no future, below the bootstrapped values of the other "
             "moves. Q_E of the goal move minus the other moves' there: "
-            f"{v('Q_E goal move - other moves, next to the goal, at 20k', 'OQL'):.3f} at "
-            f"{SNAPSHOT // 1000}k, {v('Q_E goal move - other moves, next to the goal, at the end', 'OQL'):.3f} at the end: "
+            f"{v('Q_E goal move - other moves, next to the goal, early', 'OQL'):.3f} at "
+            f"{early_step:,}, {v('Q_E goal move - other moves, next to the goal, at the end', 'OQL'):.3f} at the end: "
             "Q_E is lower on the goal move, as in the deep diagnosis, but by far less than the "
             "Q~ gap above. With three aboard OQL tried the goal move on "
             f"{v('share of visits with 3 aboard that tried the goal move', 'OQL'):.0%} of its visits "
@@ -450,6 +450,11 @@ def section_markdown(table: pd.DataFrame) -> str:
             f"at the end {v('share of live pairs never tried', lab, 'values at the end'):.0%}; "
             f"the {n_fail} that never saw 15 stopped at: {parts}. Most often: **{first}**.")
     return "\n".join(lines) + "\n"
+
+
+def snapshot_every(n_steps: int) -> int:
+    """Steps between Q snapshots: :data:`SNAPSHOT`, or the whole run if it does not divide."""
+    return SNAPSHOT if n_steps % SNAPSHOT == 0 else n_steps
 
 
 def trace_jobs(config: dict) -> list[tuple[str, dict, str]]:
@@ -481,7 +486,7 @@ def run_jobs(jobs, runs=None) -> pd.DataFrame:
     frames = []
     for i, (label, spec) in enumerate(jobs):
         steps = int(spec["steps"])
-        every = SNAPSHOT if steps % SNAPSHOT == 0 else steps
+        every = snapshot_every(steps)
         model = make_model(spec["env"], **spec["model"])
         hyper = TabularHyper.from_relevant(spec["algo"], **spec["hyper"])
         tr = traced_run(hyper, model, spec["seeds"], steps, every)
@@ -519,12 +524,13 @@ def main(argv=None) -> None:
     seeds_df = run_jobs(jobs, args.runs)
     if args.seeds_csv:
         results.write_table(seeds_df, args.seeds_csv)
-    table = mechanism_table(seeds_df)
+    n_steps = int(jobs[0][1]["steps"])
+    early = snapshot_every(n_steps)
+    table = mechanism_table(seeds_df, early)
     results.atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
                                                      lineterminator="\n"))
-    results.atomic_write_text(args.md, table_markdown(table, seeds_df.seed.nunique(),
-                                                      int(jobs[0][1]["steps"])))
-    results.atomic_write_text(args.section, section_markdown(table))
+    results.atomic_write_text(args.md, table_markdown(table, seeds_df.seed.nunique(), n_steps))
+    results.atomic_write_text(args.section, section_markdown(table, n_steps, early))
 
 
 if __name__ == "__main__":
