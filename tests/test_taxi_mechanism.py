@@ -75,7 +75,7 @@ def _run_table(tr, seeds, steps, bump=None):
     rows = []
     for i, s in enumerate(seeds):
         stm = tr["first_max"][i] if tr["first_max"][i] > 0 else steps
-        fin = tr["final_return"][i] + (1e-9 if bump == s else 0.0)
+        fin = tr["final_return"][i] + (1e-9 if bump == s else 0.0)  # 1e-9 >> the 1e-12 tolerance
         rows += [dict(seed=s, metric="steps_to_max_reward", step=steps, value=float(stm)),
                  dict(seed=s, metric="eval_return", step=steps, value=float(fin))]
     return pd.DataFrame(rows)

@@ -219,15 +219,22 @@ def snapshot(state, pair_states, pair_actions, live) -> dict:
     return out
 
 
+#: The final return is compared to the run table's to this relative tolerance: pandas' default
+#: CSV float parser can differ from the written value in the last bit or two (measured: 4e-16).
+FINAL_RTOL = 1e-12
+
+
 def check_against_runs(trace: dict, run_table: pd.DataFrame, seeds, n_steps: int) -> None:
-    """The traced run is the committed run: steps to 15 and final greedy return per seed equal
-    the run table's exactly (raises ValueError naming the first difference)."""
+    """The traced run is the committed run: per seed, the steps to 15 equal the run table's
+    exactly and the final greedy return to :data:`FINAL_RTOL` (the CSV round trip; raises
+    ValueError naming the first difference)."""
     stm = run_table[run_table.metric == "steps_to_max_reward"].set_index("seed").value
     fin = run_table[(run_table.metric == "eval_return") & (run_table.step == n_steps)]
     fin = fin.set_index("seed").value
     mine_stm = np.where(trace["first_max"] > 0, trace["first_max"], n_steps)
     for i, seed in enumerate(seeds):
-        if stm.loc[seed] != mine_stm[i] or fin.loc[seed] != trace["final_return"][i]:
+        if stm.loc[seed] != mine_stm[i] or not np.isclose(fin.loc[seed], trace["final_return"][i],
+                                                          rtol=FINAL_RTOL, atol=0):
             raise ValueError(f"seed {seed}: traced steps to max {mine_stm[i]}, final "
                              f"{trace['final_return'][i]!r}; run table {stm.loc[seed]}, "
                              f"{fin.loc[seed]!r}: the trace is not the committed run")
@@ -401,9 +408,10 @@ def section_markdown(table: pd.DataFrame, n_steps: int, early_step: int = SNAPSH
 
     n_seeds = sum(n(f, labels[0]) for f in FAILURES) + n("seeds that saw 15", labels[0])
     lines = ["The traced runs are the main runs and the sensitivity runs themselves (same specs, "
-             "streams and kernel pieces; every seed's steps to 15 and final greedy return are "
-             "checked equal to its run table). Numbers: `figures/table_taxi_mechanism.md` "
-             "(`python -m obe.taxi_mechanism`); QL is the control.", ""]
+             "streams and kernel pieces; every seed's steps to 15 (exactly) and final greedy "
+             "return (to 1e-12, the CSV round trip) are checked against its run table). "
+             "Numbers: `figures/table_taxi_mechanism.md` (`python -m obe.taxi_mechanism`); QL "
+             "is the control.", ""]
     if {"QL", "OQL"} <= set(labels):
         lines += [
             "- **Which actions the optimistic policy ever tries.** After "
@@ -448,7 +456,35 @@ def section_markdown(table: pd.DataFrame, n_steps: int, early_step: int = SNAPSH
         lines.append(
             f"- {lab}: {n('seeds that saw 15', lab)} of {n_seeds} seeds saw 15; pairs never tried "
             f"at the end {v('share of live pairs never tried', lab, 'values at the end'):.0%}; "
+            "Q_E of the goal move minus the other moves next to the goal at the end "
+            f"{v('Q_E goal move - other moves, next to the goal, at the end', lab):.2f}, goal "
+            "move tried on "
+            f"{v('share of visits with 3 aboard that tried the goal move', lab):.1%} of the visits "
+            "next to it with three aboard; "
             f"the {n_fail} that never saw 15 stopped at: {parts}. Most often: **{first}**.")
+    if {"QL", "OQL"} <= set(labels):
+        end = "values at the end"
+        oql_first = max(FAILURES, key=lambda f: v(f, "OQL"))
+        if (oql_first == FAILURES[1] and v("share of live pairs never tried", "OQL", end)
+                > v("share of live pairs never tried", "QL", end)):
+            lines += ["", "Reading (from the rows above): in OQL's seeds that never see 15 the "
+                      "first failure is breadth, not the goal: they collect all three "
+                      "passengers, late, and then most never reach a cell next to the goal with "
+                      "them; the greedy optimistic policy keeps to the pairs it has tried, whose "
+                      "bootstrapped Q~ exceeds an untried pair's, and Q_E is too small to change "
+                      "that."]
+        deficit = "Q_E goal move - other moves, next to the goal, at the end"
+        share3 = "share of visits with 3 aboard that tried the goal move"
+        big = [lab for lab in labels if lab.startswith("OQL ") and v(deficit, lab) < -1
+               and v(share3, lab) < v(share3, "OQL")]
+        if big:
+            lines.append(
+                f"Where Q_E is large ({', '.join(big)}), the absorbing goal's forfeit of future "
+                "bonus appears, as in the deep runs: Q_E is lowest on the goal move (by "
+                + ", ".join(f"{-v(deficit, lab):.2f}" for lab in big) + " at the end) and the "
+                "goal move is tried on fewer visits with three aboard ("
+                + ", ".join(f"{v(share3, lab):.1%}" for lab in big)
+                + f" against OQL's {v(share3, 'OQL'):.1%}).")
     return "\n".join(lines) + "\n"
 
 
