@@ -42,3 +42,9 @@ def is_device(device) -> bool:
     """A torch device a deep run may name: ``cpu``, ``cuda`` or ``cuda:N``."""
     return isinstance(device, str) and (
         device in ("cpu", "cuda") or (device.startswith("cuda:") and device[5:].isdigit()))
+
+
+#: The Taxi mechanism trace (issue 23): steps per goal-entry window, steps between Q snapshots,
+#: and the step ranges goal-entry rates are reported over ([ours], sized for the 200k budget).
+TRACE_WINDOW, TRACE_SNAPSHOT = 1000, 20000
+TRACE_PHASES = ((0, 10_000), (10_000, 50_000), (50_000, 200_000))

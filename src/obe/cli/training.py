@@ -42,12 +42,55 @@ def cmd_train(args) -> None:
     print(f"wrote {args.out}: {len(df)} rows, {len(spec['seeds'])} seeds, "
           f"{time.perf_counter() - t0:.1f}s", file=sys.stderr)
 
+def cmd_taxi_trace(args) -> None:
+    """Trace the Taxi runs (obe.training.taxi_trace), then the table and the report section."""
+    from obe.analysis.taxi_mechanism import mechanism_table, section_markdown, table_markdown
+    from obe.errors import InputError
+    from obe.results import atomic_write_text, write_table
+    from obe.results.inputs import parse_json_arg
+    from obe.training.taxi_trace import run_jobs, snapshot_every
+    from obe.workflow.config import load_config
+    from obe.workflow.dag import trace_jobs
+
+    if args.config:
+        jobs = [(label, spec) for label, spec, _ in trace_jobs(load_config(*args.config))]
+    else:
+        jobs = [tuple(j) for j in parse_json_arg(args.jobs, "--jobs")]
+    if not jobs:
+        raise InputError("--jobs: no traced run (the config selects none of the traced readings)")
+    if args.runs and len(args.runs) != len(jobs):
+        raise InputError(f"--runs: {len(args.runs)} tables for {len(jobs)} traced jobs")
+    seeds_df = run_jobs(jobs, args.runs)
+    if args.seeds_csv:
+        write_table(seeds_df, args.seeds_csv)
+    n_steps = int(jobs[0][1]["steps"])
+    early = snapshot_every(n_steps)
+    table = mechanism_table(seeds_df, early)
+    atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
+                                             lineterminator="\n"))
+    atomic_write_text(args.md, table_markdown(table, seeds_df.seed.nunique(), n_steps))
+    atomic_write_text(args.section, section_markdown(table, n_steps, early))
+
 
 def add_subcommands(sub) -> None:
-    """Register ``train`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``train`` and ``taxi-trace`` on the ``python -m obe`` parser ``sub``."""
     t = sub.add_parser("train", help="run one training job (a run spec) and write its table")
     t.add_argument("--spec", required=True, help="run spec as JSON (see obe.workflow.config)")
     t.add_argument("--out", required=True, help="output .csv.gz")
     t.add_argument("--threads", type=_positive_int, required=True)
     t.add_argument("--choice", help="deep final runs: the grid rule's choice file (JSON)")
     t.set_defaults(func=cmd_train)
+
+    x = sub.add_parser("taxi-trace", help="retrace the Taxi runs with counters -> the mechanism "
+                                          "table and report section (issue 23)")
+    src = x.add_mutually_exclusive_group(required=True)
+    src.add_argument("--config", nargs="+", help="config file(s), overlays last: trace the runs "
+                                                 "this config gives (obe.workflow.dag.trace_jobs)")
+    src.add_argument("--jobs", help="JSON list of [label, run spec] (the Snakemake rule)")
+    x.add_argument("--runs", nargs="*", default=[],
+                   help="the run table of each job, same order (checked bit for bit)")
+    x.add_argument("--seeds-csv", help="also write the per-seed trace table (csv or csv.gz)")
+    x.add_argument("--csv", required=True)
+    x.add_argument("--md", required=True)
+    x.add_argument("--section", required=True)
+    x.set_defaults(func=cmd_taxi_trace)

@@ -2,7 +2,7 @@
 compare, and the run spec of each check built from the validated config (:func:`theory_spec`)."""
 from __future__ import annotations
 
-from obe.algorithms.tabular import OPTIONS, RELEVANT
+from obe.algorithms.tabular import OPTIONAL, OPTIONS, RELEVANT
 
 
 CHECKS = ("oql_trace", "bonus_taylor", "obe_operator")
@@ -55,7 +55,7 @@ def theory_spec(config: dict, check: str, env: str | None = None) -> dict:
         # the trace implements the baseline reading only (per-visit rate, episode head, vote):
         # the reading options stay out of its spec and take their baseline values
         oql_keys = sorted(RELEVANT["oql"] - {"alpha_init", "alpha_exponent"} - set(OPTIONS)
-                          - {"alpha_offset"})
+                          - {"alpha_offset"} - set(OPTIONAL))
         hyper = {k: tab["hyper"][k] for k in oql_keys}
         t = th["oql_trace"]
         return {"check": check, "env": env, "model": dict(tab["envs"][env]["model"]),

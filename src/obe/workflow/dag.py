@@ -8,7 +8,7 @@ snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
 from __future__ import annotations
 
 from obe.workflow.specs import (grid_points, grid_tag, reading_spec, scaling_reuses_main,
-                                tabular_blocks, tabular_spec)
+                                sensitivity_readings, tabular_blocks, tabular_spec)
 
 
 def both(path: str) -> list[str]:
@@ -97,3 +97,28 @@ def training_benchmarks(benchmarks: list[str]) -> list[str]:
     return sorted(b for b in benchmarks
                   if "/benchmarks/train_" in b or "/benchmarks/theory/trace_" in b
                   or b.endswith("/benchmarks/theory/taylor.tsv"))
+
+
+#: The runs the Taxi mechanism trace retraces (issue 23): (label, reading, algo). ``baseline`` is the main run; the others are
+#: ``sensitivity:`` readings (their own runs). QL is the control.
+TRACED = (("QL", "baseline", "ql"), ("OQL", "baseline", "oql"),
+          ("OQL qe_continuing", "qe_continuing", "oql"),
+          ("OQL qe_init 2.06", "qe_init_untried", "oql"), ("OQL qe_init 15", "qe_init_15", "oql"))
+
+def trace_jobs(config: dict) -> list[tuple[str, dict, str]]:
+    """(label, run spec, run table path) of every traced (run, seed block) of ``config``: the
+    :data:`TRACED` runs whose reading is selected, each block's spec as the DAG gives it and
+    the path of the table that holds that run (the main run's where the reading's spec is the
+    main spec)."""
+    root, selected = config["output_root"], sensitivity_readings(config)
+    jobs = []
+    for label, reading, algo in TRACED:
+        if reading not in selected:
+            continue
+        for b in tabular_blocks(config):
+            spec = reading_spec(config, reading, "taxi", algo, b)
+            own = spec != tabular_spec(config, "taxi", algo, b)
+            path = (f"{root}/runs/sensitivity/{reading}/taxi/{algo}/block{b}.csv.gz" if own
+                    else f"{root}/runs/tabular/taxi/{algo}/block{b}.csv.gz")
+            jobs.append((label, spec, path))
+    return jobs
