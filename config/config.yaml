@@ -244,6 +244,13 @@ deep:
                            #        4x6x7 state image -> 3x4x8 = 96 features, then per head
                            #        Linear(96, hidden) + ReLU + Linear(hidden, 4). Sized for CPU
                            #        cost: the heads' first layer is >80% of the compute
+      conv_engine: autograd  # [ours] how the conv heads' training gradient is computed (issue 22):
+                           #        autograd = the path every committed table was made with;
+                           #        fused = obe/algorithms/deep/conv_fused.py (the distinct states of
+                           #        a batch, a hand-written backward; same loss, targets and masks,
+                           #        float32 rounding differs, ~2x faster). Kept out of the run spec at
+                           #        autograd (so the committed specs keep their bytes); `fused` enters
+                           #        every conv spec, so Snakemake retrains exactly the conv jobs
     acrobot:
       eval_episodes: 10    # [ours] vote-greedy evaluation episodes per seed at each evaluation,
                            #        run to termination or the limit (the lab code ran 1000 greedy
@@ -314,6 +321,11 @@ deep:
       taxi: {network: conv, hidden: 32, bootstrap: true}
       acrobot: {network: mlp, hidden: 32, bootstrap: true}
   device: cpu              # [ours] "cuda" to time the same runs on a GPU
+  checkpoint_every: 5000   # [ours] steps between a deep job's checkpoints (issue 22; results/, next
+                           #        to the job's table, removed when it is written): ~9 min of the
+                           #        slowest job (Taxi conv 128, 50 seeds, ~0.11 s/step on the 2-core VM),
+                           #        a multiple of eval_every; 0 = none. Not in the run spec (results do
+                           #        not depend on it: a resumed run is byte-identical)
 
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N, the
 # deep-exploration test of Osband et al. (2016), the paper's ref. [25]: polynomial growth for

@@ -264,6 +264,7 @@ properties:
             properties:
               conv_channels: {$ref: "#/$defs/positive_int"}
               conv_stride: {enum: [1, 2]}
+              conv_engine: {enum: [autograd, fused]}
           acrobot:
             type: object
             additionalProperties: false
@@ -345,6 +346,7 @@ properties:
                   hidden: {$ref: "#/$defs/positive_int"}
                   bootstrap: {type: boolean}
       device: {type: string, minLength: 1}
+      checkpoint_every: {type: integer, minimum: 0}
   scaling:
     type: object
     additionalProperties: false

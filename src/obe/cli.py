@@ -83,9 +83,16 @@ def cmd_train(args) -> None:
     else:
         from .train_deep import train_deep_block
 
-        df = train_deep_block(spec["env"], spec["algo"], spec["hyper"], spec["seeds"],
-                              progress=True, threads=args.threads, device=spec["device"],
-                              model=spec["model"])
+        from .algorithms.deep import checkpoint as ckpt
+
+        ckpt_path = ckpt.path_for(args.out) if args.checkpoint_every > 0 else None
+        try:
+            df = train_deep_block(spec["env"], spec["algo"], spec["hyper"], spec["seeds"],
+                                  progress=True, threads=args.threads, device=spec["device"],
+                                  model=spec["model"], checkpoint=ckpt_path,
+                                  checkpoint_every=args.checkpoint_every)
+        except ckpt.CheckpointMismatch as err:
+            raise checks.InputError(str(err)) from None
         cfg = json.loads(df.config.iloc[0])
         df["config"] = results.canonical_json({**cfg, "spec": spec})
     try:  # never write a table that breaks the contract (e.g. a NaN evaluation return)
@@ -93,6 +100,10 @@ def cmd_train(args) -> None:
     except checks.InputError as err:
         raise checks.NumericalError(f"{args.out}: not written: {err.problem}") from None
     results.write_table(df, args.out)
+    if spec["kind"] == "deep":  # issue 22: the table is written, its checkpoint has served
+        from .algorithms.deep import checkpoint as ckpt
+
+        ckpt.remove(ckpt.path_for(args.out))
     print(f"wrote {args.out}: {len(df)} rows, {len(spec['seeds'])} seeds, "
           f"{time.perf_counter() - t0:.1f}s", file=sys.stderr)
 
@@ -364,6 +375,9 @@ def main(argv=None) -> None:
     t.add_argument("--out", required=True, help="output .csv.gz")
     t.add_argument("--threads", type=_positive_int, required=True)
     t.add_argument("--choice", help="deep final runs: the grid rule's choice file (JSON)")
+    t.add_argument("--checkpoint-every", type=int, default=0,
+                   help="deep runs: save the job's state to <out>.ckpt every this many steps "
+                        "(0: never; config deep.checkpoint_every); a rerun resumes from it")
     t.set_defaults(func=cmd_train)
 
     a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")

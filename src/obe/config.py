@@ -256,7 +256,11 @@ DEEP_NETWORKS = {"taxi": ("conv", "onehot"), "acrobot": ("mlp",)}
 ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}))
 #: Env settings read by one network only: dropped from the other networks' specs, so that
 #: changing them reruns only the runs that read them.
-NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}
+NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride", "conv_engine")}
+#: Deep settings left out of the run spec at their default value (issue 22): the committed
+#: specs predate them, so their default keeps the specs' bytes; any other value enters the
+#: spec (Snakemake then retrains the jobs it changes).
+SPEC_DEFAULTS = {"conv_engine": "autograd"}
 
 
 def with_network(hyper: dict, network: str) -> dict:
@@ -309,7 +313,11 @@ def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     d = config["deep"]
     _require("deep environment", env, d["envs"])
     _require("deep algorithm", algo, d["algos"])
-    return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
+    out = {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
+    for key, default in SPEC_DEFAULTS.items():
+        if out.get(key) == default:
+            del out[key]
+    return out
 
 
 def deep_model(config: dict, env: str) -> dict:

@@ -38,6 +38,8 @@ import numpy as np
 import pandas as pd
 import torch
 
+from .algorithms.deep import checkpoint as ckpt
+from .algorithms.deep.networks import CONV_ENGINES
 from .algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
                               UniformStream, finite_horizon_return, make_agent, seed_streams,
                               taxi_images, vote_actions, vote_policy)
@@ -78,6 +80,12 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if network not in DEEP_NETWORKS[env_name]:
         raise ValueError(f"deep hyper-parameter network for {env_name} must be one of "
                          f"{list(DEEP_NETWORKS[env_name])}, got {network!r}")
+    # issue 22: the conv heads' optional gradient engine (absent = "autograd", today's path)
+    hyper = dict(hyper)
+    engine = hyper.pop("conv_engine", None)
+    if engine is not None and (network != "conv" or engine not in CONV_ENGINES):
+        raise ValueError(f"deep hyper-parameter conv_engine must be one of {list(CONV_ENGINES)} "
+                         f"and only with network conv; got {engine!r} with {network!r}")
     other = {k for net, keys in NETWORK_KEYS.items() if net != network for k in keys}
     env_keys = {k: t for k, t in ENV_KEYS[env_name].items() if k not in other}
     known = set(fields) | set(env_keys) | {"network"}
@@ -105,6 +113,8 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
         extra[name] = want(v)
     if "conv_stride" in extra and extra["conv_stride"] not in (1, 2):
         raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
+    if engine not in (None, "autograd"):  # the default stays out of the table (its bytes)
+        extra["conv_engine"] = engine
     return DeepHyper(**core), extra
 
 
@@ -219,7 +229,8 @@ def check_finite_agent(agent, step: int, seeds, eval_return=None) -> None:
 def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                      progress: bool = False, *, threads: int = 1,
                      device: str = "cpu", model: dict | None = None,
-                     kernels: bool = True) -> pd.DataFrame:
+                     kernels: bool = True, checkpoint=None,
+                     checkpoint_every: int = 0) -> pd.DataFrame:
     """Train ``algo`` on ``env_name`` for every seed of ``seeds`` at once; return the tidy table.
 
     ``threads`` is passed to ``torch.set_num_threads`` and ``numba.set_num_threads``
@@ -229,14 +240,20 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     ``tabular.envs.taxi.model``; ``None``: its defaults); Acrobot takes none. ``kernels``:
     the fused CPU kernels where the network has them (``False``: its torch path, the
     benchmarks' baseline; the two agree to float32 rounding, not bit for bit).
+    ``checkpoint``: a path (:mod:`obe.algorithms.deep.checkpoint`): the job's complete state
+    is saved there every ``checkpoint_every`` steps (0: never), and a checkpoint of this same
+    job found there is resumed from (the result is byte-identical to an uninterrupted run);
+    one of another job stops it. The caller removes it once the table is written.
     """
     return run_deep_block(env_name, algo, hyper, seeds, progress, threads=threads,
-                          device=device, model=model, kernels=kernels)[0]
+                          device=device, model=model, kernels=kernels, checkpoint=checkpoint,
+                          checkpoint_every=checkpoint_every)[0]
 
 
 def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                    progress: bool = False, *, threads: int = 1, device: str = "cpu",
-                   model: dict | None = None, kernels: bool = True):
+                   model: dict | None = None, kernels: bool = True, checkpoint=None,
+                   checkpoint_every: int = 0):
     """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
@@ -245,6 +262,7 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"train_deep_block: duplicate seeds in {seeds}")
     hp, extra = validate_hyper(env_name, hyper)
+    model_args = model  # the job's identity (checkpoints), before ``model`` is built
     if (algo == "dqn") != (hp.n_members == 1):
         raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
                          "bdqn/odqn more (set n_members per algorithm in the config)")
@@ -264,7 +282,8 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                               use_kernels=kernels)
         else:
             net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
-                            extra["conv_channels"], extra["conv_stride"], dev)
+                            extra["conv_channels"], extra["conv_stride"], dev,
+                            engine=extra.get("conv_engine", "autograd"))
         env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
         agent = make_agent(algo, net, hp, streams, (), torch.int64, dev)
         max_reward = model.max_reward
@@ -279,6 +298,18 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                                          extra["max_episode_steps"])
 
     seed_col, step_col, metric_col, value_col = [], [], [], []
+    eval_rngs = eval_rngs if env_name == "acrobot" else None
+    # ---- issue 22: checkpoints (obe.algorithms.deep.checkpoint) of the whole mutable state
+    key = ckpt.job_key({"env": env_name, "algo": algo, "hyper": hyper, "seeds": list(seeds),
+                        "model": model_args, "device": str(device), "threads": int(threads),
+                        "kernels": bool(kernels)}) if checkpoint else None
+    restored = ckpt.load(checkpoint, key) if checkpoint else None
+    start = 0
+    if restored is not None:
+        start, (agent, env, eval_rngs, obs, ep_return, ret_sum, ret_n, first_max, seed_col,
+                step_col, metric_col, value_col) = restored
+        print(f"resumed from {checkpoint} at step {start}", file=sys.stderr)
+    # ---- end issue 22
 
     def record(metric: str, step: int, values: np.ndarray) -> None:
         seed_col.extend(seeds)
@@ -286,20 +317,20 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         metric_col.extend([metric] * P)
         value_col.extend(np.asarray(values, np.float64).tolist())
 
-    values = evaluate()
-    record(EVAL_RETURN, 0, values)
-    check_finite_agent(agent, 0, seeds, values)
-    ep_return = np.zeros(P)  # (P,) return of the running training episode
-    ret_sum, ret_n = np.zeros(P), np.zeros(P)  # finished episodes this eval interval
-    first_max = np.full(P, -1, dtype=np.int64)  # step at which max_reward was first seen
-
-    obs = env.obs
+    if restored is None:
+        values = evaluate()
+        record(EVAL_RETURN, 0, values)
+        check_finite_agent(agent, 0, seeds, values)
+        ep_return = np.zeros(P)  # (P,) return of the running training episode
+        ret_sum, ret_n = np.zeros(P), np.zeros(P)  # finished episodes this eval interval
+        first_max = np.full(P, -1, dtype=np.int64)  # step at which max_reward was first seen
+        obs = env.obs
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=hp.n_steps, desc=f"{env_name}/{algo} x{P}", file=sys.stderr,
-                   mininterval=2.0)
-    for t in range(hp.n_steps):
+                   mininterval=2.0, initial=start)
+    for t in range(start, hp.n_steps):
         action = agent.act(obs)
         if env_name == "taxi":
             next_obs, reward, terminated, truncated, obs_after = env.step(action)
@@ -322,6 +353,11 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
             values = evaluate()
             record(EVAL_RETURN, t + 1, values)
             check_finite_agent(agent, t + 1, seeds, values)  # after each evaluation period
+        if checkpoint and checkpoint_every and (t + 1) % checkpoint_every == 0 \
+                and t + 1 < hp.n_steps:  # issue 22: the state after step t + 1
+            ckpt.save(checkpoint, key, t + 1, (agent, env, eval_rngs, obs, ep_return, ret_sum,
+                                               ret_n, first_max, seed_col, step_col, metric_col,
+                                               value_col))
         if bar is not None:
             bar.update(1)
     if bar is not None:

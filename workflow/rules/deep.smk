@@ -58,12 +58,16 @@ rule train_deep_grid:
     resources:
         mem_mb=2000,
         runtime=120,
+        # issue 22: a resource, not a param: results do not depend on it, so changing it
+        # must not make Snakemake rerun finished jobs
+        checkpoint_every=DEEP.get("checkpoint_every", 0),
     params:
         spec=lambda w: canonical_json(
             deep_grid_spec(config, w.denv, w.dalgo, w.net, int(w.hidden), w.boot == "boot")
         ),
     shell:
-        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} "
+        "--checkpoint-every {resources.checkpoint_every} > {log} 2>&1"
 
 
 rule grid_select:
@@ -145,12 +149,13 @@ rule train_deep:
     resources:
         mem_mb=3000,
         runtime=240,
+        checkpoint_every=DEEP.get("checkpoint_every", 0),
     params:
         spec=lambda w: canonical_json(deep_final_spec(config, w.denv, w.dalgo, int(w.block))),
         choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",
     shell:
         "python -m obe train --spec '{params.spec}' {params.choice} --out {output} "
-        "--threads {threads} > {log} 2>&1"
+        "--threads {threads} --checkpoint-every {resources.checkpoint_every} > {log} 2>&1"
 
 
 rule aggregate_deep:

@@ -8,9 +8,16 @@ import torch
 import torch.nn.functional as F
 
 from . import kernels
+from .conv_fused import conv_loss_grad
 from ...environments.tabular import TabularMDP
 
-__all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS"]
+__all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS",
+           "CONV_ENGINES"]
+
+#: How :class:`ConvHeads` computes its training gradient: "autograd" (the default, every
+#: committed table) or "fused" (:mod:`obe.algorithms.deep.conv_fused`; the run spec's
+#: ``conv_engine``, config/config.yaml).
+CONV_ENGINES = ("autograd", "fused")
 
 
 def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
@@ -197,7 +204,12 @@ class ConvHeads:
     """
 
     def __init__(self, images: np.ndarray, n_actions: int, n_members: int, hidden: int,
-                 channels: int, stride: int, device: torch.device):
+                 channels: int, stride: int, device: torch.device, engine: str = "autograd"):
+        if engine not in CONV_ENGINES:
+            raise ValueError(f"ConvHeads: engine must be one of {list(CONV_ENGINES)}, "
+                             f"got {engine!r}")
+        self.engine = engine  # "autograd": today's path; "fused": conv_fused.conv_loss_grad
+        self._grads = None
         img = np.ascontiguousarray(images, np.float32)  # (S, Cin, R, Cc)
         self.S, self.Cin, self.R, self.Cc = img.shape
         self.stride, self.C = int(stride), int(channels)
@@ -250,6 +262,19 @@ class ConvHeads:
         q_t = torch.baddbmm(params["b2"].reshape(P * M, A, 1), params["w2"].reshape(P * M, A, H),
                             h_t.view(P * M, H, N))  # (P*M, A, N)
         return q_t.view(P, M, A, N).transpose(2, 3)
+
+    def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
+        """Whether training takes :meth:`loss_grad` (engine "fused") instead of autograd."""
+        return self.engine == "fused"
+
+    def loss_grad(self, params: dict[str, torch.Tensor], states: torch.Tensor,
+                  action: torch.Tensor, y: torch.Tensor,
+                  mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The training gradient by :func:`obe.algorithms.deep.conv_fused.conv_loss_grad`
+        (distinct states, hand-written backward). The returned tensors are reused."""
+        if self._grads is None or self._grads["l1"].shape != params["l1"].shape:
+            self._grads = {k: torch.empty_like(v) for k, v in params.items()}
+        return conv_loss_grad(self, params, states, action, y, mask, out=self._grads)
 
     def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
         """Q of every state: (P, M, S, A)."""
@@ -341,6 +366,19 @@ class OneHotHeads:
                                  mask.contiguous().numpy(), self._prev, self._grads)
         self._prev = st.copy()
         return {k: torch.from_numpy(g) for k, g in zip(names, self._grads)}
+
+    def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
+        """Whether training takes :meth:`loss_grad` (engine "fused") instead of autograd."""
+        return self.engine == "fused"
+
+    def loss_grad(self, params: dict[str, torch.Tensor], states: torch.Tensor,
+                  action: torch.Tensor, y: torch.Tensor,
+                  mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The training gradient by :func:`obe.algorithms.deep.conv_fused.conv_loss_grad`
+        (distinct states, hand-written backward). The returned tensors are reused."""
+        if self._grads is None or self._grads["l1"].shape != params["l1"].shape:
+            self._grads = {k: torch.empty_like(v) for k, v in params.items()}
+        return conv_loss_grad(self, params, states, action, y, mask, out=self._grads)
 
     def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
         """Q of every state: (P, M, S, A)."""

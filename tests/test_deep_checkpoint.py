@@ -1,0 +1,90 @@
+"""Resumable deep jobs (issue 22, item 4): a job SIGKILLed after a checkpoint and rerun gives
+the byte-identical table of an uninterrupted run; the checkpoint is removed once the table is
+written; a checkpoint of another spec is refused with one line."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from obe.config import deep_grid_spec, load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def small_spec(env: str, algo: str, **hyper) -> dict:
+    cfg = load_config(ROOT / "config" / "config.yaml")
+    network = "conv" if env == "taxi" else "mlp"
+    spec = deep_grid_spec(cfg, env, "bdqn", network, 16, True)
+    spec["algo"] = algo  # ODQN's hyper dict is BDQN's (no per-algo settings)
+    spec["hyper"].update(n_steps=600, eval_every=100, **hyper)
+    if env == "acrobot":
+        spec["hyper"].update(eval_episodes=2, max_episode_steps=100)
+    spec["seeds"] = [3, 11]
+    return spec
+
+
+def train(spec: dict, out: Path, every: int, **kw) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "obe", "train", "--spec", json.dumps(spec), "--out", str(out),
+           "--threads", "1", "--checkpoint-every", str(every)]
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def finish(proc: subprocess.Popen) -> str:
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    return err
+
+
+@pytest.mark.parametrize("env,algo,hyper", [
+    ("taxi", "odqn", {}),                          # eta, violations, Q_E; conv autograd path
+    ("taxi", "bdqn", {"conv_engine": "fused"}),    # the fast path
+    ("acrobot", "odqn", {}),                       # evaluation generators' spawn counters
+])
+def test_sigkilled_job_resumes_byte_identical(env, algo, hyper, tmp_path):
+    spec = small_spec(env, algo, **hyper)
+    whole = tmp_path / "whole.csv.gz"
+    finish(train(spec, whole, every=0))
+    out = tmp_path / "killed.csv.gz"
+    ckpt = Path(str(out) + ".ckpt")
+    proc = train(spec, out, every=100)
+    deadline = time.time() + 600
+    while not ckpt.exists():  # the first checkpoint (step 100) is written: kill at random
+        assert proc.poll() is None and time.time() < deadline, "no checkpoint appeared"
+        time.sleep(0.05)
+    time.sleep(random.uniform(0.0, 2.0))  # a random step after it (or past a later one)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    if out.exists():  # finished before the kill: nothing to resume, try again smaller
+        pytest.skip("the job ended before the kill")
+    assert ckpt.exists()
+    err = finish(train(spec, out, every=100))
+    assert "resumed from" in err
+    assert out.read_bytes() == whole.read_bytes()
+    assert not ckpt.exists() and not Path(str(ckpt) + ".tmp").exists()
+
+
+def test_checkpoint_of_another_spec_is_refused(tmp_path):
+    spec = small_spec("taxi", "bdqn")
+    out = tmp_path / "t.csv.gz"
+    proc = train(spec, out, every=100)
+    ckpt = Path(str(out) + ".ckpt")
+    while not ckpt.exists():
+        assert proc.poll() is None
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    other = dict(spec, seeds=[3, 12])
+    proc = train(other, out, every=100)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode != 0
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "another run spec" in lines[0] and str(ckpt) in lines[0], err
+    assert ckpt.exists() and not out.exists()  # neither used nor overwritten
