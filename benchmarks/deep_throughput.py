@@ -22,8 +22,9 @@ Prints one JSON object per line:
   thread), if stable-baselines3 is installed (``pip install -e '.[bench]'``; optional).
   Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s.
 * "torch": the batched population on the networks' torch path (autograd, no fused kernels:
-  ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against;
-  Taxi's conv heads have no fused kernel, so they have a "batched" line only (their torch path).
+  ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against.
+  Taxi's conv heads: "torch" is ``conv_engine: autograd`` (the path of every committed table)
+  and "batched" is ``conv_engine: fused`` (:mod:`obe.algorithms.deep.conv_fused`, issue 22).
 
 Every Taxi line names its ``network`` (``--networks``: conv, onehot); every batched/torch line
 its ``threads`` (``--threads 1 2``: numba's prange over seeds and torch's intra-op threads; a
@@ -64,6 +65,8 @@ def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=Non
         h["hidden"] = hidden
     if network is not None:
         h = with_network(h, network)
+    if h["network"] == "conv":  # issue 22: "batched" = the fused engine, "torch" = autograd
+        h["conv_engine"] = "fused" if kernels else "autograd"
     # warm-up (not timed): load or compile the numba kernels, first-touch allocations
     warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
     train_deep_block(env, algo, warm, [0], threads=threads, device=device, kernels=kernels)
@@ -170,8 +173,8 @@ def main():
         for algo in args.algos:
             for network in networks:
                 for impl in ("batched", "torch"):
-                    if impl not in args.impls or (impl == "torch" and network == "conv"):
-                        continue  # the conv heads have no fused kernel: one path
+                    if impl not in args.impls:
+                        continue
                     for threads in args.threads:
                         line = bench_batched(cfg, env, algo, args.seeds, args.steps,
                                              args.device, args.hidden, network,

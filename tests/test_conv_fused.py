@@ -1,0 +1,124 @@
+"""The conv heads' fused training gradient (issue 22; conv_engine: fused) against today's
+autograd path: same gradients and updated weights to float32 rounding over several steps;
+a seed's bits do not depend on its block; the same seed gives the same bits."""
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from obe.algorithms.deep import ConvHeads, PopulationAdam, make_agent, seed_streams, taxi_images
+from obe.algorithms.deep.conv_fused import conv_loss_grad
+from obe.algorithms.deep.hyper import DeepHyper
+from obe.environments.tabular import taxi
+from obe.train_deep import run_deep_block, validate_hyper
+
+from test_deep import tiny
+
+CPU = torch.device("cpu")
+
+
+def _autograd_grad(net, params, states, action, y, mask):
+    for p in params.values():
+        p.grad = None
+    q = net.forward(params, states)
+    M = q.shape[1]
+    q_sa = torch.gather(q, 3, action.unsqueeze(1).unsqueeze(-1).expand(-1, M, -1, 1)).squeeze(-1)
+    (mask * (y - q_sa) ** 2).mean(dim=2).sum().backward()
+    return {k: v.grad.clone() for k, v in params.items()}
+
+
+def _batch(P, M, B, n_states, seed):
+    g = np.random.default_rng(seed)
+    states = torch.from_numpy(g.integers(0, n_states, (P, B)))  # repeats: n_states < B
+    action = torch.from_numpy(g.integers(0, 4, (P, B)))
+    y = torch.from_numpy(g.normal(size=(P, M, B)).astype(np.float32))
+    mask = torch.from_numpy((g.random((P, M, B)) < 2 / 3).astype(np.float32))
+    return states, action, y, mask
+
+
+@pytest.mark.parametrize("stride,n_states", [(2, 30), (1, 264)])
+def test_fused_gradient_matches_autograd(stride, n_states):
+    P, M, H, B = 3, 5, 24, 100
+    net = ConvHeads(taxi_images(taxi()), 4, M, H, 6, stride, CPU)
+    params = net.init_params([np.random.default_rng(k) for k in range(P)], 0.01, CPU)
+    for p in params.values():
+        p.requires_grad_(True)
+    batch = _batch(P, M, B, n_states, 1)
+    ref = _autograd_grad(net, params, *batch)
+    got = conv_loss_grad(net, params, *batch)
+    for k in ref:
+        scale = ref[k].abs().max().item()
+        assert scale > 0, k
+        np.testing.assert_allclose(got[k].numpy(), ref[k].numpy(), rtol=0, atol=2e-6 * scale,
+                                   err_msg=k)
+    # masked-out samples contribute nothing: zeroing their targets changes no gradient bit
+    states, action, y, mask = batch
+    again = conv_loss_grad(net, params, states, action, torch.where(mask > 0, y, 0.0), mask)
+    for k in got:
+        assert torch.equal(got[k], again[k]), k
+
+
+def test_fused_training_matches_autograd_over_steps():
+    """Two agents, one per engine, fed the same transitions: weights agree after 30 updates."""
+    h = tiny("taxi", "odqn", n_steps=800)
+    hp, extra = validate_hyper("taxi", h)
+    model = taxi()
+    agents = []
+    for engine in ("autograd", "fused"):
+        net = ConvHeads(taxi_images(model), 4, hp.n_members, hp.hidden, extra["conv_channels"],
+                        extra["conv_stride"], CPU, engine=engine)
+        agents.append(make_agent("odqn", net, hp, [seed_streams(s) for s in (2, 9)], (),
+                                 torch.int64, CPU))
+    g = np.random.default_rng(5)
+    for _ in range(hp.initial_replay + 30):
+        s, s2 = g.integers(0, 40, 2), g.integers(0, 40, 2)
+        a, r = g.integers(0, 4, 2), g.normal(size=2)
+        for ag in agents:
+            ag.act(s)
+            ag.observe(s, a, r, s2, np.zeros(2, bool), np.zeros(2, bool))
+    ref, fused = agents
+    assert ref.n_updates == fused.n_updates == 31
+    for k, w in ref.params.items():
+        np.testing.assert_allclose(fused.params[k].detach().numpy(), w.detach().numpy(),
+                                   rtol=0, atol=1e-6, err_msg=k)
+        assert not torch.equal(w, ref.target[k]) or k == "b2"
+    np.testing.assert_allclose(fused.eta.numpy(), ref.eta.numpy(), rtol=1e-6)
+
+
+def test_fused_gradient_block_invariant():
+    """A seed's gradient alone equals its slice of a block's, bit for bit."""
+    P, M, H, B = 4, 5, 24, 100
+    net = ConvHeads(taxi_images(taxi()), 4, M, H, 8, 2, CPU, engine="fused")
+    params = net.init_params([np.random.default_rng(k) for k in range(P)], None, CPU)
+    batch = _batch(P, M, B, 50, 2)
+    block = {k: v.clone() for k, v in conv_loss_grad(net, params, *batch).items()}
+    for i in range(P):
+        one = conv_loss_grad(net, {k: v[i:i + 1] for k, v in params.items()},
+                             *(x[i:i + 1] for x in batch))
+        for k in one:
+            assert torch.equal(one[k][0], block[k][i]), (i, k)
+
+
+@pytest.mark.parametrize("algo", ["bdqn", "odqn"])
+def test_fused_run_alone_or_in_a_block_and_deterministic(algo):
+    h = dict(tiny("taxi", algo), conv_engine="fused")
+    alone, a1 = run_deep_block("taxi", algo, h, [3])
+    block, a3 = run_deep_block("taxi", algo, h, [1, 3, 8])
+    pd.testing.assert_frame_equal(alone, block[block.seed == 3].reset_index(drop=True),
+                                  check_exact=True)
+    for k, w in a1.params.items():
+        assert torch.equal(w[0], a3.params[k][1]), k
+    again, _ = run_deep_block("taxi", algo, h, [3])
+    pd.testing.assert_frame_equal(alone, again, check_exact=True)
+    assert '"conv_engine":"fused"' in alone.config.iloc[0].replace(" ", "")
+    ref, _ = run_deep_block("taxi", algo, tiny("taxi", algo), [3])  # default: today's path
+    assert "conv_engine" not in ref.config.iloc[0]
+
+
+def test_conv_engine_validated():
+    with pytest.raises(ValueError, match="conv_engine"):
+        validate_hyper("taxi", dict(tiny("taxi", "bdqn"), conv_engine="fast"))
+    with pytest.raises(ValueError, match="conv_engine"):
+        validate_hyper("taxi", dict(tiny("taxi_onehot", "bdqn"), conv_engine="fused"))
+    _, extra = validate_hyper("taxi", dict(tiny("taxi", "bdqn"), conv_engine="autograd"))
+    assert "conv_engine" not in extra  # the default leaves the table's bytes as they were
