@@ -11,7 +11,8 @@ Prints one JSON line per variant: {"engine", "ftz", "from_step", "steps", "seeds
 "s_per_1000_steps", "seed_steps_per_s"}. The replay is full from step 5,000 (capacity), so a
 window after it sees the batches' late-run share of distinct states.
 
-Run: ``python benchmarks/deep_late_throughput.py --make`` once, then without ``--make``.
+Run: ``python benchmarks/deep_late_throughput.py --make`` once, then without ``--make``
+(``--profile``: where the window's time goes, by torch op).
 """
 import argparse
 import json
@@ -50,6 +51,8 @@ def main():
     p.add_argument("--dir", default="results/bench_late")
     p.add_argument("--engines", nargs="+", default=["autograd", "fused"])
     p.add_argument("--ftz", nargs="+", type=int, default=[0])
+    p.add_argument("--profile", action="store_true",
+                   help="torch.profiler over each window: the 12 most expensive ops (self CPU)")
     args = p.parse_args()
     torch.set_num_threads(1)
     keep_freed_memory()
@@ -81,16 +84,24 @@ def main():
             copy = base.with_name(base.name + f".{engine}")
             ckpt.save(copy, identity(args.env, args.algo, he, seeds), step, state)
             torch.set_flush_denormal(bool(ftz))
-            t0 = time.perf_counter()
+            prof = torch.profiler.profile() if args.profile else None
+            if prof is not None:
+                prof.__enter__()
+            t0, c0 = time.perf_counter(), time.process_time()
             train_deep_block(args.env, args.algo, he, seeds, threads=1, checkpoint=copy,
                              checkpoint_every=0)
-            dt = time.perf_counter() - t0
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+            if prof is not None:
+                prof.__exit__(None, None, None)
+                print(f"# {engine} ftz={ftz}\n" + prof.key_averages().table(
+                    sort_by="self_cpu_time_total", row_limit=12), file=sys.stderr)
             torch.set_flush_denormal(False)
             ckpt.remove(copy)
             print(json.dumps({"env": args.env, "algo": args.algo, "network": args.network,
                               "hidden": args.hidden, "engine": engine, "ftz": bool(ftz),
                               "from_step": step, "steps": args.window, "seeds": args.seeds,
                               "s_per_1000_steps": round(dt / args.window * 1000, 2),
+                              "cpu_s_per_1000_steps": round(cpu / args.window * 1000, 2),
                               "seed_steps_per_s": round(args.seeds * args.window / dt)}),
                   flush=True)
         # restore for the next engine from the same bytes

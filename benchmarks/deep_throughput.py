@@ -9,7 +9,8 @@ Prints one JSON object per line:
   of ``config/config.yaml`` (``final`` pinned hidden units, or ``--hidden``)
   except the budget ``--steps``, after an untimed one-seed warm-up (numba
   kernels loaded or compiled). Extra keys: ``hidden``, ``s_per_1000_steps``
-  (wall seconds per 1000 steps of the whole block), ``device``, and on Acrobot
+  (wall seconds per 1000 steps of the whole block), ``cpu_s_per_1000_steps`` (the process's
+  CPU seconds: on a loaded machine the steadier number), ``device``, and on Acrobot
   ``x_sb3`` (seed-steps/s over SB3's steps/s in the same run).
 * "reference": the same networks as one plain ``nn.Module`` (+ ``torch.optim.Adam``)
   per seed, looped over the seeds: per step one action forward, one target
@@ -70,14 +71,15 @@ def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=Non
     # warm-up (not timed): load or compile the numba kernels, first-touch allocations
     warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
     train_deep_block(env, algo, warm, [0], threads=threads, device=device, kernels=kernels)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     train_deep_block(env, algo, h, list(range(seeds)), threads=threads, device=device,
                      kernels=kernels)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"algo": algo, "env": env, "network": h["network"], "seeds": seeds,
             "impl": "batched" if kernels else "torch", "threads": threads,
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"],
-            "s_per_1000_steps": round(dt / steps * 1000, 2), "device": device}
+            "s_per_1000_steps": round(dt / steps * 1000, 2),
+            "cpu_s_per_1000_steps": round(cpu / steps * 1000, 2), "device": device}
 
 
 def bench_reference(cfg, env, algo, seeds, steps):

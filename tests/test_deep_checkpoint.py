@@ -88,3 +88,53 @@ def test_checkpoint_of_another_spec_is_refused(tmp_path):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "another run spec" in lines[0] and str(ckpt) in lines[0], err
     assert ckpt.exists() and not out.exists()  # neither used nor overwritten
+
+
+def test_snakemake_rerun_after_sigkill_resumes_byte_identical(tmp_path):
+    """Through the DAG: the grid job's `python -m obe train` is SIGKILLed after a checkpoint
+    (what a SLURM time-out does to the job step), Snakemake is rerun with the same command, and
+    the job's table is byte-identical to an uninterrupted run's. The checkpoint lives next to
+    the table under the output root, so a retry of the same job (same path) finds it."""
+    import shutil
+
+    import yaml
+
+    smk_bin = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
+    over = tmp_path / "over.yaml"
+    over.write_text(yaml.safe_dump({"deep": {"grid": {"n_steps": 1200}, "checkpoint_every": 200}}))
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+               OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    rel = "grid/taxi/bdqn_conv_h16_boot.csv.gz"
+
+    def smk(root, **kw):
+        args = [smk_bin, "--cores", "1", f"{root}/{rel}", "--configfile", "config/smoke.yaml",
+                str(over), "--config", f"output_root={root}"]
+        return subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, **kw)
+
+    whole = smk(tmp_path / "a")
+    assert whole.wait(timeout=900) == 0, whole.stdout.read()
+    root = tmp_path / "b"
+    out, ckpt = root / rel, Path(str(root / rel) + ".ckpt")
+    run = smk(root)
+    deadline = time.time() + 900
+    while not ckpt.exists():
+        assert run.poll() is None and time.time() < deadline, run.stdout.read()
+        time.sleep(0.05)
+    time.sleep(random.uniform(0.0, 1.0))
+    job = subprocess.run(["pgrep", "-f", "--", f"--out {out}"], capture_output=True, text=True)
+    pids = [int(p) for p in job.stdout.split()]
+    assert pids, "the training job was not found"
+    for pid in pids:  # the job's processes only (its shell and python), by id
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    run.wait(timeout=300)
+    assert not out.exists() and ckpt.exists()
+    again = smk(root)
+    log = again.communicate(timeout=900)[0]
+    assert again.returncode == 0, log
+    assert "resumed from" in (root / "logs/train_deep_grid/taxi_bdqn_conv_h16_boot.log").read_text()
+    assert out.read_bytes() == (tmp_path / "a" / rel).read_bytes()
+    assert not ckpt.exists()
