@@ -367,19 +367,6 @@ class OneHotHeads:
         self._prev = st.copy()
         return {k: torch.from_numpy(g) for k, g in zip(names, self._grads)}
 
-    def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
-        """Whether training takes :meth:`loss_grad` (engine "fused") instead of autograd."""
-        return self.engine == "fused"
-
-    def loss_grad(self, params: dict[str, torch.Tensor], states: torch.Tensor,
-                  action: torch.Tensor, y: torch.Tensor,
-                  mask: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The training gradient by :func:`obe.algorithms.deep.conv_fused.conv_loss_grad`
-        (distinct states, hand-written backward). The returned tensors are reused."""
-        if self._grads is None or self._grads["l1"].shape != params["l1"].shape:
-            self._grads = {k: torch.empty_like(v) for k, v in params.items()}
-        return conv_loss_grad(self, params, states, action, y, mask, out=self._grads)
-
     def forward_all(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
         """Q of every state: (P, M, S, A)."""
         P = params["emb"].shape[0]
