@@ -21,7 +21,8 @@ Prints one JSON object per line:
   same work per step as one of our members (one hidden layer of 64, batch 100, one gradient
   step per environment step, target update every 100, replay 5000, learning rate 1e-4, one
   thread), if stable-baselines3 is installed (``pip install -e '.[bench]'``; optional).
-  Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s.
+  Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s
+  (``..._cpu``: the same ratio from process CPU seconds, steadier on a loaded machine).
 * "torch": the batched population on the networks' torch path (autograd, no fused kernels:
   ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against.
   Taxi's conv heads: "torch" is ``conv_engine: autograd`` (the path of every committed table)
@@ -133,12 +134,13 @@ def bench_sb3(steps, same_work=False):
         kw = dict(batch_size=32)
     model = SB3DQN("MlpPolicy", "Acrobot-v1", train_freq=1, gradient_steps=1,
                    learning_starts=100, seed=0, device="cpu", verbose=0, **kw)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=steps)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"algo": "dqn", "env": "acrobot", "seeds": 1,
             "impl": "sb3_same_work" if same_work else "sb3",
-            "seed_steps_per_s": round(steps / dt), **({"hidden": 64} if same_work else {})}
+            "seed_steps_per_s": round(steps / dt), "cpu_seed_steps_per_s": round(steps / cpu),
+            **({"hidden": 64} if same_work else {})}
 
 
 def main():
@@ -168,7 +170,7 @@ def main():
         if impl in args.impls:
             line = bench_sb3(args.sb3_steps, same_work=impl == "sb3_same_work")
             if line:
-                sb3[impl] = line["seed_steps_per_s"]
+                sb3[impl] = (line["seed_steps_per_s"], line["cpu_seed_steps_per_s"])
                 print(json.dumps(line), flush=True)
     for env in args.envs:
         networks = (args.networks or [None]) if env == "taxi" else [None]
@@ -182,8 +184,11 @@ def main():
                                              args.device, args.hidden, network,
                                              kernels=impl == "batched", threads=threads)
                         if env == "acrobot":  # per-seed speed-up over SB3 in the same run
-                            for name, rate in sb3.items():
+                            cpu_rate = args.seeds * args.steps / (line["cpu_s_per_1000_steps"]
+                                                                  * args.steps / 1000)
+                            for name, (rate, cpu_sb3) in sb3.items():
                                 line[f"x_{name}"] = round(line["seed_steps_per_s"] / rate, 1)
+                                line[f"x_{name}_cpu"] = round(cpu_rate / cpu_sb3, 1)
                         print(json.dumps(line), flush=True)
             if "reference" in args.impls:
                 print(json.dumps(bench_reference(cfg, env, algo, args.seeds,
