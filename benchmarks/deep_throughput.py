@@ -9,7 +9,8 @@ Prints one JSON object per line:
   of ``config/config.yaml`` (``final`` pinned hidden units, or ``--hidden``)
   except the budget ``--steps``, after an untimed one-seed warm-up (numba
   kernels loaded or compiled). Extra keys: ``hidden``, ``s_per_1000_steps``
-  (wall seconds per 1000 steps of the whole block), ``device``, and on Acrobot
+  (wall seconds per 1000 steps of the whole block), ``cpu_s_per_1000_steps`` (the process's
+  CPU seconds: on a loaded machine the steadier number), ``device``, and on Acrobot
   ``x_sb3`` (seed-steps/s over SB3's steps/s in the same run).
 * "reference": the same networks as one plain ``nn.Module`` (+ ``torch.optim.Adam``)
   per seed, looped over the seeds: per step one action forward, one target
@@ -20,10 +21,12 @@ Prints one JSON object per line:
   same work per step as one of our members (one hidden layer of 64, batch 100, one gradient
   step per environment step, target update every 100, replay 5000, learning rate 1e-4, one
   thread), if stable-baselines3 is installed (``pip install -e '.[bench]'``; optional).
-  Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s.
+  Acrobot lines carry ``x_sb3`` and ``x_sb3_same_work``: seed-steps/s over SB3's steps/s
+  (``..._cpu``: the same ratio from process CPU seconds, steadier on a loaded machine).
 * "torch": the batched population on the networks' torch path (autograd, no fused kernels:
-  ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against;
-  Taxi's conv heads have no fused kernel, so they have a "batched" line only (their torch path).
+  ``train_deep_block(..., kernels=False)``), the baseline the kernels are measured against.
+  Taxi's conv heads: "torch" is ``conv_engine: autograd`` (the path of every committed table)
+  and "batched" is ``conv_engine: fused`` (:mod:`obe.algorithms.deep.conv_fused`, issue 22).
 
 Every Taxi line names its ``network`` (``--networks``: conv, onehot); every batched/torch line
 its ``threads`` (``--threads 1 2``: numba's prange over seeds and torch's intra-op threads; a
@@ -66,17 +69,20 @@ def bench_batched(cfg, env, algo, seeds, steps, device, hidden=None, network=Non
         h["hidden"] = hidden
     if network is not None:
         h = with_network(h, network)
+    if h["network"] == "conv":  # issue 22: "batched" = the fused engine, "torch" = autograd
+        h["conv_engine"] = "fused" if kernels else "autograd"
     # warm-up (not timed): load or compile the numba kernels, first-touch allocations
     warm = dict(h, n_steps=h["initial_replay"] + 100, eval_every=h["initial_replay"] + 100)
     train_deep_block(env, algo, warm, [0], threads=threads, device=device, kernels=kernels)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     train_deep_block(env, algo, h, list(range(seeds)), threads=threads, device=device,
                      kernels=kernels)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"algo": algo, "env": env, "network": h["network"], "seeds": seeds,
             "impl": "batched" if kernels else "torch", "threads": threads,
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"],
-            "s_per_1000_steps": round(dt / steps * 1000, 2), "device": device}
+            "s_per_1000_steps": round(dt / steps * 1000, 2),
+            "cpu_s_per_1000_steps": round(cpu / steps * 1000, 2), "device": device}
 
 
 def bench_reference(cfg, env, algo, seeds, steps):
@@ -130,12 +136,13 @@ def bench_sb3(steps, same_work=False):
         kw = dict(batch_size=32)
     model = SB3DQN("MlpPolicy", "Acrobot-v1", train_freq=1, gradient_steps=1,
                    learning_starts=100, seed=0, device="cpu", verbose=0, **kw)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=steps)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"algo": "dqn", "env": "acrobot", "seeds": 1,
             "impl": "sb3_same_work" if same_work else "sb3",
-            "seed_steps_per_s": round(steps / dt), **({"hidden": 64} if same_work else {})}
+            "seed_steps_per_s": round(steps / dt), "cpu_seed_steps_per_s": round(steps / cpu),
+            **({"hidden": 64} if same_work else {})}
 
 
 def main():
@@ -165,22 +172,25 @@ def main():
         if impl in args.impls:
             line = bench_sb3(args.sb3_steps, same_work=impl == "sb3_same_work")
             if line:
-                sb3[impl] = line["seed_steps_per_s"]
+                sb3[impl] = (line["seed_steps_per_s"], line["cpu_seed_steps_per_s"])
                 print(json.dumps(line), flush=True)
     for env in args.envs:
         networks = (args.networks or [None]) if env == "taxi" else [None]
         for algo in args.algos:
             for network in networks:
                 for impl in ("batched", "torch"):
-                    if impl not in args.impls or (impl == "torch" and network == "conv"):
-                        continue  # the conv heads have no fused kernel: one path
+                    if impl not in args.impls:
+                        continue
                     for threads in args.threads:
                         line = bench_batched(cfg, env, algo, args.seeds, args.steps,
                                              args.device, args.hidden, network,
                                              kernels=impl == "batched", threads=threads)
                         if env == "acrobot":  # per-seed speed-up over SB3 in the same run
-                            for name, rate in sb3.items():
+                            cpu_rate = args.seeds * args.steps / (line["cpu_s_per_1000_steps"]
+                                                                  * args.steps / 1000)
+                            for name, (rate, cpu_sb3) in sb3.items():
                                 line[f"x_{name}"] = round(line["seed_steps_per_s"] / rate, 1)
+                                line[f"x_{name}_cpu"] = round(cpu_rate / cpu_sb3, 1)
                         print(json.dumps(line), flush=True)
             if "reference" in args.impls:
                 print(json.dumps(bench_reference(cfg, env, algo, args.seeds,

@@ -68,7 +68,7 @@ properties:
           oql_policy: {enum: [head, mean]}
           eval_policy: {enum: [vote, mean]}
           qe_terminal: {enum: [absorbing, continuing]}
-          qe_init: {type: number}
+          qe_init: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
       envs:
         type: object
         additionalProperties: false
@@ -266,6 +266,7 @@ properties:
             properties:
               conv_channels: {$ref: "#/$defs/positive_int"}
               conv_stride: {enum: [1, 2]}
+              conv_engine: {enum: [autograd, fused]}
           acrobot:
             type: object
             additionalProperties: false
@@ -347,6 +348,7 @@ properties:
                   hidden: {$ref: "#/$defs/positive_int"}
                   bootstrap: {type: boolean}
       device: {type: string, minLength: 1}
+      checkpoint_every: {type: integer, minimum: 0, maximum: 1000000000}
   scaling:
     type: object
     additionalProperties: false

@@ -19,7 +19,7 @@ ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}
 
 #: Env settings read by one network only: dropped from the other networks' specs, so that
 #: changing them reruns only the runs that read them.
-NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride")}
+NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride", "conv_engine")}
 
 
 def with_network(hyper: dict, network: str) -> dict:

@@ -5,7 +5,7 @@ import json
 import sys
 import time
 
-from obe.cli.common import _positive_int, _threads, _with_choice
+from obe.cli.common import _int_at_least, _positive_int, _threads, _with_choice
 
 
 def cmd_train(args) -> None:
@@ -27,11 +27,17 @@ def cmd_train(args) -> None:
 
         df = train_tabular(spec, progress=True)
     else:
+        from obe.algorithms.deep import checkpoint as ckpt
         from obe.training.deep import train_deep_block
 
-        df = train_deep_block(spec["env"], spec["algo"], spec["hyper"], spec["seeds"],
-                              progress=True, threads=args.threads, device=spec["device"],
-                              model=spec["model"])
+        ckpt_path = ckpt.path_for(args.out) if args.checkpoint_every > 0 else None
+        try:
+            df = train_deep_block(spec["env"], spec["algo"], spec["hyper"], spec["seeds"],
+                                  progress=True, threads=args.threads, device=spec["device"],
+                                  model=spec["model"], checkpoint=ckpt_path,
+                                  checkpoint_every=args.checkpoint_every)
+        except ckpt.CheckpointMismatch as err:
+            raise InputError(str(err)) from None
         cfg = json.loads(df.config.iloc[0])
         df["config"] = results.canonical_json({**cfg, "spec": spec})
     try:  # never write a table that breaks the contract (e.g. a NaN evaluation return)
@@ -39,8 +45,13 @@ def cmd_train(args) -> None:
     except InputError as err:
         raise NumericalError(f"{args.out}: not written: {err.problem}") from None
     results.write_table(df, args.out)
+    if spec["kind"] == "deep":  # issue 22: the table is written, its checkpoint has served
+        from obe.algorithms.deep import checkpoint as ckpt
+
+        ckpt.remove(ckpt.path_for(args.out))
     print(f"wrote {args.out}: {len(df)} rows, {len(spec['seeds'])} seeds, "
           f"{time.perf_counter() - t0:.1f}s", file=sys.stderr)
+
 
 def cmd_taxi_trace(args) -> None:
     """Trace the Taxi runs (obe.training.taxi_trace), then the table and the report section."""
@@ -79,6 +90,9 @@ def add_subcommands(sub) -> None:
     t.add_argument("--out", required=True, help="output .csv.gz")
     t.add_argument("--threads", type=_positive_int, required=True)
     t.add_argument("--choice", help="deep final runs: the grid rule's choice file (JSON)")
+    t.add_argument("--checkpoint-every", type=_int_at_least(0), default=0,
+                   help="deep runs: save the job's state to <out>.ckpt every this many steps "
+                        "(0: never; config deep.checkpoint_every); a rerun resumes from it")
     t.set_defaults(func=cmd_train)
 
     x = sub.add_parser("taxi-trace", help="retrace the Taxi runs with counters -> the mechanism "

@@ -154,6 +154,12 @@ def deep_envs(config: dict) -> list[str]:
     return list(config["deep"]["envs"])
 
 
+#: Deep settings left out of the run spec at their default value (issue 22): the committed
+#: specs predate them, so their default keeps the specs' bytes; any other value enters the
+#: spec (Snakemake then retrains the jobs it changes).
+SPEC_DEFAULTS = {"conv_engine": "autograd"}
+
+
 def grid_points(config: dict, env: str) -> list[dict]:
     """Every (algo, network, hidden, bootstrap) of the grid search on ``env``: the full
     product, then each ``extend`` entry (one more width for one algo and network) with the
@@ -194,7 +200,11 @@ def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     d = config["deep"]
     _require("deep environment", env, d["envs"])
     _require("deep algorithm", algo, d["algos"])
-    return {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
+    out = {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
+    for key, default in SPEC_DEFAULTS.items():
+        if out.get(key) == default:
+            del out[key]
+    return out
 
 
 def deep_model(config: dict, env: str) -> dict:
