@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 from obe.checks import expected_scores  # noqa: E402
 from obe.config import ConfigError, tabular_blocks, tabular_spec  # noqa: E402
 from obe.config import validate as obe_validate  # noqa: E402
-from obe.dag import both, training_benchmarks  # noqa: E402
+from obe.dag import both, training_benchmarks, tree_mark  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 
 
@@ -49,10 +49,13 @@ TAB_ENVS = list(TAB["envs"])
 TAB_ALGOS = TAB["algorithms"]
 TAB_BLOCKS = tabular_blocks(config)
 STATS = config["stats"]
-#: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, so
-#: a results tree without it (a fresh clone) regenerates every figure from seeded training,
-#: even though the committed figures are present; a second run then does nothing.
+#: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, and
+#: rule run_info reads the tree's birth mark TREE (written now if the tree is new: a fresh clone),
+#: so in a new results tree any committed figure asked for is regenerated (from seeded training,
+#: or from data/ with source=published) although it is present; a second run then does nothing
+#: (obe.dag.tree_mark says why Snakemake needs the mark).
 RUN_INFO = f"{R}/run_info.json"
+TREE = tree_mark(R)
 #: Where the committed figures' checksums and the published per-seed data live.
 SUMS = f"{F}/SHA256SUMS"
 DATA = config["data_dir"]
@@ -172,6 +175,8 @@ rule figures:
 # --------------------------------------------------------------------------- provenance
 rule run_info:
     """Provenance of this results tree: Python, pinned packages, CPU, git commit."""
+    input:
+        TREE,
     output:
         RUN_INFO,
     log:

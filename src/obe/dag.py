@@ -97,3 +97,35 @@ def training_benchmarks(benchmarks: list[str]) -> list[str]:
     return sorted(b for b in benchmarks
                   if "/benchmarks/train_" in b or "/benchmarks/theory/trace_" in b
                   or b.endswith("/benchmarks/theory/taylor.tsv"))
+
+
+# --------------------------------------------------------------------------- fresh results tree
+def tree_mark(root: str) -> str:
+    """The birth mark of the results tree ``root`` (``root/.tree``), written when the Snakefile
+    is first read with this output root (a dry run too), and the path of it.
+
+    Snakemake takes an existing output whose inputs are all missing as up to date (that is what
+    lets it delete ``temp()`` files), so on a fresh clone every committed figure, whose inputs
+    (``run_info.json``, the summaries) lie in the absent results tree, would be "Nothing to be
+    done" forever. Rule ``run_info`` reads this mark: newer than every file of the clone, it
+    makes ``run_info`` rerun, and with it every requested figure and table that reads
+    ``run_info.json`` (and, through their missing inputs, only the training they need). A later
+    run finds ``run_info.json`` newer than the mark and the regenerated files newer than it, so
+    it does nothing; a committed file never regenerated in this tree stays older than
+    ``run_info.json``, so it is rebuilt when it is asked for. A tree made before the mark existed
+    gets one as old as its ``run_info.json`` (no rerun)."""
+    import os
+    from pathlib import Path
+
+    mark = Path(root) / ".tree"
+    if not mark.exists():
+        mark.parent.mkdir(parents=True, exist_ok=True)
+        tmp = mark.with_name(f".tree.{os.getpid()}.tmp")
+        tmp.write_text("This results tree's birth mark (obe.dag.tree_mark): delete the whole "
+                       "tree to regenerate everything.\n")
+        info = Path(root) / "run_info.json"
+        if info.exists():
+            t = info.stat().st_mtime_ns
+            os.utime(tmp, ns=(t, t))
+        os.replace(tmp, mark)
+    return str(mark)
