@@ -11,8 +11,10 @@
   and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
   ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
 """
+import hashlib
 import io
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -54,6 +56,33 @@ def test_published_tables_regenerate_the_committed_ones(tmp_path):
     smk("--cores", "2", *targets, *over)
     for name in tables + ["fig3.png"]:
         assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
+
+
+def test_fresh_clone_regenerates_one_figure_from_published_data(tmp_path):
+    """The README's command on a fresh `git clone` of the committed tree: a committed figure
+    present in the clone is regenerated (not "Nothing to be done"), from data/ alone, byte for
+    byte; a second run does nothing (issue 21, item 1)."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout: nothing to clone")
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True, timeout=300)
+    target = "figures/fig3_returns_taxi.pdf"
+    committed = (clone / target).read_bytes()
+    env = dict(os.environ, PYTHONPATH=str(clone / "src"))  # the clone's code, as after pip -e .
+    run = [sys.executable, "-m", "snakemake", "--cores", "2", target, "--config",
+           "source=published"]
+    proc = subprocess.run(run, cwd=clone, env=env, capture_output=True, text=True, timeout=900)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "rule fig3_returns:" in out and "restore_published" in out and "train_" not in out
+    assert (clone / "results/logs/fig3_returns/taxi_pdf.log").exists()
+    again_bytes = (clone / target).read_bytes()
+    assert again_bytes == committed
+    assert hashlib.sha256(again_bytes).hexdigest() == \
+        read_sums(clone / "figures/SHA256SUMS")["fig3_returns_taxi.pdf"]
+    again = subprocess.run([*run, "-n"], cwd=clone, env=env, capture_output=True, text=True,
+                           timeout=300)
+    assert "Nothing to be done" in again.stdout + again.stderr
 
 
 def _spec(df: pd.DataFrame) -> dict:
