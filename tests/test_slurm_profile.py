@@ -122,3 +122,49 @@ def test_smoke_dag_on_real_slurm():
     if "SKIP:" in out:
         pytest.skip(next(line for line in out.splitlines() if "SKIP:" in line))
     assert "PASS: SLURM integration test" in out, out[-6000:]
+
+
+# ---- resources from measurements (issue 21, item 4)
+BENCHMARKS = REPO / "data" / "benchmarks"
+MARGIN = 1.5  # the stated margin: every limit >= 1.5x the largest committed measurement
+
+
+@pytest.mark.skipif(not BENCHMARKS.is_dir(), reason="no committed benchmark files (data/)")
+def test_no_committed_benchmark_exceeds_its_rules_limit_over_the_margin(slurm):
+    """Every training job of the published run (data/benchmarks/<rule>/*.tsv: wall time `s`,
+    peak `max_rss` in MB) fits its rule's SLURM limits divided by 1.5 (set-resources, else
+    default-resources)."""
+    from obe.slurm_resources import read_benchmark, rule_of
+
+    rules, over = _rule_names(), []
+    files = sorted(BENCHMARKS.rglob("*.tsv"))
+    assert len(files) > 100
+    for path in files:
+        rel = path.relative_to(BENCHMARKS).as_posix()
+        rule = rule_of(rel)
+        assert rule in rules, f"{rel}: no rule {rule}"
+        limits = dict(slurm["default-resources"], **slurm["set-resources"].get(rule, {}))
+        b = read_benchmark(path)
+        if b["s"] > limits["runtime"] * 60 / MARGIN:
+            over.append(f"{rel}: {b['s']:.0f} s > runtime {limits['runtime']} min / {MARGIN}")
+        if b["max_rss"] > limits["mem_mb"] / MARGIN:
+            over.append(f"{rel}: {b['max_rss']:.0f} MB > mem_mb {limits['mem_mb']} / {MARGIN}")
+    assert not over, "\n".join(over)
+
+
+@pytest.mark.skipif(not BENCHMARKS.is_dir(), reason="no committed benchmark files (data/)")
+def test_measured_resources_are_what_the_generator_makes():
+    """The profile's generated block and docs/cluster.md's table are what
+    `python -m obe.slurm_resources --write` makes of the committed benchmark files now."""
+    from obe import slurm_resources as sr
+
+    measured = sr.measure(BENCHMARKS)
+    assert sr.MARGIN >= MARGIN
+    assert {"train_tabular", "train_deep", "train_deep_grid"} <= set(measured)
+    for path, block in ((SLURM_PROFILE, sr.profile_block(measured)),
+                        (REPO / "docs" / "cluster.md", sr.doc_table(measured))):
+        text = path.read_text()
+        assert sr.splice(text, block, path) == text, \
+            f"{path.name}: stale; run `python -m obe.slurm_resources --write`"
+    deep = measured["train_deep"]
+    assert deep.runtime * 60 >= MARGIN * deep.max_s and deep.mem_mb >= MARGIN * deep.max_rss_mb

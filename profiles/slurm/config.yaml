@@ -25,7 +25,7 @@ default-resources:
   slurm_partition: "compute"
   # EDIT: uncomment where the site requires an account (`sacctmgr show assoc user=$USER`).
   # slurm_account: "mylab"
-  # Memory per job in MB (sbatch --mem). Every measured job peaked at <= 241 MB.
+  # Memory per job in MB (sbatch --mem); measured rules: set-resources below.
   mem_mb: 1000
   # Wall-time limit in minutes (sbatch -t); SLURM kills a job that overruns it (TIMEOUT), so
   # a stuck job fails visibly instead of holding the DAG forever.
@@ -40,29 +40,55 @@ default-resources:
 set-threads:
   train_tabular: 1
 
-# Per-rule resources, sized from the measurements (max over jobs; 2-core VM, paper config
-# config/config.yaml unless noted):
-#   train_tabular      results/benchmarks/train_tabular/*.tsv: 2.1-6.5 s, max_rss 214-231 MB
-#                      for a block of 64 seeds x 200k steps (taxi slowest, ~0.09 s per seed);
-#                      results/smoke/benchmarks: <= 1.2 s, <= 204 MB for 2 seeds x 2k steps.
-#   aggregate_tabular  2.3 s, 150 MB (one env, 4 algos x 64 seeds; /usr/bin/time, no benchmark:)
-#   fig1/fig3_*        2.5-3.2 s, 180-192 MB (/usr/bin/time)
-#   table_*            24 s, 241 MB with 2000 bootstrap resamples over 64 seeds (/usr/bin/time)
-#   train_deep_grid    results/benchmarks/train_deep_grid/*.tsv: 40-1122 s, <= 425 MB for 20
-#                      seeds x 10k steps (taxi bdqn hidden 64 slowest; 2 jobs sharing 2 cores)
-#   train_deep         results/benchmarks/train_deep/*.tsv: 62-980 s, <= 621 MB for a block of
-#                      50 seeds x 10k steps (taxi odqn hidden 64 slowest)
-#                      Both scale linearly with deep.*.n_steps (50k steps: ~5x the runtime)
-#   theory_*, report   no entry: < 5 s, < 160 MB on the smoke config (results/smoke*/benchmarks/
-#                      theory); the defaults above cover them
-# Memory is ~180 MB of interpreter + numba/pandas plus < 1 MB per seed, so the limits below
-# hold for blocks of ~1000 seeds; runtimes are the scheduler's granularity, not the need
-# (short limits get backfilled sooner; most sites round up to minutes anyway).
+# Per-rule resources. The training rules' entries (the generated block at the top of the list)
+# are generated from the published run's benchmark files, data/benchmarks/<rule>/*.tsv
+# (Snakemake `benchmark:` TSVs: s = wall time, max_rss = peak MB), at 1.5x the largest
+# measurement: `python -m obe.slurm_resources --write` rewrites them (and the table in
+# docs/cluster.md); tests/test_slurm_profile.py fails if a committed benchmark exceeds its
+# rule's limit / 1.5. They hold for the committed config (config/config.yaml: deep 50k steps,
+# 50-seed final blocks, 20-seed grid points, 64-seed tabular blocks); a larger budget or block
+# needs new measurements (runtime grows linearly with steps and with the block's seeds, memory
+# by < 1 MB per tabular seed and ~8 MB per deep seed). The slowest jobs are the 50-seed conv
+# Taxi ensemble blocks (~95 min wall on a shared 2-core VM).
+# The other rules (aggregation, figures, tables: seconds, < 300 MB) keep hand-set entries
+# (measured with /usr/bin/time on the 2-core VM, paper config):
+#   aggregate_tabular  2.3 s, 150 MB (one env, 4 algos x 64 seeds)
+#   fig1/fig3_*        2.5-3.2 s, 180-192 MB
+#   table_*            24 s, 241 MB with 2000 bootstrap resamples over 64 seeds
+#   report and the rest: the default-resources above.
 set-resources:
-  train_tabular:
-    mem_mb: 1000       # 4x the 231 MB peak; leaves room for block_size up to ~1000
-    runtime: 30        # minutes; a 64-seed block needs ~7 s, a 1000-seed block ~2 min
-    cpus_per_task: 1   # = set-threads above
+  # BEGIN measured: by `python -m obe.slurm_resources --write` from data/benchmarks/
+  # (1.5x the largest wall time and peak RSS of the rule's committed jobs, rounded up to 10 min
+  # and 100 MB, at least 10 min and 1000 MB); regenerate it, do not edit it.
+  theory_taylor_data:  # 1 job(s): <= 1 s wall, <= 154 MB (slowest: taylor.tsv)
+    mem_mb: 1000
+    runtime: 10
+    cpus_per_task: 1
+  theory_trace:  # 3 job(s): <= 21 s wall, <= 162 MB (slowest: trace_taxi.tsv)
+    mem_mb: 1000
+    runtime: 10
+    cpus_per_task: 1
+  train_deep:  # 12 job(s): <= 5896 s wall, <= 886 MB (slowest: taxi_odqn_block0.tsv)
+    mem_mb: 1400
+    runtime: 150
+    cpus_per_task: 1
+  train_deep_grid:  # 33 job(s): <= 2431 s wall, <= 616 MB (slowest: taxi_bdqn_conv_h64_noboot.tsv)
+    mem_mb: 1000
+    runtime: 70
+    cpus_per_task: 1
+  train_scaling:  # 28 job(s): <= 52 s wall, <= 305 MB (slowest: chain100_bql_block0.tsv)
+    mem_mb: 1000
+    runtime: 10
+    cpus_per_task: 1
+  train_sensitivity:  # 93 job(s): <= 59 s wall, <= 355 MB (slowest: members_20_chain_bql_block0.tsv)
+    mem_mb: 1000
+    runtime: 10
+    cpus_per_task: 1
+  train_tabular:  # 12 job(s): <= 25 s wall, <= 268 MB (slowest: taxi_bql_block0.tsv)
+    mem_mb: 1000
+    runtime: 10
+    cpus_per_task: 1
+  # END measured
   aggregate_tabular:
     mem_mb: 2000       # reads every block of one env at once; grows with the number of seeds
     runtime: 15
@@ -82,14 +108,6 @@ set-resources:
   table_tabular_summary:
     mem_mb: 2000       # stratified bootstrap (rliable) over all seeds and algorithms
     runtime: 30        # 24 s at 64 seeds; the bootstrap grows linearly with the seed count
-    cpus_per_task: 1
-  train_deep_grid:
-    mem_mb: 2000       # ~3x the 425 MB peak (torch + one 20-seed population)
-    runtime: 90        # minutes; the slowest grid job took ~19 min at 10k steps on a shared core
-    cpus_per_task: 1
-  train_deep:
-    mem_mb: 2000       # ~3x the 621 MB peak of a 50-seed block; ~+8 MB per extra seed
-    runtime: 90        # minutes; a 50-seed Taxi ODQN block took ~16 min at 10k steps
     cpus_per_task: 1
 
 # Seed blocks: one training job = one (env, algo, block of `tabular.block_size` seeds), and
