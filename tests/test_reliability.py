@@ -732,8 +732,8 @@ def _workdir(tmp: Path) -> Path:
     removes every lock of its working directory, so never run it in the shared checkout."""
     wd = tmp / "wd"
     wd.mkdir()
-    for name in ("Snakefile", "workflow", "config", "envs", "src", "paper"):
-        (wd / name).symlink_to(ROOT / name)
+    for name in ("Snakefile", "workflow", "config", "envs", "src", "paper", "profiles"):
+        (wd / name).symlink_to(ROOT / name)  # profiles/default applies as in the checkout
     return wd
 
 
@@ -799,7 +799,8 @@ def uninterrupted(tmp_path_factory):
 
 def test_interrupted_runs_recover_byte_identical(uninterrupted, tmp_path):
     """SIGKILL of a training job, then of snakemake itself (with its jobs); the README's
-    recovery (rerun; --unlock; --rerun-incomplete) ends with byte-identical tables."""
+    recovery (rerun; --unlock and rerun: profiles/default reruns incomplete outputs without a
+    flag) ends with byte-identical tables."""
     wd, root = _workdir(tmp_path), tmp_path / "out"
     args = [SNAKEMAKE, *_smk_args(root)]
 
@@ -836,21 +837,42 @@ def test_interrupted_runs_recover_byte_identical(uninterrupted, tmp_path):
     proc.wait(timeout=60)
     assert len(_tables(root)) < len(uninterrupted)  # really interrupted part-way
 
-    # 3. the documented recovery: the plain rerun is refused, naming the way out (Snakemake
-    #    checks incomplete outputs before its lock, so which of the two it names depends on
-    #    where the kill fell), then --unlock and --rerun-incomplete
+    # 3. the documented recovery: the plain rerun is refused by the dead run's lock, naming the
+    #    way out (never by IncompleteFilesException: profiles/default has rerun-incomplete),
+    #    then --unlock and the same command again, with no other flag
     refused = _smk(wd, *args[1:])
     text = refused.stdout + refused.stderr
     assert refused.returncode != 0, text
-    assert ("IncompleteFilesException" in text and "--rerun-incomplete" in text) or \
-        ("LockException" in text and "--unlock" in text), text
+    assert "LockException" in text and "--unlock" in text, text
+    assert "IncompleteFilesException" not in text, text
     assert _smk(wd, "--unlock", *args[1:]).returncode == 0
-    final = _smk(wd, "--rerun-incomplete", *args[1:])
+    final = _smk(wd, *args[1:])
     assert final.returncode == 0, final.stdout + final.stderr
     got = _tables(root)
     assert sorted(got) == sorted(uninterrupted)
     differ = [k for k in got if got[k] != uninterrupted[k]]
     assert not differ, f"not byte-identical after recovery: {differ}"
+
+
+def test_stale_table_error_reaches_the_console(uninterrupted, tmp_path):
+    """A run table of another spec copied over chain/ql/block0: the aggregation refuses it with
+    one line, and Snakemake's console shows that line (profiles/default: show-failed-logs), not
+    only the job's log file."""
+    wd, root = _workdir(tmp_path), tmp_path / "out"
+    for rel, raw in uninterrupted.items():
+        if rel.startswith("runs/"):
+            (root / rel).parent.mkdir(parents=True, exist_ok=True)
+            (root / rel).write_bytes(raw)
+    (root / "runs/tabular/chain/ql/block0.csv.gz").write_bytes(
+        uninterrupted["runs/tabular/taxi/ql/block0.csv.gz"])
+    args = _smk_args(root)
+    proc = _smk(wd, *args[:-1], f"{root}/summary/tabular/chain_curves.csv.gz")
+    text = proc.stdout + proc.stderr
+    assert proc.returncode != 0 and "Error in rule aggregate_tabular" in text, text
+    line = next((ln for ln in text.splitlines() if ln.startswith("error: ")), None)
+    assert line is not None, text
+    assert "chain/ql/block0.csv.gz: holds a run of another spec" in line, line
+    assert "env is 'taxi', expected 'chain'" in line and "delete it and rerun" in line, line
 
 
 # =============================================================================== the doc
