@@ -22,4 +22,5 @@ dependencies:
       - tqdm==4.70.1
       - numba==0.68.1
       - markdown==3.11.4
+      - pygments==2.21.0
       - -e ..

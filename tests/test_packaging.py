@@ -25,3 +25,10 @@ def test_conda_env_pins_match_pyproject():
     got = _pins(pip)
     assert got == want
     assert want["torch"] == "2.13.0"
+
+
+def test_report_dependency_is_a_base_dependency():
+    """`snakemake --report` (the README's, after the README's own `pip install -e .`) needs
+    pygments, which snakemake does not require: it is a pinned base dependency, not a test one."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert "pygments" in _pins(project["dependencies"])
