@@ -58,9 +58,9 @@ def test_citation_cff_content():
     assert cff["cff-version"] == "1.2.0"
     assert cff["title"] == ("obe-artifact: a reproduction of Exploration Driven by an "
                             "Optimistic Bellman Equation")
-    assert cff["version"] == project["version"] == "0.1.0"
+    assert cff["version"] == project["version"] == "0.2.0"  # the release with the 50k verdicts
     assert cff["license"] == project["license"] == "MIT"
-    assert cff["date-released"] == "2026-12-12"
+    assert cff["date-released"] == "2026-12-16"
     assert cff["authors"] == [{"name": "obe-artifact contributors"}]
     pref = cff["preferred-citation"]
     assert pref["type"] == "conference-paper"
