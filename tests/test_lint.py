@@ -91,3 +91,24 @@ def test_training_benchmarks_keep_the_training_jobs_only():
                                    "r/benchmarks/theory/moment_table.tsv"])
     assert got == ["r/benchmarks/theory/taylor.tsv", "r/benchmarks/theory/trace_chain.tsv",
                    "r/benchmarks/train_tabular/a.tsv"]
+
+
+def test_tree_mark_is_new_in_a_new_tree_and_as_old_as_an_old_trees_provenance(tmp_path):
+    """obe.dag.tree_mark: a new results tree's mark is newer than every file already there (a
+    fresh clone's committed figures), so rule run_info, and every figure after it, reruns; an
+    older tree's mark is as old as its run_info.json (nothing reruns); a second call keeps it."""
+    import os
+
+    committed = tmp_path / "figure.pdf"
+    committed.write_text("committed")
+    mark = Path(dag.tree_mark(str(tmp_path / "results")))
+    assert mark == tmp_path / "results" / ".tree" and mark.exists()
+    assert mark.stat().st_mtime_ns > committed.stat().st_mtime_ns
+    before = mark.stat().st_mtime_ns
+    assert dag.tree_mark(str(tmp_path / "results")) == str(mark)
+    assert mark.stat().st_mtime_ns == before
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "run_info.json").write_text("{}")
+    os.utime(old / "run_info.json", ns=(10**18, 10**18))
+    assert Path(dag.tree_mark(str(old))).stat().st_mtime_ns == 10**18

@@ -10,11 +10,17 @@
   arithmetic without fastmath, so it is checked exactly everywhere; the deep half runs numba
   and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
   ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
+
+Scale: the suite (`python -m pytest -q`) checks a seeded sample (SAMPLE: two of the ten
+tables, one fresh-clone figure, three of the twelve tabular (env, algo) retrained); `.ci/run`
+runs the full-scale checks once more as a step of its own, `OBE_FULL_CHECKS=1 python -m pytest
+-q -m full_scale` (every table and Fig. 3, all twelve retrained), which fails CI like any test.
 """
 import hashlib
 import io
 import json
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -31,6 +37,25 @@ DATA = ROOT / "data"
 FIGURES = ROOT / "figures"
 pytestmark = pytest.mark.skipif(not (DATA / "run_info.json").exists(),
                                 reason="no published data committed yet (snakemake publish)")
+#: .ci/run's full-scale step sets it: every table and every tabular run instead of the sample.
+FULL = os.environ.get("OBE_FULL_CHECKS") == "1"
+SAMPLE_SEED = 21
+TABLE_STEMS = sorted({p.stem for p in FIGURES.glob("table_*.md")})
+TAB_ENVS, TAB_ALGOS = ["chain", "taxi", "frozenlake"], ["ql", "oiql", "bql", "oql"]
+
+
+def _table_sample() -> list[str]:
+    """Every committed table (full scale) or a seeded sample of two (md and csv)."""
+    stems = TABLE_STEMS if FULL else sorted(random.Random(SAMPLE_SEED).sample(TABLE_STEMS, 2))
+    return [f"{s}{ext}" for s in stems for ext in (".md", ".csv")
+            if (FIGURES / f"{s}{ext}").exists()]
+
+
+def _retrain_sample() -> list[tuple[str, str]]:
+    """Every tabular (env, algo) (full scale) or one per env, three distinct algos, seeded."""
+    if FULL:
+        return [(e, a) for e in TAB_ENVS for a in TAB_ALGOS]
+    return list(zip(TAB_ENVS, random.Random(SAMPLE_SEED).sample(TAB_ALGOS, len(TAB_ENVS))))
 
 
 def smk(*args):
@@ -44,17 +69,22 @@ def _restore(rel: str) -> pd.DataFrame:
     return pd.read_csv(io.BytesIO(unpack((DATA / rel).read_bytes(), rel)), compression="gzip")
 
 
+@pytest.mark.full_scale
 def test_published_tables_regenerate_the_committed_ones(tmp_path):
+    """Every committed table and Fig. 3 (OBE_FULL_CHECKS=1), or a seeded sample of two tables
+    (the suite), regenerate from data/ alone, byte for byte."""
     tables = sorted(p.name for p in FIGURES.iterdir() if p.suffix in (".md", ".csv"))
     sums = read_sums(FIGURES / "SHA256SUMS")
     assert {Path(p).name for p in sums} >= set(tables)
+    assert len(TABLE_STEMS) * 2 == len(tables)  # every table is an md + csv pair of one rule
+    names = _table_sample() + (["fig3.png"] if FULL else [])
     over = ["--config", f"output_root={tmp_path}", f"figures_dir={tmp_path}/figures",
             f"report_dir={tmp_path}/paper", "source=published"]
-    targets = [str(tmp_path / "figures" / n) for n in tables + ["fig3.png"]]
+    targets = [str(tmp_path / "figures" / n) for n in names]
     plan = smk("-n", *targets, *over, "--quiet", "rules")
     assert "restore_published" in plan and "train_" not in plan and "theory_trace" not in plan
     smk("--cores", "2", *targets, *over)
-    for name in tables + ["fig3.png"]:
+    for name in names:
         assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
 
 
@@ -101,8 +131,8 @@ def _retrain(spec: dict, tmp_path) -> pd.DataFrame:
     return pd.read_csv(out)
 
 
-@pytest.mark.parametrize("env", ["chain", "taxi", "frozenlake"])
-@pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
+@pytest.mark.full_scale
+@pytest.mark.parametrize("env, algo", _retrain_sample())
 def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
     committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
     again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
