@@ -142,6 +142,15 @@ if SOURCE == "published":
     include: "workflow/rules/published.smk"
 
 
+# At the start of a run (not a dry run): where each job's progress is, and how to see it all.
+onstart:
+    print(
+        f"obe: each job's progress bar (rate, ETA) is in its log under {R}/logs/; "
+        f"`python -m obe.progress --results {R}` prints every running job's latest one, "
+        "`python -m obe.progress plan <targets>` the planned jobs' estimated CPU time."
+    )
+
+
 # Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
 # saves a queue wait per figure.
 localrules:
