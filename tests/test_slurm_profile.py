@@ -168,3 +168,20 @@ def test_measured_resources_are_what_the_generator_makes():
             f"{path.name}: stale; run `python -m obe.slurm_resources --write`"
     deep = measured["train_deep"]
     assert deep.runtime * 60 >= MARGIN * deep.max_s and deep.mem_mb >= MARGIN * deep.max_rss_mb
+
+
+def test_default_workflow_profile_composes_with_the_others(known_options, slurm):
+    """profiles/default (applied to every run here, its keys winning over --profile's): a failed
+    job's log in the console, incomplete outputs rerun, and nothing about where jobs run, so it
+    changes no setting of profiles/slurm or profiles/local."""
+    default = _load(REPO / "profiles" / "default" / "config.yaml")
+    assert default["show-failed-logs"] is True and default["rerun-incomplete"] is True
+    unknown = [k for k in default if f"--{k}" not in known_options]
+    assert not unknown, f"profiles/default: not Snakemake options: {unknown}"
+    where = {"executor", "cores", "jobs", "local-cores", "default-resources", "set-resources",
+             "set-threads", "resources", "latency-wait", "retries"}
+    assert not where & set(default), sorted(where & set(default))
+    assert not any(k.startswith("slurm-") for k in default)
+    for other in (slurm, _load(LOCAL_PROFILE)):
+        clash = {k for k in set(default) & set(other) if other[k] != default[k]}
+        assert not clash, f"profiles/default overrides {sorted(clash)}"
