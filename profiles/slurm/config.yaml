@@ -152,8 +152,8 @@ slurm-status-attempts: 5
 latency-wait: 60
 
 # Resubmit a failed job once: absorbs a node failure or preemption; a genuine bug fails twice
-# and is then reported. After a crash of Snakemake itself, see docs/cluster.md (--unlock,
-# --rerun-incomplete).
+# and is then reported. After a crash of Snakemake itself, see docs/cluster.md (--unlock; then
+# the same command: profiles/default, applied next to this profile, has rerun-incomplete).
 retries: 1
 
 # On a failure, keep running the jobs that do not depend on it (cluster time is precious).
