@@ -11,10 +11,11 @@
   and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
   ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
 
-Scale: the suite (`python -m pytest -q`) checks a seeded sample (SAMPLE: two of the ten
-tables, one fresh-clone figure, three of the twelve tabular (env, algo) retrained); `.ci/run`
+Scale: the suite (`python -m pytest -q`) checks a seeded sample (two of the ten tables, one
+fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); `.ci/run`
 runs the full-scale checks once more as a step of its own, `OBE_FULL_CHECKS=1 python -m pytest
--q -m full_scale` (every table and Fig. 3, all twelve retrained), which fails CI like any test.
+-q -m full_scale` (every table and Fig. 3, all twelve retrained, two deep seeds), which fails
+CI like any test.
 """
 import hashlib
 import io
@@ -141,11 +142,16 @@ def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
     pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
 
 
+@pytest.mark.full_scale
 def test_retrained_deep_seeds_match(tmp_path):
+    """Seeds 0 and 1 of the committed Acrobot DQN block (OBE_FULL_CHECKS=1), or seed 0 alone
+    (the suite; a sub-block of one is as batch-invariant as one of two), retrained at the full
+    budget, give the committed rows."""
+    seeds = [0, 1] if FULL else [0]
     committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
-    again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
+    again = _retrain(dict(_spec(committed), seeds=seeds), tmp_path)
     cols = ["seed", "step", "metric", "value"]
-    mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
+    mine = committed[committed.seed.isin(seeds)][cols].reset_index(drop=True)
     got = again[cols].reset_index(drop=True)
     recorded = json.loads((DATA / "run_info.json").read_text())["cpu"]
     here = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
