@@ -4,6 +4,8 @@
 #
 # Named `local`, not `default`: Snakemake applies profiles/default/ to every run implicitly,
 # which would also leak these settings into a cluster run with --profile profiles/slurm.
+# profiles/default/ holds only what every run wants wherever it runs (a failed job's log in
+# the console, incomplete outputs rerun) and is applied next to this profile.
 
 # Run the jobs as local processes (Snakemake's built-in executor).
 executor: local
