@@ -69,7 +69,7 @@ def planned_jobs(args: list[str]) -> dict[str, int]:
 
 
 def plan(args: list[str], cores: int = 2) -> str:
-    from .slurm_resources import read_benchmark, rule_of
+    from obe.slurm_resources import read_benchmark, rule_of
 
     bench = ROOT / "data" / "benchmarks"
     per_rule: dict[str, list[dict]] = {}
