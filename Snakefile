@@ -17,7 +17,7 @@ from obe.errors import ConfigError  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 from obe.workflow.config import check_yaml_files  # noqa: E402
 from obe.workflow.config import validate as obe_validate  # noqa: E402
-from obe.workflow.dag import both, training_benchmarks  # noqa: E402
+from obe.workflow.dag import both, training_benchmarks, tree_mark  # noqa: E402
 from obe.workflow.specs import expected_scores, tabular_blocks, tabular_spec  # noqa: E402
 
 
@@ -52,10 +52,13 @@ TAB_ENVS = list(TAB["envs"])
 TAB_ALGOS = TAB["algorithms"]
 TAB_BLOCKS = tabular_blocks(config)
 STATS = config["stats"]
-#: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, so
-#: a results tree without it (a fresh clone) regenerates every figure from seeded training,
-#: even though the committed figures are present; a second run then does nothing.
+#: Provenance of this results tree (Python, packages, CPU). Every figure/table rule reads it, and
+#: rule run_info reads the tree's birth mark TREE (written now if the tree is new: a fresh clone),
+#: so in a new results tree any committed figure asked for is regenerated (from seeded training,
+#: or from data/ with source=published) although it is present; a second run then does nothing
+#: (obe.dag.tree_mark says why Snakemake needs the mark).
 RUN_INFO = f"{R}/run_info.json"
+TREE = tree_mark(R)
 #: Where the committed figures' checksums and the published per-seed data live.
 SUMS = f"{F}/SHA256SUMS"
 DATA = config["data_dir"]
@@ -143,6 +146,15 @@ if SOURCE == "published":
     include: "workflow/rules/published.smk"
 
 
+# At the start of a run (not a dry run): where each job's progress is, and how to see it all.
+onstart:
+    print(
+        f"obe: each job's progress bar (rate, ETA) is in its log under {R}/logs/; "
+        f"`python -m obe progress --results {R}` prints every running job's latest one, "
+        "`python -m obe plan -- <targets>` the planned jobs' estimated CPU time."
+    )
+
+
 # Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
 # saves a queue wait per figure.
 localrules:
@@ -177,6 +189,8 @@ rule figures:
 # --------------------------------------------------------------------------- provenance
 rule run_info:
     """Provenance of this results tree: Python, pinned packages, CPU, git commit."""
+    input:
+        TREE,
     output:
         RUN_INFO,
     log:

@@ -66,7 +66,7 @@ def _make(kind: str, tmp: Path, i: int) -> str:
 
 
 def _is_numeric(action: argparse.Action) -> bool:
-    return action.type is not None and action.type is not str
+    return action.type not in (None, str, Path)
 
 
 def _argv(prefix, sub, target: int, bad: str, tmp: Path) -> list[str]:
@@ -113,6 +113,7 @@ def _snapshot(root: Path) -> set:
 #: overwrote): the test sees that from the file having been written.
 ACCEPTED = {
     ("restore-tree", "--data", "folder"): "an empty data folder restores nothing, and says so",
+    ("progress", "--results", "folder"): "an empty results folder has no running job, and says so",
     ("check", "--sums", "empty"): "no checksum recorded: the verdict reports every file as new",
     ("check", "--sums", "missing"): "no checksum file: nothing published for this config yet "
                                     "(a smoke run), which the verdict reports",

@@ -10,9 +10,18 @@
   arithmetic without fastmath, so it is checked exactly everywhere; the deep half runs numba
   and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
   ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
+
+Scale: the suite (`python -m pytest -q`) checks a seeded sample (two of the ten tables, one
+fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); `.ci/run`
+runs the full-scale checks once more as a step of its own, `OBE_FULL_CHECKS=1 python -m pytest
+-q -m full_scale` (every table and Fig. 3, all twelve retrained, two deep seeds), which fails
+CI like any test.
 """
+import hashlib
 import io
 import json
+import os
+import random
 import shutil
 import subprocess
 import sys
@@ -29,6 +38,25 @@ DATA = ROOT / "data"
 FIGURES = ROOT / "figures"
 pytestmark = pytest.mark.skipif(not (DATA / "run_info.json").exists(),
                                 reason="no published data committed yet (snakemake publish)")
+#: .ci/run's full-scale step sets it: every table and every tabular run instead of the sample.
+FULL = os.environ.get("OBE_FULL_CHECKS") == "1"
+SAMPLE_SEED = 21
+TABLE_STEMS = sorted({p.stem for p in FIGURES.glob("table_*.md")})
+TAB_ENVS, TAB_ALGOS = ["chain", "taxi", "frozenlake"], ["ql", "oiql", "bql", "oql"]
+
+
+def _table_sample() -> list[str]:
+    """Every committed table (full scale) or a seeded sample of two (md and csv)."""
+    stems = TABLE_STEMS if FULL else sorted(random.Random(SAMPLE_SEED).sample(TABLE_STEMS, 2))
+    return [f"{s}{ext}" for s in stems for ext in (".md", ".csv")
+            if (FIGURES / f"{s}{ext}").exists()]
+
+
+def _retrain_sample() -> list[tuple[str, str]]:
+    """Every tabular (env, algo) (full scale) or one per env, three distinct algos, seeded."""
+    if FULL:
+        return [(e, a) for e in TAB_ENVS for a in TAB_ALGOS]
+    return list(zip(TAB_ENVS, random.Random(SAMPLE_SEED).sample(TAB_ALGOS, len(TAB_ENVS))))
 
 
 def smk(*args):
@@ -42,18 +70,50 @@ def _restore(rel: str) -> pd.DataFrame:
     return pd.read_csv(io.BytesIO(unpack((DATA / rel).read_bytes(), rel)), compression="gzip")
 
 
+@pytest.mark.full_scale
 def test_published_tables_regenerate_the_committed_ones(tmp_path):
+    """Every committed table and Fig. 3 (OBE_FULL_CHECKS=1), or a seeded sample of two tables
+    (the suite), regenerate from data/ alone, byte for byte."""
     tables = sorted(p.name for p in FIGURES.iterdir() if p.suffix in (".md", ".csv"))
     sums = read_sums(FIGURES / "SHA256SUMS")
     assert {Path(p).name for p in sums} >= set(tables)
+    assert len(TABLE_STEMS) * 2 == len(tables)  # every table is an md + csv pair of one rule
+    names = _table_sample() + (["fig3.png"] if FULL else [])
     over = ["--config", f"output_root={tmp_path}", f"figures_dir={tmp_path}/figures",
             f"report_dir={tmp_path}/paper", "source=published"]
-    targets = [str(tmp_path / "figures" / n) for n in tables + ["fig3.png"]]
+    targets = [str(tmp_path / "figures" / n) for n in names]
     plan = smk("-n", *targets, *over, "--quiet", "rules")
     assert "restore_published" in plan and "train_" not in plan and "theory_trace" not in plan
     smk("--cores", "2", *targets, *over)
-    for name in tables + ["fig3.png"]:
+    for name in names:
         assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
+
+
+def test_fresh_clone_regenerates_one_figure_from_published_data(tmp_path):
+    """The README's command on a fresh `git clone` of the committed tree: a committed figure
+    present in the clone is regenerated (not "Nothing to be done"), from data/ alone, byte for
+    byte; a second run does nothing (issue 21, item 1)."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout: nothing to clone")
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True, timeout=300)
+    target = "figures/fig3_returns_taxi.pdf"
+    committed = (clone / target).read_bytes()
+    env = dict(os.environ, PYTHONPATH=str(clone / "src"))  # the clone's code, as after pip -e .
+    run = [sys.executable, "-m", "snakemake", "--cores", "2", target, "--config",
+           "source=published"]
+    proc = subprocess.run(run, cwd=clone, env=env, capture_output=True, text=True, timeout=900)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "rule fig3_returns:" in out and "restore_published" in out and "train_" not in out
+    assert (clone / "results/logs/fig3_returns/taxi_pdf.log").exists()
+    again_bytes = (clone / target).read_bytes()
+    assert again_bytes == committed
+    assert hashlib.sha256(again_bytes).hexdigest() == \
+        read_sums(clone / "figures/SHA256SUMS")["fig3_returns_taxi.pdf"]
+    again = subprocess.run([*run, "-n"], cwd=clone, env=env, capture_output=True, text=True,
+                           timeout=300)
+    assert "Nothing to be done" in again.stdout + again.stderr
 
 
 def _spec(df: pd.DataFrame) -> dict:
@@ -72,8 +132,8 @@ def _retrain(spec: dict, tmp_path) -> pd.DataFrame:
     return pd.read_csv(out)
 
 
-@pytest.mark.parametrize("env", ["chain", "taxi", "frozenlake"])
-@pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
+@pytest.mark.full_scale
+@pytest.mark.parametrize("env, algo", _retrain_sample())
 def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
     committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
     again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
@@ -82,11 +142,16 @@ def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
     pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
 
 
+@pytest.mark.full_scale
 def test_retrained_deep_seeds_match(tmp_path):
+    """Seeds 0 and 1 of the committed Acrobot DQN block (OBE_FULL_CHECKS=1), or seed 0 alone
+    (the suite; a sub-block of one is as batch-invariant as one of two), retrained at the full
+    budget, give the committed rows."""
+    seeds = [0, 1] if FULL else [0]
     committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
-    again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
+    again = _retrain(dict(_spec(committed), seeds=seeds), tmp_path)
     cols = ["seed", "step", "metric", "value"]
-    mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
+    mine = committed[committed.seed.isin(seeds)][cols].reset_index(drop=True)
     got = again[cols].reset_index(drop=True)
     recorded = json.loads((DATA / "run_info.json").read_text())["cpu"]
     here = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()

@@ -99,11 +99,13 @@ def training_benchmarks(benchmarks: list[str]) -> list[str]:
                   or b.endswith("/benchmarks/theory/taylor.tsv"))
 
 
-#: The runs the Taxi mechanism trace retraces (issue 23): (label, reading, algo). ``baseline`` is the main run; the others are
-#: ``sensitivity:`` readings (their own runs). QL is the control.
+#: The runs the Taxi mechanism trace retraces (issue 23): (label, reading, algo).
+#: ``baseline`` is the main run; the others are ``sensitivity:`` readings (their own runs). QL
+#: is the control.
 TRACED = (("QL", "baseline", "ql"), ("OQL", "baseline", "oql"),
           ("OQL qe_continuing", "qe_continuing", "oql"),
           ("OQL qe_init 2.06", "qe_init_untried", "oql"), ("OQL qe_init 15", "qe_init_15", "oql"))
+
 
 def trace_jobs(config: dict) -> list[tuple[str, dict, str]]:
     """(label, run spec, run table path) of every traced (run, seed block) of ``config``: the
@@ -122,3 +124,35 @@ def trace_jobs(config: dict) -> list[tuple[str, dict, str]]:
                     else f"{root}/runs/tabular/taxi/{algo}/block{b}.csv.gz")
             jobs.append((label, spec, path))
     return jobs
+
+
+# --------------------------------------------------------------------------- fresh results tree
+def tree_mark(root: str) -> str:
+    """The birth mark of the results tree ``root`` (``root/.tree``), written when the Snakefile
+    is first read with this output root (a dry run too), and the path of it.
+
+    Snakemake takes an existing output whose inputs are all missing as up to date (that is what
+    lets it delete ``temp()`` files), so on a fresh clone every committed figure, whose inputs
+    (``run_info.json``, the summaries) lie in the absent results tree, would be "Nothing to be
+    done" forever. Rule ``run_info`` reads this mark: newer than every file of the clone, it
+    makes ``run_info`` rerun, and with it every requested figure and table that reads
+    ``run_info.json`` (and, through their missing inputs, only the training they need). A later
+    run finds ``run_info.json`` newer than the mark and the regenerated files newer than it, so
+    it does nothing; a committed file never regenerated in this tree stays older than
+    ``run_info.json``, so it is rebuilt when it is asked for. A tree made before the mark existed
+    gets one as old as its ``run_info.json`` (no rerun)."""
+    import os
+    from pathlib import Path
+
+    mark = Path(root) / ".tree"
+    if not mark.exists():
+        mark.parent.mkdir(parents=True, exist_ok=True)
+        tmp = mark.with_name(f".tree.{os.getpid()}.tmp")
+        tmp.write_text("This results tree's birth mark (obe.dag.tree_mark): delete the whole "
+                       "tree to regenerate everything.\n")
+        info = Path(root) / "run_info.json"
+        if info.exists():
+            t = info.stat().st_mtime_ns
+            os.utime(tmp, ns=(t, t))
+        os.replace(tmp, mark)
+    return str(mark)
