@@ -886,6 +886,9 @@ def test_reliability_doc_lists_every_test():
     text = DOC.read_text()
     named = set(re.findall(r"`(test_\w+(?:\[[\w.-]+\])?)`", text))
     own = {n for n, f in globals().items() if n.startswith("test_") and inspect.isfunction(f)}
+    tests = Path(__file__).resolve().parents[1]
+    for fuzz in (tests / "workflow" / "test_config_fuzz.py", tests / "cli" / "test_cli_fuzz.py"):
+        own |= set(re.findall(r"^def (test_\w+)", fuzz.read_text(), flags=re.M))
     want = {f"test_bad_input[{n}]" for n in BAD_INPUTS} | (own - {"test_bad_input"})
     assert not want - named, f"missing from {DOC.name}: {sorted(want - named)}"
     assert not named - want, f"{DOC.name} names unknown tests: {sorted(named - want)}"
