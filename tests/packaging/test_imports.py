@@ -24,11 +24,16 @@ def _lint(src: Path) -> subprocess.CompletedProcess:
 
 def _circles(package: str, src: Path) -> list[list[str]]:
     """The strongly connected groups (size > 1) of the package's module import graph."""
+    # grimp finds the package through the import system: set aside an already imported copy
+    # (the suite's), else it would draw that one instead of the one under ``src``
+    saved = {k: sys.modules.pop(k) for k in list(sys.modules)
+             if k == package or k.startswith(package + ".")}
     sys.path.insert(0, str(src))
     try:
         graph = grimp.build_graph(package, cache_dir=None)
     finally:
         sys.path.remove(str(src))
+        sys.modules.update(saved)
     adj = {m: sorted(graph.find_modules_directly_imported_by(m)) for m in graph.modules}
     index, low, stack, on, out = {}, {}, [], set(), []
 
