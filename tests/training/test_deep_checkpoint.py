@@ -57,10 +57,17 @@ def test_sigkilled_job_resumes_byte_identical(env, algo, hyper, tmp_path):
     ckpt = Path(str(out) + ".ckpt")
     proc = train(spec, out, every=100)
     deadline = time.time() + 600
-    while not ckpt.exists():  # the first checkpoint (step 100) is written: kill at random
+    # kill after the k-th of the 5 checkpoints (steps 100-500) at a random moment, so the kill
+    # lands at a random step with a checkpoint behind it (waiting in seconds instead let a fast
+    # machine finish the job first)
+    k, seen, stamp = random.randint(1, 4), 0, None
+    while seen < k:
         assert proc.poll() is None and time.time() < deadline, "no checkpoint appeared"
-        time.sleep(0.05)
-    time.sleep(random.uniform(0.0, 2.0))  # a random step after it (or past a later one)
+        now = ckpt.stat().st_mtime_ns if ckpt.exists() else None
+        if now is not None and now != stamp:
+            seen, stamp = seen + 1, now
+        time.sleep(0.01)
+    time.sleep(random.uniform(0.0, 0.3))
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     if out.exists():  # finished before the kill: nothing to resume, try again smaller
