@@ -63,6 +63,7 @@ import torch
 from obe.algorithms.deep import (BDQN, ODQN, ConvHeads, MLPEnsemble, ReferenceConvHeads,
                                  UniformStream, finite_horizon_return, seed_streams,
                                  taxi_images, vote_policy)
+from obe.algorithms.deep.targets import chosen_q, member_losses
 from obe.workflow.specs import deep_hyper, deep_model
 from obe.workflow.config import load_config
 from obe.catalog import with_network
@@ -227,9 +228,7 @@ class QEDetachedODQN(TracedODQN):
         detached = dict(self.params, conv=self.params["conv"].detach())
         q_e = self.q_values(detached, batch.obs)[:, :1]
         q = torch.cat([q_e, q[:, 1:]], dim=1)
-        idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)
-        q_sa = torch.gather(q, 3, idx).squeeze(-1)
-        loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()
+        loss = member_losses(chosen_q(q, batch.action), y, batch.mask).sum()
         self.opt.zero_grad()
         loss.backward()
         self.opt.step()
@@ -393,9 +392,7 @@ def torso_share(agent, batch, y: torch.Tensor) -> dict:
     """Autograd: the conv torso's gradient from each member's term of the training loss."""
     params = {k: v.detach().clone().requires_grad_(True) for k, v in agent.params.items()}
     q = agent.net.forward(params, batch.obs)  # the bmm/autograd path
-    idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, agent.M, -1, 1)
-    q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
-    per_member = (batch.mask * (y - q_sa) ** 2).mean(dim=2)  # (P, M)
+    per_member = member_losses(chosen_q(q, batch.action), y, batch.mask)  # (P, M)
     grads = []
     for m in range(agent.M):
         (g,) = torch.autograd.grad(per_member[:, m].sum(), params["conv"], retain_graph=True)

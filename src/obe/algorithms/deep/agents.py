@@ -8,7 +8,8 @@ from .hyper import DeepHyper
 from .optim import PopulationAdam
 from .replay import Batch, PopulationReplay
 from .streams import UniformStream
-from .targets import bootstrap_target, eta_update, optimistic_qe_target
+from .targets import (bootstrap_target, chosen_q, eta_update, member_losses,
+                      optimistic_qe_target)
 
 __all__ = ["PopulationAgent", "DQN", "BDQN", "ODQN", "AGENTS", "make_agent"]
 
@@ -137,10 +138,8 @@ class PopulationAgent:
             for k, p in self.params.items():
                 p.grad = grads[k]
         else:
-            q = self.q_values(self.params, batch.obs)  # (P, M, B, A)
-            idx = batch.action.unsqueeze(1).unsqueeze(-1).expand(-1, self.M, -1, 1)  # (P, M, B, 1)
-            q_sa = torch.gather(q, 3, idx).squeeze(-1)  # (P, M, B)
-            loss = (batch.mask * (y - q_sa) ** 2).mean(dim=2).sum()  # sum over seeds, members
+            q_sa = chosen_q(self.q_values(self.params, batch.obs), batch.action)  # (P, M, B)
+            loss = member_losses(q_sa, y, batch.mask).sum()  # sum over seeds, members
             self.opt.zero_grad()
             loss.backward()
         self.opt.step()

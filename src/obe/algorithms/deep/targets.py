@@ -5,7 +5,8 @@ import torch
 
 from ... import torch_ops
 
-__all__ = ["bootstrap_target", "optimistic_qe_target", "eta_update"]
+__all__ = ["bootstrap_target", "optimistic_qe_target", "eta_update", "chosen_q",
+           "member_losses"]
 
 
 def bootstrap_target(reward: torch.Tensor, q_next: torch.Tensor, terminated: torch.Tensor,
@@ -66,3 +67,15 @@ def eta_update(eta: torch.Tensor, rho: torch.Tensor, eta_min: float,
     clip is ours: it only keeps ``eta * gamma * Q`` inside float32 range.
     """
     return torch.clamp(eta / (0.5 + 10.0 * rho), eta_min, eta_max)
+
+
+def chosen_q(q: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Q_k(s, a) of the taken actions: ``q`` (P, M, B, A), ``action`` (P, B) -> (P, M, B)."""
+    idx = action.unsqueeze(1).unsqueeze(-1).expand(-1, q.shape[1], -1, 1)  # (P, M, B, 1)
+    return torch.gather(q, 3, idx).squeeze(-1)
+
+
+def member_losses(q_sa: torch.Tensor, y: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Each member's term of the training loss, ``mean_b m (y - Q_k(s, a))^2`` (P, M): the
+    population loss is their sum over seeds and members (L_B; Q_E's term for ODQN's member 0)."""
+    return (mask * (y - q_sa) ** 2).mean(dim=2)
