@@ -556,7 +556,9 @@ def test_missing_configfile_is_snakemakes_own_traceback(tmp_path):
     proc = subprocess.run([SNAKEMAKE, "-n", "figures", "--configfile", str(missing)], cwd=ROOT,
                           capture_output=True, text=True, env=ENV, timeout=300)
     assert proc.returncode != 0
-    last = [line for line in (proc.stdout + proc.stderr).splitlines() if line.strip()][-1]
+    # Snakemake's notice of profiles/default goes to the other stream, after the traceback
+    last = [line for line in (proc.stdout + proc.stderr).splitlines() if line.strip()
+            and not line.startswith("Using workflow specific profile")][-1]
     assert "No such file or directory" in last and str(missing) in last
 
 
