@@ -58,6 +58,14 @@ def reading_spec(config: dict, reading: str, env: str, algo: str, block: int) ->
     return tabular_spec(cfg, env, algo, block)
 
 
+def without_defaults(hyper: dict, defaults: dict) -> dict:
+    """``hyper`` without the settings that equal their ``defaults``: a setting added after the
+    committed runs (a tabular kernel option, :data:`obe.algorithms.tabular.OPTIONAL`; a deep one,
+    :data:`SPEC_DEFAULTS`) enters a run spec only off its default, so every earlier spec, and the
+    committed tables checked against it, keeps its bytes."""
+    return {k: v for k, v in hyper.items() if not (k in defaults and v == defaults[k])}
+
+
 def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     """The complete, self-contained description of one tabular training job."""
     tab = config["tabular"]
@@ -70,8 +78,7 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     available = dict(OPTIONAL, **tab["hyper"], init_value=float(e["oiql_init"]))
     # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else;
     # an option newer than the committed runs only where it differs from its baseline value
-    hyper = {k: available[k] for k in sorted(RELEVANT[algo])
-             if not (k in OPTIONAL and available[k] == OPTIONAL[k])}
+    hyper = without_defaults({k: available[k] for k in sorted(RELEVANT[algo])}, OPTIONAL)
     return {
         "kind": "tabular", "env": env, "model": dict(e["model"]), "algo": algo, "hyper": hyper,
         "seeds": seeds, "steps": e["steps"], "eval_every": e["eval_every"],
@@ -154,9 +161,9 @@ def deep_envs(config: dict) -> list[str]:
     return list(config["deep"]["envs"])
 
 
-#: Deep settings left out of the run spec at their default value (issue 22): the committed
-#: specs predate them, so their default keeps the specs' bytes; any other value enters the
-#: spec (Snakemake then retrains the jobs it changes).
+#: Deep settings left out of the run spec at their default value (issue 22; see
+#: :func:`without_defaults`): any other value enters the spec, and Snakemake retrains the jobs
+#: it changes.
 SPEC_DEFAULTS = {"conv_engine": "autograd"}
 
 
@@ -200,11 +207,8 @@ def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     d = config["deep"]
     _require("deep environment", env, d["envs"])
     _require("deep algorithm", algo, d["algos"])
-    out = {**d["common"], **d["envs"][env], **d["algos"][algo], "n_steps": int(n_steps)}
-    for key, default in SPEC_DEFAULTS.items():
-        if out.get(key) == default:
-            del out[key]
-    return out
+    return without_defaults({**d["common"], **d["envs"][env], **d["algos"][algo],
+                             "n_steps": int(n_steps)}, SPEC_DEFAULTS)
 
 
 def deep_model(config: dict, env: str) -> dict:
