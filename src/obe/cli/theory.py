@@ -26,16 +26,24 @@ from obe.cli.common import _int_at_least, _nonneg_float, _positive_float
 from obe.results.inputs import parse_json_arg, read_csv
 
 
-#: The columns the commands read of each kind of theory table (the trace's and the Taylor data's).
-UPDATES = ("env", "schedule", "eta", "step", "s", "a", "n", "m2_init", "u_sample")
-CELLS = ("env", "schedule", "eta", "step", "s", "a", "n", "m2", "q_e", "u_model")
-IDENTITY = ("env", "schedule", "step", "reading", "max_abs_error")
-TAYLOR = ("ensemble", "gamma", "eta", "u", "m2")
+#: The columns the commands read of each kind of theory table (the trace's and the Taylor data's),
+#: and what an error calls it.
+KINDS = {
+    "updates": (("env", "schedule", "eta", "step", "s", "a", "n", "m2_init", "u_sample"),
+                "trace updates table"),
+    "cells": (("env", "schedule", "eta", "step", "s", "a", "n", "m2", "q_e", "u_model"),
+              "trace cells table"),
+    "identity": (("env", "schedule", "step", "reading", "max_abs_error"), "trace identity table"),
+    "data": (("ensemble", "gamma", "eta", "u", "m2"), "Taylor data table"),
+}
 
 
-def _read(paths, columns=(), what: str = "theory table") -> pd.DataFrame:
-    return pd.concat([read_csv(p, what, allow_empty=True, columns=columns) for p in paths],
-                     ignore_index=True)
+def _read(args, kind: str) -> pd.DataFrame:
+    """The theory tables of the argument ``--<kind>``, concatenated, each checked for the
+    columns the commands read."""
+    columns, what = KINDS[kind]
+    return pd.concat([read_csv(p, what, allow_empty=True, columns=columns)
+                      for p in getattr(args, kind)], ignore_index=True)
 
 
 def _fmt(x, spec: str = ".3g") -> str:
@@ -86,8 +94,8 @@ def cmd_trace(args) -> None:
 def cmd_moment_table(args) -> None:
     from obe.theory.moments import moment_scaling_table
 
-    df = moment_scaling_table(_read(args.updates, UPDATES, "trace updates table"), args.orders, args.spread_floor,
-                                     args.standardized_floor, args.rel_tol)
+    df = moment_scaling_table(_read(args, "updates"), args.orders, args.spread_floor,
+                              args.standardized_floor, args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
             "quantity": ("table", ""), "n": ("n", ""), "updates": ("updates", ""),
@@ -115,16 +123,16 @@ def cmd_moment_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.moments import moment_points
 
-    pts = moment_points(_read(args.updates, UPDATES, "trace updates table"), args.orders, args.spread_floor,
-                               args.standardized_floor)
+    pts = moment_points(_read(args, "updates"), args.orders, args.spread_floor,
+                        args.standardized_floor)
     theory_plots.figure_moment_scaling(pts, args.out)
 
 
 def cmd_visits_table(args) -> None:
     from obe.theory.moments import bonus_visits_table
 
-    df = bonus_visits_table(_read(args.updates, UPDATES, "trace updates table"), _read(args.cells, CELLS, "trace cells table"), args.spread_floor,
-                                   args.rel_tol)
+    df = bonus_visits_table(_read(args, "updates"), _read(args, "cells"), args.spread_floor,
+                            args.rel_tol)
     cols = {"env": ("env", ""), "schedule": ("alpha schedule", ""),
             "alpha_init": ("alpha_1", "g"), "alpha_exponent": ("exponent", "g"),
             "checked": ("updates checked", ""), "max_n_checked": ("max visits checked", ""),
@@ -150,8 +158,8 @@ def cmd_visits_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.moments import bonus_by_visits, m2_product_points
 
-    theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args.updates, UPDATES, "trace updates table")),
-                                        bonus_by_visits(_read(args.cells, CELLS, "trace cells table")), args.out)
+    theory_plots.figure_bonus_vs_visits(m2_product_points(_read(args, "updates")),
+                                        bonus_by_visits(_read(args, "cells")), args.out)
 
 
 def cmd_taylor(args) -> None:
@@ -167,7 +175,7 @@ def cmd_taylor(args) -> None:
 def cmd_taylor_table(args) -> None:
     from obe.theory.taylor import taylor_fit_table
 
-    df = taylor_fit_table(_read(args.data, TAYLOR, "Taylor data table"), args.eta_fit_max)
+    df = taylor_fit_table(_read(args, "data"), args.eta_fit_max)
     cols = {"gamma": ("gamma", "g"), "ensembles": ("ensembles", ""),
             "etas_in_fit": ("etas in fit", ""), "c1_mean": ("fitted c1 (mean)", ".6f"),
             "c1_min": ("min", ".6f"), "c1_max": ("max", ".6f"),
@@ -188,7 +196,7 @@ def cmd_taylor_figure(args) -> None:
     from obe.theory import plots as theory_plots
     from obe.theory.taylor import taylor_fit_table
 
-    data = _read(args.data, TAYLOR, "Taylor data table")
+    data = _read(args, "data")
     theory_plots.figure_bonus_taylor(data, taylor_fit_table(data, args.eta_fit_max), args.out)
 
 
@@ -206,7 +214,7 @@ def cmd_obe_operator(args) -> None:
     fixed = fixed_point_table(models, spec["n_members"], spec["etas"], spec["value_std"],
                                      spec["tol"], spec["max_iter"], spec["n_random_inits"],
                                      spec["seed"])
-    identity = identity_table(_read(args.updates, UPDATES, "trace updates table"), _read(args.identity, IDENTITY, "trace identity table"))
+    identity = identity_table(_read(args, "updates"), _read(args, "identity"))
     df = obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
     cols = {"check": ("check", ""), "env": ("env", ""), "eta": ("eta", "g"),
             "setting": ("setting", ""), "n": ("n", ""), "measured": ("measured", ".6g"),
