@@ -123,14 +123,15 @@ def bench_reference(cfg, env, algo, seeds, steps):
             "seed_steps_per_s": round(seeds * steps / dt), "hidden": h["hidden"]}
 
 
-def bench_sb3(steps, same_work=False):
+def bench_sb3(steps, same_work=False, hidden=64):
     try:
         from stable_baselines3 import DQN as SB3DQN
     except ImportError:
         print("stable-baselines3 not installed: no sb3 line", file=sys.stderr)
         return None
-    if same_work:  # one of our members' work per step (config/config.yaml deep.common)
-        kw = dict(policy_kwargs={"net_arch": [64]}, batch_size=100, target_update_interval=100,
+    if same_work:  # one of our members' work per step (config/config.yaml deep.common), at
+        # our members' width (one hidden layer of ``hidden`` units)
+        kw = dict(policy_kwargs={"net_arch": [hidden]}, batch_size=100, target_update_interval=100,
                   buffer_size=5000, learning_rate=1e-4)
     else:  # SB3's defaults
         kw = dict(batch_size=32)
@@ -142,7 +143,7 @@ def bench_sb3(steps, same_work=False):
     return {"algo": "dqn", "env": "acrobot", "seeds": 1,
             "impl": "sb3_same_work" if same_work else "sb3",
             "seed_steps_per_s": round(steps / dt), "cpu_seed_steps_per_s": round(steps / cpu),
-            **({"hidden": 64} if same_work else {})}
+            **({"hidden": hidden} if same_work else {})}
 
 
 def main():
@@ -168,9 +169,10 @@ def main():
     keep_freed_memory()
     cfg = load_config(CONFIG)
     sb3 = {}
+    sb3_hidden = args.hidden or cfg["deep"]["final"]["pin"]["acrobot"]["hidden"]  # ours' width
     for impl in ("sb3", "sb3_same_work"):
         if impl in args.impls:
-            line = bench_sb3(args.sb3_steps, same_work=impl == "sb3_same_work")
+            line = bench_sb3(args.sb3_steps, same_work=impl == "sb3_same_work", hidden=sb3_hidden)
             if line:
                 sb3[impl] = (line["seed_steps_per_s"], line["cpu_seed_steps_per_s"])
                 print(json.dumps(line), flush=True)

@@ -283,6 +283,14 @@ deep:
                            #        float32 rounding differs, ~2x faster). Kept out of the run spec at
                            #        autograd (so the committed specs keep their bytes); `fused` enters
                            #        every conv spec, so Snakemake retrains exactly the conv jobs
+      flush_denormals: false # [ours] flush-to-zero + denormals-are-zero on the job's thread for the
+                           #        whole run (issue 22, item 3; torch.set_flush_denormal): Adam's
+                           #        moments of parameters whose gradient is 0 decay into the
+                           #        subnormal range and stay there, and every later Adam pass pays
+                           #        for them. It changes results wherever a value would be
+                           #        subnormal, so it is a run-spec key (out of the spec at false,
+                           #        every committed table's setting); decided from a late 50k-block
+                           #        window, see docs/deep_speed.md
     acrobot:
       eval_episodes: 10    # [ours] vote-greedy evaluation episodes per seed at each evaluation,
                            #        run to termination or the limit (the lab code ran 1000 greedy

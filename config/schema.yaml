@@ -267,6 +267,7 @@ properties:
               conv_channels: {$ref: "#/$defs/positive_int"}
               conv_stride: {enum: [1, 2]}
               conv_engine: {enum: [autograd, fused]}
+              flush_denormals: {type: boolean}
           acrobot:
             type: object
             additionalProperties: false

@@ -1,6 +1,8 @@
 """The conv heads' fused training gradient (issue 22; conv_engine: fused) against today's
 autograd path: same gradients and updated weights to float32 rounding over several steps;
 a seed's bits do not depend on its block; the same seed gives the same bits."""
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -122,3 +124,50 @@ def test_conv_engine_validated():
         validate_hyper("taxi", dict(tiny("taxi_onehot", "bdqn"), conv_engine="fused"))
     _, extra = validate_hyper("taxi", dict(tiny("taxi", "bdqn"), conv_engine="autograd"))
     assert "conv_engine" not in extra  # the default leaves the table's bytes as they were
+
+
+def _flushes() -> bool:
+    """Whether this thread flushes subnormals to zero right now."""
+    return float(torch.tensor([1e-39]) * torch.tensor([1.0])) == 0.0
+
+
+def test_flush_denormals_validated_and_recorded():
+    with pytest.raises(TypeError, match="flush_denormals"):
+        validate_hyper("taxi", dict(tiny("taxi", "bdqn"), flush_denormals="yes"))
+    _, extra = validate_hyper("taxi", dict(tiny("taxi", "bdqn"), flush_denormals=False))
+    assert "flush_denormals" not in extra  # the default leaves the table's bytes as they were
+    _, extra = validate_hyper("acrobot", dict(tiny("acrobot", "bdqn"), flush_denormals=True))
+    assert extra["flush_denormals"] is True  # on enters the table's config
+
+
+def test_flush_denormals_on_during_the_job_only(monkeypatch):
+    """The wrapper sets FTZ/DAZ for the job's whole body and clears it after, also on error."""
+    import obe.training.deep as deep
+    seen = []
+
+    def body(*args, **kwargs):
+        seen.append(_flushes())
+        if kwargs.get("fail"):
+            raise RuntimeError("boom")
+        return "ok"
+
+    monkeypatch.setattr(deep, "_run_deep_block", body)
+    assert not _flushes()
+    assert deep.run_deep_block("taxi", "bdqn", {"flush_denormals": True}, [0]) == "ok"
+    assert seen == [True] and not _flushes()
+    with pytest.raises(RuntimeError, match="boom"):
+        deep.run_deep_block("taxi", "bdqn", {"flush_denormals": True}, [0], fail=True)
+    assert seen == [True, True] and not _flushes()
+    deep.run_deep_block("taxi", "bdqn", {}, [0])
+    assert seen[-1] is False  # off by default
+
+
+def test_flush_denormals_run_table():
+    """A real tiny run with FTZ: its table records the setting; alone or in a block, same bits."""
+    h = dict(tiny("taxi", "bdqn"), conv_engine="fused", flush_denormals=True)
+    block, _ = run_deep_block("taxi", "bdqn", h, [0, 1])
+    alone, _ = run_deep_block("taxi", "bdqn", h, [1])
+    assert json.loads(block["config"].iloc[0])["flush_denormals"] is True
+    pd.testing.assert_frame_equal(block[block.seed == 1].reset_index(drop=True),
+                                  alone.reset_index(drop=True))
+    assert not _flushes()

@@ -85,6 +85,10 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if engine is not None and (network != "conv" or engine not in CONV_ENGINES):
         raise ValueError(f"deep hyper-parameter conv_engine must be one of {list(CONV_ENGINES)} "
                          f"and only with network conv; got {engine!r} with {network!r}")
+    # issue 22: flush-to-zero around the training loop (absent = off, today's path)
+    ftz = hyper.pop("flush_denormals", None)
+    if ftz is not None and not isinstance(ftz, (bool, np.bool_)):
+        raise TypeError(f"deep hyper-parameter flush_denormals must be a bool, got {ftz!r}")
     other = {k for net, keys in NETWORK_KEYS.items() if net != network for k in keys}
     env_keys = {k: t for k, t in ENV_KEYS[env_name].items() if k not in other}
     known = set(fields) | set(env_keys) | {"network"}
@@ -114,6 +118,8 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
         raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
     if engine not in (None, "autograd"):  # the default stays out of the table (its bytes)
         extra["conv_engine"] = engine
+    if ftz:  # the default (off) stays out of the table, as conv_engine's
+        extra["flush_denormals"] = True
     return DeepHyper(**core), extra
 
 
@@ -236,10 +242,28 @@ def train_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
 
 
 def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
-                   progress: bool = False, *, threads: int = 1, device: str = "cpu",
-                   model: dict | None = None, kernels: bool = True, checkpoint=None,
-                   checkpoint_every: int = 0):
-    """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks)."""
+                   progress: bool = False, **kwargs):
+    """:func:`train_deep_block`, also returning the trained agent (for tests and benchmarks).
+
+    ``flush_denormals: true`` in ``hyper`` (issue 22) sets flush-to-zero and
+    denormals-are-zero on this thread (``torch.set_flush_denormal``; the numba kernels run on
+    it too) for the whole job, and clears them after: results change wherever a value would
+    have been subnormal, so it is a run-spec setting (config/config.yaml).
+    """
+    ftz = hyper.get("flush_denormals", False) is True
+    if ftz and not torch.set_flush_denormal(True):
+        raise RuntimeError("flush_denormals: this CPU does not support flush-to-zero")
+    try:
+        return _run_deep_block(env_name, algo, hyper, seeds, progress, **kwargs)
+    finally:
+        if ftz:
+            torch.set_flush_denormal(False)
+
+
+def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
+                    progress: bool = False, *, threads: int = 1, device: str = "cpu",
+                    model: dict | None = None, kernels: bool = True, checkpoint=None,
+                    checkpoint_every: int = 0):
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
     if not seeds:

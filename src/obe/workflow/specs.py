@@ -164,7 +164,7 @@ def deep_envs(config: dict) -> list[str]:
 #: Deep settings left out of the run spec at their default value (issue 22; see
 #: :func:`without_defaults`): any other value enters the spec, and Snakemake retrains the jobs
 #: it changes.
-SPEC_DEFAULTS = {"conv_engine": "autograd"}
+SPEC_DEFAULTS = {"conv_engine": "autograd", "flush_denormals": False}
 
 
 def grid_points(config: dict, env: str) -> list[dict]:

@@ -52,49 +52,85 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
 
     ``states``, ``action`` (P, B) int64; ``y``, ``mask`` (P, M, B) float32. ``out``: tensors
     shaped like the parameters to write into (reused between steps), else new ones.
+
+    Layout: the distinct states of every seed of the block in one sorted list (seed-major:
+    ``torch.unique`` of ``p * S + s``), seed p's U_p states at rows ``[a_p, a_p + U_p)``. The
+    per-seed work is only the products with a seed's own weights (five matmuls); everything
+    elementwise or scattered (ReLU and its backward, the loss gradient, ``index_add_``) runs
+    once over the block's flat buffers, where each element's value depends on its own seed only.
     """
     conv, l1, w2, b2 = (params[k].detach() for k in ("conv", "l1", "w2", "b2"))
     P, B = states.shape
-    J, L, C, Fd = net.J, net.L, net.C, net.F
+    J, L, C, Fd, S = net.J, net.L, net.C, net.F, net.S
     M, H, A = net.M, net.H, net.A
     K1 = conv.shape[2]
+    dev, dt = conv.device, conv.dtype
     if out is None:
         out = {k: torch.empty_like(v) for k, v in (("conv", conv), ("l1", l1), ("w2", w2),
                                                    ("b2", b2))}
     g_conv, g_l1, g_w2, g_b2 = out["conv"], out["l1"], out["w2"], out["b2"]
+    # --- the block's distinct states, seed-major
+    seed = torch.arange(P, device=dev)
+    uniq, inv = torch.unique(states + (seed * S).unsqueeze(1), sorted=True, return_inverse=True)
+    counts = torch.bincount(torch.div(uniq, S, rounding_mode="floor"), minlength=P)  # (P,) U_p
+    starts = torch.cumsum(counts, 0) - counts  # (P,) a_p
+    cnt, st = counts.tolist(), starts.tolist()
+    n_u = uniq.shape[0]
+    coef = net.phi.index_select(0, uniq - torch.repeat_interleave(seed * S, counts))  # (Utot, J)
     basis = net.basis_patches  # (J*L, K+1)
     u_all = torch.bmm(basis.expand(P, J * L, K1), conv.transpose(1, 2)).view(P, J, Fd)
-    scale = 2.0 / B
-    l1_p, w2_p, b2_p = l1.unbind(0), w2.unbind(0), b2.unbind(0)
-    g_conv_p, g_l1_p, g_w2_p, g_b2_p = (g_conv.unbind(0), g_l1.unbind(0), g_w2.unbind(0),
-                                        g_b2.unbind(0))
-    u_p, s_p, a_p = u_all.unbind(0), states.unbind(0), action.unbind(0)
-    y_p, m_p = y.unbind(0), mask.unbind(0)
+    # --- forward: features (Utot, F+1) with the bias input, hidden units (seed blocks (M*H, U_p))
+    feat_aug = torch.empty(n_u, Fd + 1, dtype=dt, device=dev)
+    feat_aug[:, Fd] = 1.0
+    w1 = l1.view(P, M * H, Fd + 1)
+    h_buf = torch.empty(M * H * n_u, dtype=dt, device=dev)
+    h_p = [h_buf[M * H * a:M * H * (a + u)].view(M * H, u) for a, u in zip(st, cnt)]
     for p in range(P):
-        uniq, inv = torch.unique(s_p[p], sorted=True, return_inverse=True)
-        U = uniq.shape[0]
-        coef = net.phi.index_select(0, uniq)  # (U, J)
-        feat_aug = torch.empty(Fd + 1, U, dtype=conv.dtype, device=conv.device)
-        torch.mm(u_p[p].t(), coef.t(), out=feat_aug[:Fd])  # (F, U) pre-activation
-        feat_aug[:Fd].relu_()
-        feat_aug[Fd] = 1.0  # the bias input
-        w1 = l1_p[p].view(M * H, Fd + 1)
-        h = torch.mm(w1, feat_aug)  # (M*H, U) pre-activation
-        h.relu_()
-        h3 = h.view(M, H, U)
-        q_all = torch.baddbmm(b2_p[p].unsqueeze(2), w2_p[p], h3)  # (M, A, U)
-        idx = a_p[p] * U + inv  # (B,) flat (action, distinct state)
-        q = q_all.view(M, A * U).index_select(1, idx)  # (M, B) = Q_m(s_b, a_b)
-        g = (q - y_p[p]).mul_(m_p[p]).mul_(scale)  # dL/dQ
-        G = torch.zeros(M, A * U, dtype=g.dtype, device=g.device).index_add_(1, idx, g)
-        G = G.view(M, A, U)
-        torch.sum(G, dim=2, out=g_b2_p[p])
-        torch.bmm(G, h3.transpose(1, 2), out=g_w2_p[p])  # (M, A, H)
-        dh = torch.bmm(w2_p[p].transpose(1, 2), G).view(M * H, U)  # (M*H, U)
-        dh = _relu_bw(dh, h)
-        torch.mm(dh, feat_aug.t(), out=g_l1_p[p].view(M * H, Fd + 1))
-        dfeat = torch.mm(w1[:, :Fd].t(), dh)  # (F, U)
-        dfeat = _relu_bw(dfeat, feat_aug[:Fd])
-        du = torch.mm(coef.t(), dfeat.t())  # (J, F)
-        torch.mm(du.view(J * L, C).t(), basis, out=g_conv_p[p])  # (C, K+1)
+        a, u = st[p], cnt[p]
+        torch.mm(coef[a:a + u], u_all[p], out=feat_aug[a:a + u, :Fd])
+    feat_aug[:, :Fd].relu_()
+    for p in range(P):
+        a, u = st[p], cnt[p]
+        torch.mm(w1[p], feat_aug[a:a + u].t(), out=h_p[p])
+    h_buf.relu_()
+    # --- Q of every (member, action, distinct state): seed blocks (M, A, U_p)
+    q_buf = torch.empty(M * A * n_u, dtype=dt, device=dev)
+    q_p = [q_buf[M * A * a:M * A * (a + u)].view(M, A, u) for a, u in zip(st, cnt)]
+    for p in range(P):
+        torch.baddbmm(b2[p].unsqueeze(2), w2[p], h_p[p].view(M, H, cnt[p]), out=q_p[p])
+    # flat index of Q_m(s_b, a_b) in q_buf: M*A*a_p + m*A*U_p + a_b*U_p + u_b
+    inv_loc = inv - starts.unsqueeze(1)  # (P, B) seed-local distinct-state index
+    idx = ((M * A) * starts).view(P, 1, 1) + torch.arange(M, device=dev).view(1, M, 1) * (
+        A * counts).view(P, 1, 1) + (action * counts.unsqueeze(1) + inv_loc).unsqueeze(1)
+    idx = idx.view(-1)  # (P*M*B,)
+    g = (q_buf.index_select(0, idx).view(P, M, B) - y).mul_(mask).mul_(2.0 / B)  # dL/dQ
+    G_buf = torch.zeros(M * A * n_u, dtype=dt, device=dev).index_add_(0, idx, g.view(-1))
+    # db2[p, m, a] = sum_b g[p, m, b] [a_b = a], in sample order
+    b_idx = (((seed * M).view(P, 1, 1) + torch.arange(M, device=dev).view(1, M, 1)) * A
+             + action.unsqueeze(1)).view(-1)
+    g_b2.zero_().view(-1).index_add_(0, b_idx, g.view(-1))
+    # --- backward through the heads: dW2, dh (seed blocks like h_buf), ReLU'
+    w2t = w2.transpose(2, 3).contiguous()  # (P, M, H, A)
+    dh_buf = torch.empty_like(h_buf)
+    for p in range(P):
+        a, u = st[p], cnt[p]
+        G = G_buf[M * A * a:M * A * (a + u)].view(M, A, u)
+        hp = h_p[p].view(M, H, u)
+        torch.bmm(G, hp.transpose(1, 2), out=g_w2[p])  # (M, A, H)
+        torch.bmm(w2t[p], G, out=dh_buf[M * H * a:M * H * (a + u)].view(M, H, u))
+    dh_buf = _relu_bw(dh_buf, h_buf)
+    # --- first layer and the features: dW1 = dh [feat; 1]^T, dfeat = W1^T dh, ReLU'
+    dfeat = torch.empty(n_u, Fd, dtype=dt, device=dev)
+    for p in range(P):
+        a, u = st[p], cnt[p]
+        dh = dh_buf[M * H * a:M * H * (a + u)].view(M * H, u)
+        torch.mm(dh, feat_aug[a:a + u], out=g_l1[p].view(M * H, Fd + 1))
+        torch.mm(dh.t(), w1[p, :, :Fd], out=dfeat[a:a + u])  # (U_p, F)
+    dfeat = _relu_bw(dfeat, feat_aug[:, :Fd])
+    # --- the conv layer through the fixed basis: du = coef^T dfeat, then the basis patches
+    du = torch.empty(P, J, Fd, dtype=dt, device=dev)
+    for p in range(P):
+        a, u = st[p], cnt[p]
+        torch.mm(coef[a:a + u].t(), dfeat[a:a + u], out=du[p])
+    torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1), out=g_conv)
     return out
