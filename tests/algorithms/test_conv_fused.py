@@ -171,3 +171,16 @@ def test_flush_denormals_run_table():
     pd.testing.assert_frame_equal(block[block.seed == 1].reset_index(drop=True),
                                   alone.reset_index(drop=True))
     assert not _flushes()
+
+
+def test_forward_members_matches_forward():
+    """Acting on the fused engine computes only the read heads: the same Q as the full forward."""
+    net = ConvHeads(taxi_images(taxi()), 4, 5, 16, 3, 2, CPU, engine="fused")
+    rngs = [np.random.default_rng(s) for s in range(3)]
+    params = net.init_params(rngs, 0.01, CPU)
+    states = torch.tensor([[0, 7], [263, 100], [5, 5]])
+    members = torch.tensor([[2, 0], [4, 0], [1, 0]])
+    full = net.forward(params, states)  # (P, M, N, A)
+    some = net.forward_members(params, states, members)  # (P, K, N, A)
+    want = torch.stack([full[p, members[p]] for p in range(3)])
+    torch.testing.assert_close(some, want, rtol=1e-6, atol=1e-6)

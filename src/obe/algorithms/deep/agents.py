@@ -104,9 +104,20 @@ class PopulationAgent:
         self.new_episode[:] = False
         if self.t < self.hp.initial_replay:
             return np.minimum((u[:, 1] * self.net.A).astype(np.int64), self.net.A - 1)
-        q = self.q_values(self.params, self._obs_tensor(obs).unsqueeze(1))  # (P, M, 1, A)
-        q = q[:, :, 0].contiguous()  # (P, M, A)
+        states = self._obs_tensor(obs).unsqueeze(1)
+        if hasattr(self.net, "forward_members") and self.net.uses_kernels(self.params):
+            # issue 22: only the heads the behaviour policy reads; the others stay 0, unread
+            members = self.acting_members()  # (P, K)
+            q_k = self.net.forward_members(self.params, states, members)[:, :, 0]  # (P, K, A)
+            q = torch.zeros(self.P, self.M, q_k.shape[-1], dtype=q_k.dtype, device=q_k.device)
+            q.scatter_(1, members.unsqueeze(2).expand_as(q_k), q_k)
+        else:
+            q = self.q_values(self.params, states)[:, :, 0].contiguous()  # (P, M, A)
         return self.behaviour_action(q, u).cpu().numpy()
+
+    def acting_members(self) -> torch.Tensor:
+        """(P, K) the members :meth:`behaviour_action` reads: the followed one."""
+        return self.member.unsqueeze(1)
 
     # -------------------------------------------------------------- learning
     def observe(self, obs, action, reward, next_obs, terminated, episode_end) -> None:
@@ -212,6 +223,10 @@ class ODQN(PopulationAgent):
         self.member = torch.where(new, draw.to(self.device), self.member)
         psi = torch.from_numpy((u_psi < self.hp.chi).astype(np.float32)).to(self.device)
         self.psi = torch.where(new, psi, self.psi)
+
+    def acting_members(self):
+        """The followed member i and Q_E (member 0)."""
+        return torch.stack([self.member, torch.zeros_like(self.member)], dim=1)
 
     def behaviour_action(self, q, u):
         """argmax_a Q_i(s, a) + psi Q_1(s, a)."""

@@ -21,13 +21,23 @@ The three (M*H) x (F+1) x U matmuls of autograd's (forward, dW1, dfeat) become t
 at U columns instead of B, and autograd's graph, its ReLU backward passes over (M*H, B) and
 the full (M, A, B) output backward go. Summation order differs from the autograd path (sums
 per distinct state first), so the two agree to float32 rounding, not bit for bit
-(``tests/test_conv_fused.py``).
+(``tests/algorithms/test_conv_fused.py``).
 
-Batch invariance and determinism: every per-seed operation has shapes that depend on that
-seed's batch only (U is its own count of distinct states; the loop over seeds calls torch
-once per seed), and the only batched op, ``conv(basis)``, is a ``bmm`` whose per-seed matrices
-have the same shape for any block size (as in the autograd path). ``torch.unique`` sorts, and
-CPU ``index_add_`` accumulates in index order, so the same seed gives the same bits.
+Layout (the second version, issue 22): the distinct states of every seed of the block sit in
+one sorted list (``torch.unique`` of ``p * S + s``: seed-major, seed p's U_p states in a row),
+and every buffer (features, hidden units, Q, their gradients) holds seed p's block at the
+rows of its states. What needs a seed's own weights is a product per seed (eight: the
+features, the hidden units, Q, dW2, dh, dW1, dfeat, du); everything elementwise or scattered (the ReLUs and their
+backward passes, the loss gradient, the ``index_add_`` sums, the bias gradients) runs once over
+the block. Measured on 50 seeds this cut the Python-level torch calls per seed from ~35 to ~15
+(docs/deep_speed.md).
+
+Batch invariance and determinism: every per-seed matmul has shapes that depend on that seed's
+batch only (U_p is its own count of distinct states), the block-wide operations are elementwise
+(each value from its own inputs) or ``index_add_`` (CPU: a serial loop in index order, so each
+sum adds its own seed's terms in sample order), and the batched ``bmm`` calls (``conv(basis)``
+and the conv weight gradient) have per-seed matrices of the same shape for any block size (as
+in the autograd path). ``torch.unique`` sorts, so the same seed gives the same bits.
 """
 from __future__ import annotations
 
@@ -55,7 +65,7 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
 
     Layout: the distinct states of every seed of the block in one sorted list (seed-major:
     ``torch.unique`` of ``p * S + s``), seed p's U_p states at rows ``[a_p, a_p + U_p)``. The
-    per-seed work is only the products with a seed's own weights (five matmuls); everything
+    per-seed work is only the products with a seed's own weights (eight); everything
     elementwise or scattered (ReLU and its backward, the loss gradient, ``index_add_``) runs
     once over the block's flat buffers, where each element's value depends on its own seed only.
     """

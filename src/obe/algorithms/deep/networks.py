@@ -263,8 +263,32 @@ class ConvHeads:
                             h_t.view(P * M, H, N))  # (P*M, A, N)
         return q_t.view(P, M, A, N).transpose(2, 3)
 
+    def forward_members(self, params: dict[str, torch.Tensor], states: torch.Tensor,
+                        members: torch.Tensor) -> torch.Tensor:
+        """Q of some members only: ``states`` (P, N), ``members`` (P, K) -> (P, K, N, A).
+
+        The heads of other members are not computed (acting needs one or two of the M): the
+        same products as :meth:`forward` on the gathered heads, so the same values up to float
+        summation order (engine "fused" acts with it, see :meth:`uses_kernels`).
+        """
+        P, N = states.shape
+        K = members.shape[1]
+        L, Fd, H, A, J = self.L, self.F, self.H, self.A, self.J
+        basis = self.basis_patches.expand(P, J * L, self.K + 1)
+        u = torch.bmm(basis, params["conv"].transpose(1, 2)).view(P, J, Fd)
+        coef = torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, J)
+        feat_aug = _append_ones(torch.bmm(coef, u).relu_().transpose(1, 2), dim=1)  # (P, F+1, N)
+        rows = (torch.arange(P, device=members.device).unsqueeze(1) * self.M + members).view(-1)
+        l1 = params["l1"].reshape(P * self.M, H * (Fd + 1)).index_select(0, rows)
+        h_t = torch.bmm(l1.view(P, K * H, Fd + 1), feat_aug).relu_()  # (P, K*H, N)
+        w2 = params["w2"].reshape(P * self.M, A * H).index_select(0, rows).view(P * K, A, H)
+        b2 = params["b2"].reshape(P * self.M, A).index_select(0, rows).view(P * K, A, 1)
+        q_t = torch.baddbmm(b2, w2, h_t.view(P * K, H, N))  # (P*K, A, N)
+        return q_t.view(P, K, A, N).transpose(2, 3)
+
     def uses_kernels(self, params: dict[str, torch.Tensor]) -> bool:
-        """Whether training takes :meth:`loss_grad` (engine "fused") instead of autograd."""
+        """Whether training takes :meth:`loss_grad` (engine "fused") instead of autograd, and
+        acting :meth:`forward_members` instead of every member's :meth:`forward`."""
         return self.engine == "fused"
 
     def loss_grad(self, params: dict[str, torch.Tensor], states: torch.Tensor,
