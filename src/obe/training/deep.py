@@ -39,6 +39,7 @@ import pandas as pd
 import torch
 
 from obe.algorithms.deep import checkpoint as ckpt
+from obe.algorithms.deep.hyper import OPTION_ALGOS, OPTION_VALUES, OPTIONAL
 from obe.algorithms.deep.networks import CONV_ENGINES
 from obe.algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
                                  UniformStream, finite_horizon_return, make_agent, seed_streams,
@@ -49,7 +50,8 @@ from obe.training.guards import check_finite_agent
 from obe.environments.tabular import TabularMDP, taxi
 from obe.results import EVAL_RETURN, MAX_REACHED, STEPS_TO_MAX, TRAIN_RETURN, make_table
 
-__all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "BatchedTabular",
+__all__ = ["ENVS", "ACROBOT_MAX_REWARD", "ENV_KEYS", "validate_hyper", "check_options",
+           "table_hyper", "BatchedTabular",
            "train_deep_block", "run_deep_block", "keep_freed_memory"]
 
 ENVS = ("taxi", "acrobot")
@@ -74,7 +76,7 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     """
     if env_name not in ENVS:
         raise ValueError(f"unknown deep environment {env_name!r}; known: {list(ENVS)}")
-    fields = {f.name: f.type for f in dataclasses.fields(DeepHyper)}
+    fields = {f.name: f.type for f in dataclasses.fields(DeepHyper) if f.name not in OPTIONAL}
     network = hyper.get("network")
     if network not in DEEP_NETWORKS[env_name]:
         raise ValueError(f"deep hyper-parameter network for {env_name} must be one of "
@@ -85,6 +87,20 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if engine is not None and (network != "conv" or engine not in CONV_ENGINES):
         raise ValueError(f"deep hyper-parameter conv_engine must be one of {list(CONV_ENGINES)} "
                          f"and only with network conv; got {engine!r} with {network!r}")
+    # issue 23: the deep readings' options (absent = their default, today's behaviour)
+    options = {}
+    for name, allowed in OPTION_VALUES.items():
+        v = hyper.pop(name, OPTIONAL[name])
+        if v not in allowed:
+            raise ValueError(f"deep hyper-parameter {name} must be one of {list(allowed)}, "
+                             f"got {v!r}")
+        options[name] = v
+    if options["qe_torso"] != OPTIONAL["qe_torso"] and network != "conv":
+        raise ValueError(f"deep hyper-parameter qe_torso {options['qe_torso']!r} needs network "
+                         f"conv (a torso to share or not), got {network!r}")
+    if options["qe_terminal"] != OPTIONAL["qe_terminal"] and env_name != "taxi":
+        raise ValueError(f"deep hyper-parameter qe_terminal {options['qe_terminal']!r} needs one "
+                         f"start state (taxi), got {env_name!r}")
     other = {k for net, keys in NETWORK_KEYS.items() if net != network for k in keys}
     env_keys = {k: t for k, t in ENV_KEYS[env_name].items() if k not in other}
     known = set(fields) | set(env_keys) | {"network"}
@@ -114,7 +130,23 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
         raise ValueError(f"conv_stride must be 1 or 2, got {extra['conv_stride']}")
     if engine not in (None, "autograd"):  # the default stays out of the table (its bytes)
         extra["conv_engine"] = engine
-    return DeepHyper(**core), extra
+    return DeepHyper(**core, **options), extra
+
+
+def check_options(algo: str, hp: DeepHyper) -> None:
+    """A reading's option (:data:`obe.algorithms.deep.hyper.OPTIONAL`) off its default only
+    for an algorithm that reads it (a spec never holds a setting that changes nothing)."""
+    for name in hp.options():
+        if algo not in OPTION_ALGOS[name]:
+            raise ValueError(f"deep hyper-parameter {name} is read by {list(OPTION_ALGOS[name])}"
+                             f" only, not {algo}")
+
+
+def table_hyper(hp: DeepHyper) -> dict:
+    """The hyper dict a run table records: every field, the readings' options only off their
+    default (so a table of today's behaviour keeps its bytes)."""
+    return {k: v for k, v in dataclasses.asdict(hp).items()
+            if not (k in OPTIONAL and v == OPTIONAL[k])}
 
 
 def keep_freed_memory() -> bool:
@@ -251,6 +283,7 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     if (algo == "dqn") != (hp.n_members == 1):
         raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
                          "bdqn/odqn more (set n_members per algorithm in the config)")
+    check_options(algo, hp)
     torch.set_num_threads(int(threads))
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     keep_freed_memory()
@@ -268,9 +301,17 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         else:
             net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
                             extra["conv_channels"], extra["conv_stride"], dev,
-                            engine=extra.get("conv_engine", "autograd"))
+                            engine=extra.get("conv_engine", "autograd"),
+                            qe_torso=hp.qe_torso)
         env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
-        agent = make_agent(algo, net, hp, streams, (), torch.int64, dev)
+        restart = None
+        if hp.qe_terminal == "continuing":  # as the tabular reading (qe_restart_state)
+            starts = np.flatnonzero(model.start > 0)
+            if len(starts) != 1:
+                raise ValueError(f"qe_terminal continuing needs one start state; taxi has "
+                                 f"{len(starts)}")
+            restart = int(starts[0])
+        agent = make_agent(algo, net, hp, streams, (), torch.int64, dev, restart_state=restart)
         max_reward = model.max_reward
         evaluate = lambda: _eval_taxi(agent, model)  # noqa: E731
     else:
@@ -351,6 +392,6 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     reached = first_max > 0
     record(STEPS_TO_MAX, hp.n_steps, np.where(reached, first_max, hp.n_steps))
     record(MAX_REACHED, hp.n_steps, reached.astype(np.float64))
-    config = {"env": env_name, "algo": algo, "hyper": dataclasses.asdict(hp), **extra}
+    config = {"env": env_name, "algo": algo, "hyper": table_hyper(hp), **extra}
     rows = {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col}
     return make_table(env_name, algo, config, rows), agent

@@ -62,7 +62,10 @@ def validate_spec(spec, arg: str = "--spec") -> None:
                                  f"{list(ALGOS)}")
             if not isinstance(spec["hyper"], dict) or not isinstance(spec["model"], dict):
                 raise ValueError("model and hyper must be JSON objects")
+            from obe.training.deep import check_options
+
             hp, _ = validate_hyper(spec["env"], spec["hyper"])
+            check_options(spec["algo"], hp)
             if (spec["algo"] == "dqn") != (hp.n_members == 1):
                 raise ValueError(f"{spec['algo']} with n_members={hp.n_members}: dqn needs "
                                  "exactly 1 member, bdqn/odqn more")

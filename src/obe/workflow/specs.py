@@ -164,7 +164,15 @@ def deep_envs(config: dict) -> list[str]:
 #: Deep settings left out of the run spec at their default value (issue 22; see
 #: :func:`without_defaults`): any other value enters the spec, and Snakemake retrains the jobs
 #: it changes.
-SPEC_DEFAULTS = {"conv_engine": "autograd"}
+def _spec_defaults() -> dict:
+    from obe.algorithms.deep.hyper import OPTIONAL
+
+    return {"conv_engine": "autograd", **OPTIONAL}
+
+
+#: ... and the deep readings' options at today's behaviour (issue 23:
+#: :data:`obe.algorithms.deep.hyper.OPTIONAL`).
+SPEC_DEFAULTS = _spec_defaults()
 
 
 def grid_points(config: dict, env: str) -> list[dict]:

@@ -29,8 +29,12 @@ class PopulationAgent:
     has_qe = False
 
     def __init__(self, net, hyper: DeepHyper, streams: list[dict[str, np.random.Generator]],
-                 obs_shape: tuple[int, ...], obs_dtype, device: torch.device):
+                 obs_shape: tuple[int, ...], obs_dtype, device: torch.device,
+                 restart_state: int | None = None):
         self.net, self.hp, self.device = net, hyper, device
+        #: ODQN ``qe_terminal: continuing``: the state (the next episode's start) whose
+        #: target-network values Q_E's target reads on entering an absorbing state
+        self.restart_state = restart_state
         self.P = len(streams)
         self.M = net.M
         self.params = net.init_params([s["init"] for s in streams],
@@ -85,9 +89,18 @@ class PopulationAgent:
             self._table_offset = (torch.arange(self.P, device=q.device) * q.shape[2]).unsqueeze(1)
 
     # -------------------------------------------------------------- acting
+    def _redraw(self) -> torch.Tensor:
+        """(P,) bool: the seeds whose followed member (and psi) is drawn now: those starting an
+        episode (Algorithm 1), or every seed at every step with ``head_draw: step`` (the
+        authors' lab code). The draws are the explore stream's u[:, 2], u[:, 3], which every
+        step consumes anyway, so no other random number moves."""
+        if self.hp.head_draw == "step":
+            return torch.ones(self.P, dtype=torch.bool, device=self.device)
+        return torch.from_numpy(self.new_episode).to(self.device)
+
     def start_episodes(self, u_member: np.ndarray, u_psi: np.ndarray) -> None:
         """Draw the followed member (and psi) for seeds starting an episode. BDQN: U{0..M-1}."""
-        new = torch.from_numpy(self.new_episode).to(self.device)
+        new = self._redraw()
         draw = torch.from_numpy(np.minimum((u_member * self.M).astype(np.int64), self.M - 1))
         self.member = torch.where(new, draw.to(self.device), self.member)
 
@@ -205,8 +218,9 @@ class ODQN(PopulationAgent):
         self.n_constraints = 0  # samples seen this period (the same for every seed)
 
     def start_episodes(self, u_member, u_psi):
-        """i ~ U{2..M} (indices 1..M-1) and psi = 1 w.p. chi (Algorithm 1)."""
-        new = torch.from_numpy(self.new_episode).to(self.device)
+        """i ~ U{2..M} (indices 1..M-1) and psi = 1 w.p. chi (Algorithm 1); with ``head_draw:
+        step`` both at every step (our reading of moving Algorithm 1's per-episode draws)."""
+        new = self._redraw()
         K = self.M - 1
         draw = 1 + torch.from_numpy(np.minimum((u_member * K).astype(np.int64), K - 1))
         self.member = torch.where(new, draw.to(self.device), self.member)
@@ -220,10 +234,22 @@ class ODQN(PopulationAgent):
 
     def targets(self, batch, q_next):
         y = bootstrap_target(batch.reward, q_next, batch.terminated, self.hp.gamma)  # (P, M, B)
-        y_e, kl = optimistic_qe_target(q_next, batch.terminated, self.eta, self.hp.gamma)
+        y_e, kl = optimistic_qe_target(q_next, batch.terminated, self.eta, self.hp.gamma,
+                                       q_restart=self._target_q_restart())
         self.violations += (kl > self.hp.iota_max).sum(dim=1).to(torch.float64)  # eq. 14
         self.n_constraints += kl.shape[1]
         return torch.cat([y_e.unsqueeze(1), y[:, 1:]], dim=1)
+
+    def _target_q_restart(self) -> torch.Tensor | None:
+        """``qe_terminal: continuing``: the target network's Q at the restart state (the next
+        episode's start), (P, M, 1, A), from the same target table as every s'; else None."""
+        if self.hp.qe_terminal != "continuing":
+            return None
+        if self.target_table is None or self.restart_state is None:
+            raise ValueError("qe_terminal continuing needs a tabulated target network and the "
+                             "start state (Taxi)")
+        row = self.target_table[:, self.restart_state]  # (P, M*A)
+        return row.view(self.P, self.M, 1, -1)
 
     def end_period(self):
         """Target update, then eq. 15 with rho = V / (C * batch_size) of this period."""
@@ -238,7 +264,8 @@ AGENTS = {"dqn": DQN, "bdqn": BDQN, "odqn": ODQN}
 
 
 def make_agent(algo: str, net, hyper: DeepHyper, streams, obs_shape, obs_dtype,
-               device: torch.device) -> PopulationAgent:
+               device: torch.device, restart_state: int | None = None) -> PopulationAgent:
     if algo not in AGENTS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(AGENTS)}")
-    return AGENTS[algo](net, hyper, streams, obs_shape, obs_dtype, device)
+    return AGENTS[algo](net, hyper, streams, obs_shape, obs_dtype, device,
+                        restart_state=restart_state)

@@ -4,9 +4,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ALGOS", "DeepHyper"]
+__all__ = ["ALGOS", "DeepHyper", "OPTIONAL", "OPTION_VALUES", "OPTION_ALGOS"]
 
 ALGOS = ("dqn", "bdqn", "odqn")
+
+#: The deep readings' options (issue 23, config ``deep_readings:``), each at the value that is
+#: today's behaviour: a run spec or a run table holds one only off this default, so every
+#: committed spec and table keeps its bytes (``obe.workflow.specs.SPEC_DEFAULTS``).
+#: ``head_draw``: the followed member (ODQN: and psi) drawn per episode (Algorithm 1) or at every
+#: step (the authors' lab code); ``qe_terminal``: ODQN's Q_E target on entering an absorbing
+#: state is 0 (``absorbing``, eq. 13 with no future) or eq. 13 at the next episode's start state
+#: (``continuing``); ``qe_torso``: ODQN's Q_E on the shared conv torso or on one of its own.
+OPTIONAL = {"head_draw": "episode", "qe_terminal": "absorbing", "qe_torso": "shared"}
+#: The values each option takes.
+OPTION_VALUES = {"head_draw": ("episode", "step"), "qe_terminal": ("absorbing", "continuing"),
+                 "qe_torso": ("shared", "own")}
+#: The algorithms that read each option (a spec never holds an option its algorithm ignores).
+OPTION_ALGOS = {"head_draw": ("bdqn", "odqn"), "qe_terminal": ("odqn",), "qe_torso": ("odqn",)}
 
 
 @dataclass(frozen=True)
@@ -35,6 +49,9 @@ class DeepHyper:
     eta_min: float          #: odqn: lower clip of eta (float32 range guard)
     eta_max: float          #: odqn: upper clip of eta (float32 range guard)
     qe_init_scale: float    #: odqn: Q_E output-layer init = Glorot * this
+    head_draw: str = "episode"     #: bdqn/odqn: member (and psi) drawn per "episode" or "step"
+    qe_terminal: str = "absorbing"  #: odqn: Q_E target into an absorbing state: 0 or "continuing"
+    qe_torso: str = "shared"       #: odqn on conv: Q_E on the "shared" torso or its "own"
 
     def __post_init__(self):
         checks = {
@@ -52,9 +69,14 @@ class DeepHyper:
             "eta_min": 0.0 < self.eta_min <= self.eta_init,
             "eta_max": self.eta_init <= self.eta_max < math.inf,
             "qe_init_scale": self.qe_init_scale >= 0,
+            **{k: getattr(self, k) in v for k, v in OPTION_VALUES.items()},
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"invalid deep hyper-parameter value(s): "
                              + ", ".join(f"{k}={getattr(self, k)!r}" for k in bad))
+
+    def options(self) -> dict:
+        """The readings' options (:data:`OPTIONAL`) that differ from their default."""
+        return {k: getattr(self, k) for k, v in OPTIONAL.items() if getattr(self, k) != v}
 

@@ -12,12 +12,15 @@ from .conv_fused import conv_loss_grad
 from ...environments.tabular import TabularMDP
 
 __all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS",
-           "CONV_ENGINES"]
+           "CONV_ENGINES", "QE_TORSOS"]
 
 #: How :class:`ConvHeads` computes its training gradient: "autograd" (the default, every
 #: committed table) or "fused" (:mod:`obe.algorithms.deep.conv_fused`; the run spec's
 #: ``conv_engine``, config/config.yaml).
 CONV_ENGINES = ("autograd", "fused")
+#: Where :class:`ConvHeads` puts member 0 (ODQN's Q_E): on the shared torso ("shared", the
+#: paper) or on a conv layer of its own ("own"; the run spec's ``qe_torso``, issue 23).
+QE_TORSOS = ("shared", "own")
 
 
 def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
@@ -204,11 +207,22 @@ class ConvHeads:
     """
 
     def __init__(self, images: np.ndarray, n_actions: int, n_members: int, hidden: int,
-                 channels: int, stride: int, device: torch.device, engine: str = "autograd"):
+                 channels: int, stride: int, device: torch.device, engine: str = "autograd",
+                 qe_torso: str = "shared"):
         if engine not in CONV_ENGINES:
             raise ValueError(f"ConvHeads: engine must be one of {list(CONV_ENGINES)}, "
                              f"got {engine!r}")
+        if qe_torso not in QE_TORSOS:
+            raise ValueError(f"ConvHeads: qe_torso must be one of {list(QE_TORSOS)}, "
+                             f"got {qe_torso!r}")
+        if qe_torso == "own" and engine != "autograd":
+            raise ValueError("ConvHeads: qe_torso 'own' runs on conv_engine 'autograd' only; the "
+                             "fused engine (conv_fused.py) has no own-torso gradient yet")
         self.engine = engine  # "autograd": today's path; "fused": conv_fused.conv_loss_grad
+        #: "shared": every member reads the one conv torso (the paper); "own" (issue 23, a deep
+        #: reading): member 0 (ODQN's Q_E) reads a conv layer of its own, ``conv_e``, so its
+        #: gradient never reaches the shared torso
+        self.qe_torso = qe_torso
         self._grads = None
         img = np.ascontiguousarray(images, np.float32)  # (S, Cin, R, Cc)
         self.S, self.Cin, self.R, self.Cc = img.shape
@@ -239,13 +253,18 @@ class ConvHeads:
                     device: torch.device) -> dict[str, torch.Tensor]:
         K, C, Fd, M, H, A = self.K, self.C, self.F, self.M, self.H, self.A
         conv, l1, w2 = [], [], []
+        conv_e = []
         for rng in rngs:
             conv.append(_weights_with_bias(_glorot(rng, (C, K), K, 9 * C)))  # TF fans 9Cin, 9C
             l1.append(_weights_with_bias(_glorot(rng, (M, H, Fd), Fd, H)))
             w2.append(_output_layer(rng, M, A, H, qe_scale))
+            if self.qe_torso == "own":  # drawn after every other draw: those keep their bits
+                conv_e.append(_weights_with_bias(_glorot(rng, (C, K), K, 9 * C)))
         P = len(rngs)
         p = {"conv": np.stack(conv), "l1": np.stack(l1), "w2": np.stack(w2),
              "b2": np.zeros((P, M, A), np.float32)}
+        if conv_e:
+            p["conv_e"] = np.stack(conv_e)
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
     def forward(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
@@ -254,11 +273,21 @@ class ConvHeads:
         L, K, Fd, M, H, A = self.L, self.K, self.F, self.M, self.H, self.A
         J = self.J
         basis = self.basis_patches.expand(P, J * L, K + 1)  # (P, J*L, K+1), shared
-        u = torch.bmm(basis, params["conv"].transpose(1, 2)).view(P, J, Fd)  # (P, J, F) conv(basis)
         coef = torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, J)  # (P, N, J)
-        feat = torch.bmm(coef, u).relu_()  # (P, N, F) = relu(conv(img(s)))
-        feat_aug = _append_ones(feat.view(P, N, Fd).transpose(1, 2), dim=1)  # (P, F+1, N)
-        h_t = torch.bmm(params["l1"].view(P, M * H, Fd + 1), feat_aug).relu_()  # (P, M*H, N)
+
+        def features(w):  # (P, C, K+1) conv weights -> (P, F+1, N) relu(conv(img(s))) and a 1
+            u = torch.bmm(basis, w.transpose(1, 2)).view(P, J, Fd)  # (P, J, F) conv(basis)
+            feat = torch.bmm(coef, u).relu_()  # (P, N, F)
+            return _append_ones(feat.view(P, N, Fd).transpose(1, 2), dim=1)
+
+        feat_aug = features(params["conv"])  # (P, F+1, N)
+        if self.qe_torso == "own":  # member 0 on conv_e, members 1.. on the shared conv
+            l1 = params["l1"]
+            h_e = torch.bmm(l1[:, 0], features(params["conv_e"]))  # (P, H, N)
+            h_u = torch.bmm(l1[:, 1:].reshape(P, (M - 1) * H, Fd + 1), feat_aug)
+            h_t = torch.cat([h_e, h_u], dim=1).relu_()  # (P, M*H, N)
+        else:
+            h_t = torch.bmm(params["l1"].view(P, M * H, Fd + 1), feat_aug).relu_()  # (P, M*H, N)
         q_t = torch.baddbmm(params["b2"].reshape(P * M, A, 1), params["w2"].reshape(P * M, A, H),
                             h_t.view(P * M, H, N))  # (P*M, A, N)
         return q_t.view(P, M, A, N).transpose(2, 3)

@@ -22,7 +22,8 @@ def bootstrap_target(reward: torch.Tensor, q_next: torch.Tensor, terminated: tor
 
 
 def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: torch.Tensor,
-                         gamma: float) -> tuple[torch.Tensor, torch.Tensor]:
+                         gamma: float, q_restart: torch.Tensor | None = None
+                         ) -> tuple[torch.Tensor, torch.Tensor]:
     """Q_E target of eq. 13 and the eq.-14 KL of its beliefs.
 
     ``q_next`` (P, M, B, A): target-network values at s', member 0 = Q_E^T,
@@ -44,9 +45,18 @@ def optimistic_qe_target(q_next: torch.Tensor, terminated: torch.Tensor, eta: to
     exploration value Q_E carries at s'; it is 0 when the members agree and
     Q_E^T = 0. A terminal s' has no future: target 0.
 
+    ``q_restart`` (P, M, 1, A), the reading ``qe_terminal: continuing`` (issue 23): the
+    target network's values at the next episode's start state. A transition into an
+    absorbing state then gets eq. 13 evaluated at that state instead of 0 (the non-episodic
+    exploration value of intrinsic-reward methods; its beliefs' KL counts in eq. 14 like any
+    other sample's); the unbiased members' targets (:func:`bootstrap_target`) stay r.
+
     Returns ``(target_E (P, B), kl (P, B))`` where ``kl = KL(b || u)`` of the
     beliefs ``b_k ∝ exp(eta gamma V'_k)`` (eq. 3, left side of eq. 14).
     """
+    if q_restart is not None:  # terminal s' read as the start state: the target continues
+        q_next = torch.where(terminated.view(terminated.shape[0], 1, -1, 1), q_restart, q_next)
+        terminated = torch.zeros_like(terminated)
     q_tilde = q_next[:, 1:]  # (P, M-1, B, A)
     q_e = q_next[:, :1]  # (P, 1, B, A)
     x_opt = gamma * torch_ops.max_last(q_tilde + q_e)  # (P, M-1, B)  gamma V'_k
