@@ -102,6 +102,7 @@ TAB_BENCHMARKS = (
 
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
+include: "workflow/rules/deep_readings.smk"
 include: "workflow/rules/sensitivity.smk"
 include: "workflow/rules/scaling.smk"
 
@@ -113,6 +114,7 @@ PUBLISHED_FIGURES = (
     + DEEP_FIGURES
     + SENS_FIGURES
     + MECH_FIGURES
+    + DR_FIGURES
     + SCALING_FIGURES
     + both(f"{F}/fig3.{{ext}}")
 )
@@ -126,6 +128,7 @@ PUBLISHED_RUNS = sorted(
             block=TAB_BLOCKS,
         )
         + DEEP_RUNS
+        + DR_RUNS
         + SENS_RUNS
         + SC_RUNS
         + TH_UPDATES
@@ -137,7 +140,12 @@ PUBLISHED_RUNS = sorted(
 #: The training jobs' own benchmark files (the resources table's training rows), published
 #: beside the tables they belong to.
 PUBLISHED_BENCH = training_benchmarks(
-    TAB_BENCHMARKS + DEEP_BENCHMARKS + THEORY_BENCHMARKS + SCALING_BENCHMARKS + SENS_BENCHMARKS
+    TAB_BENCHMARKS
+    + DEEP_BENCHMARKS
+    + DR_BENCHMARKS
+    + THEORY_BENCHMARKS
+    + SCALING_BENCHMARKS
+    + SENS_BENCHMARKS
 )
 CHECK = f"{R}/reproduction_check.md"
 
@@ -179,6 +187,7 @@ rule figures:
         DEEP_FIGURES,
         SENS_FIGURES,
         MECH_FIGURES,
+        DR_FIGURES,
         SCALING_FIGURES,
         both(f"{F}/fig3.{{ext}}"),
         CHECK,
@@ -281,13 +290,15 @@ rule report:
         scaling=SC_SECTION,
         sensitivity=SENS_SECTION,
         mechanism=MECH_SECTION if MECH_JOBS else [],
+        deep_readings=DR_SECTION if DR_FIGURES else [],
         check=CHECK,
         benchmarks=TAB_BENCHMARKS
         + DEEP_BENCHMARKS
         + THEORY_BENCHMARKS
         + SCALING_BENCHMARKS
         + SENS_BENCHMARKS
-        + MECH_BENCHMARKS,
+        + MECH_BENCHMARKS
+        + DR_BENCHMARKS,
     output:
         md=report(
             f"{P}/report.md",
@@ -310,6 +321,9 @@ rule report:
         figures_dir=lambda w, input: os.path.dirname(input.tabular_csv),
         sens_title=SENS_TITLE,
         mech=lambda w, input: (f"--section '{MECH_TITLE}={input.mechanism}'" if MECH_JOBS else ""),
+        dr=lambda w, input: (
+            f"--section '{DR_TITLE}={input.deep_readings}'" if DR_FIGURES else ""
+        ),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
     shell:
@@ -318,6 +332,6 @@ rule report:
         "--figures-dir {params.figures_dir} --benchmarks {input.benchmarks} "
         "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
         "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
-        "{params.mech} "
+        "{params.mech} {params.dr} "
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.grid_md} > {log} 2>&1"

@@ -359,6 +359,77 @@ deep:
                            #        a multiple of eval_every; 0 = none. Not in the run spec (results do
                            #        not depend on it: a resumed run is byte-identical)
 
+# Deep readings on Taxi (issue 23, item 3): each reading is ODQN or BDQN on deep Taxi at the grid's
+# seeds (deep.grid.seeds) and budget (deep.grid.n_steps), one job of all 20 seeds, on top of the
+# grid's chosen setting (network, hidden, bootstrap) for BDQN, which ODQN takes as the finals do
+# (results/grid/taxi_choice.json), with its `hyper` overrides of the deep settings (every key checked
+# by obe.training.deep.validate_hyper; the options head_draw, qe_terminal and qe_torso of
+# obe.algorithms.deep.hyper.OPTIONAL). `common` is applied to every reading whose own `common` is
+# true (where it changes nothing, e.g. conv_engine: fused, it may only make the runs cheaper).
+# A reading of a grid algorithm (bdqn) whose overrides come out empty trains nothing: it is the
+# grid's own run at the chosen point (bdqn_baseline, the baseline every reading is compared to).
+# Fields: source/reason as the tags above (shown in the report's deep-readings section); algo;
+# common: whether `common` applies; hyper: the reading's overrides.
+deep_readings:
+  selected: all            # [ours] the readings to run: `all` or a list of names (smoke: a few)
+  common: {}               # [ours] hyper applied to every reading with common: true (the lead's
+                           #        full-scale run sets conv_engine: fused here)
+  readings:
+    bdqn_baseline:         # the grid's chosen BDQN point itself (trains nothing)
+      source: paper
+      reason: "BDQN at the grid's choice, the grid's own run (Sec. III-b: the grid seeds, the whole-curve score)"
+      algo: bdqn
+      common: false
+      hyper: {}
+    bdqn_baseline_common:  # [ours] the baseline with `common` (shows the engine does not change the outcome)
+      source: ours
+      reason: "bdqn_baseline retrained with the common settings (an engine must not change the verdict)"
+      algo: bdqn
+      common: true
+      hyper: {}
+    odqn_baseline:         # [paper] ODQN at BDQN's choice (as the finals), on the grid seeds
+      source: paper
+      reason: "ODQN at BDQN's grid choice (Sec. III-b: 'using the best hyper-parameter setup found for BDQN')"
+      algo: odqn
+      common: true
+      hyper: {}
+    bdqn_head_per_step:    # [authors] the lab code's BootPolicy draws the head at every step
+      source: authors
+      reason: "BDQN draws its behaviour head at every step (the lab's BootPolicy; Algorithm 1 and [25]: per episode)"
+      algo: bdqn
+      common: true
+      hyper: {head_draw: step}
+    odqn_head_per_step:    # [ours] our reading of moving Algorithm 1's per-episode draws of i and psi to every step
+      source: ours
+      reason: "ODQN draws its head i ~ U{2..M} and psi ~ Bernoulli(chi) at every step (Algorithm 1 draws both per episode)"
+      algo: odqn
+      common: true
+      hyper: {head_draw: step}
+    odqn_qe_continuing:    # [ours] the non-episodic exploration value of intrinsic-reward methods (tabular qe_continuing)
+      source: ours
+      reason: "entering the absorbing goal, Q_E's target is eq. 13 at the next episode's start state (the unbiased members' stays r)"
+      algo: odqn
+      common: true
+      hyper: {qe_terminal: continuing}
+    odqn_qe_own_torso:     # [ours] docs/deep_taxi_diagnosis.md: Q_E gives 84-90% of the shared torso's gradient
+      source: ours
+      reason: "Q_E on a conv layer of its own (same init rule), so its gradient no longer reaches the unbiased heads' shared torso"
+      algo: odqn
+      common: true
+      hyper: {qe_torso: own}
+    odqn_chi_0.5:          # [ours] twice the paper's share of optimistic episodes
+      source: ours
+      reason: "chi = 0.5 (the paper: 0.25): half the episodes optimistic"
+      algo: odqn
+      common: true
+      hyper: {chi: 0.5}
+    odqn_chi_1:            # [ours] every episode optimistic, as OQL's policy in the tabular case
+      source: ours
+      reason: "chi = 1: every episode optimistic (OQL's policy, Sec. II-B)"
+      algo: odqn
+      common: true
+      hyper: {chi: 1.0}
+
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N, the
 # deep-exploration test of Osband et al. (2016), the paper's ref. [25]: polynomial growth for
 # deep exploration, exponential for dithering. Every job is a main chain job with another

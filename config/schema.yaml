@@ -141,6 +141,30 @@ properties:
               additionalProperties: false
               properties: *tabular_hyper
             steps_factor: {type: integer, minimum: 1, maximum: 100}
+  deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is
+    type: object            # checked by obe.training.deep.validate_hyper, obe.workflow.config)
+    additionalProperties: false
+    required: [selected, common, readings]
+    properties:
+      selected:
+        oneOf:
+          - {const: all}
+          - {type: array, uniqueItems: true, items: {type: string}}
+      common: {type: object}
+      readings:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z0-9_.-]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [source, reason, algo, common, hyper]
+          properties:
+            source: {enum: [paper, authors, gym, ours]}
+            reason: {type: string, minLength: 1}
+            algo: {enum: [dqn, bdqn, odqn]}
+            common: {type: boolean}
+            hyper: {type: object}
   stats:
     type: object
     additionalProperties: false

@@ -106,6 +106,36 @@ def figure_fig3(curves: dict, scores: dict, envs: list, path) -> None:
     plt.close(fig)
 
 
+def figure_deep_readings(curves: pd.DataFrame, path) -> None:
+    """The deep readings on Taxi (issue 23): each reading's mean evaluation return with its CI
+    band, one panel; BDQN readings in BDQN's colour family, ODQN's in ODQN's, the baseline
+    (the first BDQN reading) black."""
+    _style()
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    names = list(dict.fromkeys(curves.reading))
+    shades = {}
+    for algo in dict.fromkeys(curves.algo):
+        mine = [n for n in names if curves[curves.reading == n].algo.iloc[0] == algo]
+        base = {"bdqn": "Blues", "odqn": "Reds"}.get(algo, "Greens")
+        for n, c in zip(mine, sns.color_palette(base, len(mine) + 2)[2:][::-1]):
+            shades[n] = c
+    styles = ["-", "--", ":", "-."]
+    for i, name in enumerate(names):
+        g = curves[curves.reading == name].sort_values("step")
+        color = "k" if i == 0 else shades[name]
+        ax.plot(g.step, g["mean"], color=color, lw=1.3, ls=styles[i % len(styles)],
+                label=f"{name} ({LABEL.get(g.algo.iloc[0], g.algo.iloc[0]).replace(' (ours)', '')})")
+        ax.fill_between(g.step, g.ci_low, g.ci_high, color=color, alpha=0.12, lw=0)
+    n = int(curves.n.max()) if len(curves) else 0
+    ax.set_title(f"Deep readings on Taxi (n={n} grid seeds)")
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("average return")
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
+    ax.legend(frameon=False, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    save(fig, path)
+    plt.close(fig)
+
+
 def figure_entropic_map(path, etas=(0.0, 1.0, 3.0, 10.0), n_estimates: int = 5, seed: int = 0):
     """Fig. 1: function estimates (left) and their entropic-map combination (right)."""
     from obe.operators import log_mean_exp

@@ -37,6 +37,11 @@ def cmd_plot(args) -> None:
 
         figure_sensitivity(read_csv(args.table, "sensitivity table", columns=("reading",)),
                            args.out)
+    elif args.kind == "deep_readings":
+        need("--curves", args.curves)
+        curves = read_csv(args.curves[0], "deep readings curves",
+                          columns=("reading", "algo", "step", "n", "mean", "ci_low", "ci_high"))
+        plots.figure_deep_readings(curves, args.out)
     elif args.kind == "fig3":
         envs = args.envs or []
         need("--envs", envs, None)
@@ -66,7 +71,7 @@ def add_subcommands(sub) -> None:
     """Register ``plot`` and ``report`` on the ``python -m obe`` parser ``sub``."""
     pl = sub.add_parser("plot", help="draw one figure from summary tables")
     pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3",
-                                     "sensitivity"])
+                                     "sensitivity", "deep_readings"])
     pl.add_argument("--table", help="sensitivity: the sensitivity table (.csv)")
     pl.add_argument("--env")
     pl.add_argument("--envs", nargs="+")

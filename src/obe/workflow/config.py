@@ -60,6 +60,7 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
     _validate_sensitivity(config, source)
+    _validate_deep_readings(config, source)
     check_config(config, source)  # contradictory settings, unwritable output folders
     return config
 
@@ -86,6 +87,61 @@ def _validate_sensitivity(config: dict, source: str) -> None:
             if not any(key in RELEVANT[a] for a in r["algorithms"]):
                 raise ConfigError(f"{where}/hyper/{key}: read by none of the reading's "
                                   f"algorithms {r['algorithms']}")
+
+
+def _validate_deep_readings(config: dict, source: str) -> None:
+    """What the schema cannot say about ``deep_readings``: names, the baseline, and every
+    reading's hyper dict as the learners will read it (:func:`obe.training.deep.validate_hyper`
+    on the reading's spec at a stand-in grid point, and :func:`check_options` for its algo)."""
+    sec = config.get("deep_readings")
+    if not sec:
+        return
+    from obe.training.deep import check_options, validate_hyper
+    from obe.workflow.specs import (DEEP_READINGS_BASELINE, DEEP_READINGS_ENV, deep_reading_spec,
+                                    deep_readings)
+
+    readings = sec["readings"]
+    where = f"{source}: deep_readings"
+    if sec["selected"] != "all":
+        for i, name in enumerate(sec["selected"]):
+            if name not in readings:
+                raise ConfigError(f"{where}/selected/{i}: unknown reading {name!r}; configured: "
+                                  f"{sorted(readings)}")
+    selected = deep_readings(config)
+    if selected and DEEP_READINGS_BASELINE not in selected:
+        raise ConfigError(f"{where}/selected: every reading is compared to "
+                          f"{DEEP_READINGS_BASELINE!r}; select it too")
+    deep = config["deep"]
+    if DEEP_READINGS_BASELINE in readings:
+        base = readings[DEEP_READINGS_BASELINE]
+        if base["algo"] != "bdqn" or base["common"] or base["hyper"]:
+            raise ConfigError(f"{where}/readings/{DEEP_READINGS_BASELINE}: must be BDQN with no "
+                              "override (algo: bdqn, common: false, hyper: {}): the grid's run")
+    if DEEP_READINGS_ENV not in deep["envs"]:
+        return
+    grid = deep["grid"]
+    nets = grid["network"].get(DEEP_READINGS_ENV) or ["conv"]
+    for name, r in readings.items():
+        at = f"{where}/readings/{name}"
+        if r["algo"] not in deep["algos"]:
+            raise ConfigError(f"{at}/algo: {r['algo']!r} is not in deep/algos "
+                              f"{_list(list(deep['algos']))}")
+        fixed = sorted(set(r["hyper"]) & {"network", "hidden", "bootstrap", "n_steps"})
+        if fixed:
+            raise ConfigError(f"{at}/hyper: {_list(fixed)} come from the grid (its choice and "
+                              "budget), not from a reading")
+        spec = deep_reading_spec(config, name)
+        h = dict(spec["hyper"])
+        if "network" not in h:  # a stand-in grid point (the choice is known only at run time)
+            net = "conv" if "conv" in nets else nets[0]
+            h = dict(h, network=net, hidden=int(grid["hidden"].get(DEEP_READINGS_ENV, [16])[0]),
+                     bootstrap=True)
+        try:
+            hp, _ = validate_hyper(DEEP_READINGS_ENV, h)
+            check_options(r["algo"], hp)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"{at}/hyper (with deep_readings/common where it applies): "
+                              f"{' '.join(str(err).split())}") from None
 
 
 def merge(base: dict, overlay: dict) -> dict:

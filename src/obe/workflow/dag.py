@@ -7,7 +7,8 @@ snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
 """
 from __future__ import annotations
 
-from obe.workflow.specs import (grid_points, grid_tag, reading_spec, scaling_reuses_main,
+from obe.workflow.specs import (DEEP_READINGS_ENV, deep_reading_is_grid_run, deep_readings,
+                                grid_points, grid_tag, reading_spec, scaling_reuses_main,
                                 sensitivity_readings, tabular_blocks, tabular_spec)
 
 
@@ -48,6 +49,33 @@ def final_run(config: dict, env: str, algo: str, block: int) -> str:
 def final_benchmark(config: dict, env: str, algo: str, block: int) -> str:
     """The benchmark file of one final block."""
     return f"{config['output_root']}/benchmarks/train_deep/{env}_{algo}_block{block}.tsv"
+
+
+# --------------------------------------------------------------------------- deep readings
+def deep_reading_run(config: dict, reading: str) -> str:
+    """The run table of a trained deep reading (one block of all grid seeds; rule
+    train_deep_reading's output)."""
+    return f"{config['output_root']}/runs/deep_readings/{reading}/block0.csv.gz"
+
+
+def deep_reading_benchmark(config: dict, reading: str) -> str:
+    """The benchmark file of a trained deep reading's job."""
+    return f"{config['output_root']}/benchmarks/train_deep_reading/{reading}_block0.tsv"
+
+
+def deep_reading_trained(config: dict) -> list[str]:
+    """The selected deep readings that train (the others are the grid's own run)."""
+    return [r for r in deep_readings(config) if not deep_reading_is_grid_run(config, r)]
+
+
+def deep_reading_grid_runs(config: dict) -> list[str]:
+    """The grid tables a reading that trains nothing is picked from (at run time, by the
+    choice file): every grid point of the readings' env and a grid reading's algorithm."""
+    grid_algos = {config["deep_readings"]["readings"][r]["algo"] for r in deep_readings(config)
+                  if deep_reading_is_grid_run(config, r)}
+    root = config["output_root"]
+    return [f"{root}/grid/{DEEP_READINGS_ENV}/{grid_tag(p)}.csv.gz"
+            for p in grid_points(config, DEEP_READINGS_ENV) if p["algo"] in grid_algos]
 
 
 # --------------------------------------------------------------------------- sensitivity

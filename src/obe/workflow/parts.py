@@ -17,9 +17,10 @@ from obe.errors import InputError
 from obe.results.contract import check_run_table
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
-from obe.workflow.specs import (deep_envs, deep_final_blocks, deep_final_spec, deep_grid_spec,
-                                grid_points, grid_tag)
-from obe.workflow.dag import (final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
+from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
+                                deep_grid_spec, deep_reading_spec, grid_points, grid_tag)
+from obe.workflow.dag import (deep_reading_benchmark, deep_reading_run, deep_reading_trained,
+                              final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
                               grid_scores)
 from obe.analysis.grid import merge_choice
 
@@ -55,6 +56,7 @@ def deep_part(config: dict) -> Part:
     holds the chosen setting."""
     use_grid = config["deep"]["final"]["use_grid"]
     part = Part()
+    choices = {}
     for env in deep_envs(config):
         choice = None
         if use_grid:
@@ -74,6 +76,7 @@ def deep_part(config: dict) -> Part:
             if complete and scores.exists() and choice_file.exists() and \
                     choice_file.stat().st_mtime >= max(t.stat().st_mtime for t in tables):
                 choice = read_choice(choice_file, list(config["deep"]["algos"]))
+                choices[env] = choice
                 part.done += [scores, choice_file]
             else:
                 part.missing.append(f"grid selection {env}: " + (
@@ -95,7 +98,29 @@ def deep_part(config: dict) -> Part:
                     part.missing.append(f"{name}: {why}")
                 else:
                     part.done += [table, bench]
+    _deep_readings_part(config, part, choices.get(DEEP_READINGS_ENV))
     return part
+
+
+def _deep_readings_part(config: dict, part: Part, choice: dict | None) -> None:
+    """The trained deep readings (issue 23) as the finals: each counts once its env's grid
+    selection does (with ``use_grid``) and its table holds the reading's run at that choice."""
+    use_grid = config["deep"]["final"]["use_grid"]
+    for reading in deep_reading_trained(config):
+        name = f"deep reading {reading}"
+        if use_grid and choice is None:
+            part.missing.append(f"{name}: waits for the grid selection")
+            continue
+        spec = deep_reading_spec(config, reading)
+        if use_grid:
+            spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, spec["algo"]))
+        table, bench = Path(deep_reading_run(config, reading)), \
+            Path(deep_reading_benchmark(config, reading))
+        why = _why_not(table, bench, spec)
+        if why:
+            part.missing.append(f"{name}: {why}")
+        else:
+            part.done += [table, bench]
 
 
 def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:

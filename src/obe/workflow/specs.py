@@ -277,3 +277,59 @@ def expected_scores(config: dict, half: str, env: str) -> dict:
     final = config["deep"]["final"]
     return {"env": DEEP_ENV_LABEL[env], "algos": list(config["deep"]["algos"]),
             "seeds": seed_list(final["seeds"]), "budget": int(final["n_steps"])}
+
+
+# =============================================================================== deep readings
+#: The deep reading every other is compared to (issue 23; config ``deep_readings``).
+DEEP_READINGS_BASELINE = "bdqn_baseline"
+#: The env of the deep readings.
+DEEP_READINGS_ENV = "taxi"
+
+
+def deep_readings(config: dict) -> list[str]:
+    """The selected deep readings, in config order (none without a ``deep_readings`` section or
+    a deep Taxi)."""
+    sec = config.get("deep_readings")
+    if not sec or DEEP_READINGS_ENV not in config["deep"]["envs"]:
+        return []
+    names = list(sec["readings"])
+    return names if sec["selected"] == "all" else [n for n in names if n in sec["selected"]]
+
+
+def deep_reading_overrides(config: dict, reading: str) -> dict:
+    """The reading's changes to the grid's run: ``common`` (if the reading takes it), then its
+    own ``hyper``, without the settings at their default (:data:`SPEC_DEFAULTS`)."""
+    sec = config["deep_readings"]
+    _require("deep reading", reading, sec["readings"])
+    r = sec["readings"][reading]
+    return without_defaults({**(sec["common"] if r["common"] else {}), **r["hyper"]},
+                            SPEC_DEFAULTS)
+
+
+def deep_reading_is_grid_run(config: dict, reading: str) -> bool:
+    """True when the reading is the grid's own run at the chosen point: a grid algorithm with
+    no override, while the finals use the grid (it trains nothing, it reads the grid's table)."""
+    d = config["deep"]
+    return (d["final"]["use_grid"] and not deep_reading_overrides(config, reading)
+            and config["deep_readings"]["readings"][reading]["algo"] in d["grid"]["algorithms"])
+
+
+def deep_reading_spec(config: dict, reading: str) -> dict:
+    """The run spec of a deep reading: all grid seeds, the grid's budget, the deep settings of
+    its algorithm on Taxi with the reading's overrides. With ``use_grid`` the (network, hidden,
+    bootstrap) are not in it: the job reads them from the grid's choice file (as the finals),
+    and the grid's run at that point has exactly this spec plus the choice; without, the
+    final runs' pin."""
+    d = config["deep"]
+    algo = config["deep_readings"]["readings"][reading]["algo"]
+    env = DEEP_READINGS_ENV
+    hyper = without_defaults({**deep_hyper(config, env, algo, d["grid"]["n_steps"]),
+                              **deep_reading_overrides(config, reading)}, SPEC_DEFAULTS)
+    if not d["final"]["use_grid"]:
+        if env not in d["final"]["pin"]:
+            raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
+        pin = dict(d["final"]["pin"][env])
+        hyper = with_network(dict(hyper, **pin), pin["network"])
+    return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
+            "model": deep_model(config, env), "seeds": seed_list(d["grid"]["seeds"]),
+            "device": d["device"]}

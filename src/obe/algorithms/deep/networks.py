@@ -12,7 +12,7 @@ from .conv_fused import conv_loss_grad
 from ...environments.tabular import TabularMDP
 
 __all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS",
-           "CONV_ENGINES", "QE_TORSOS"]
+           "CONV_ENGINES", "QE_TORSOS", "conv_options_problem"]
 
 #: How :class:`ConvHeads` computes its training gradient: "autograd" (the default, every
 #: committed table) or "fused" (:mod:`obe.algorithms.deep.conv_fused`; the run spec's
@@ -21,6 +21,16 @@ CONV_ENGINES = ("autograd", "fused")
 #: Where :class:`ConvHeads` puts member 0 (ODQN's Q_E): on the shared torso ("shared", the
 #: paper) or on a conv layer of its own ("own"; the run spec's ``qe_torso``, issue 23).
 QE_TORSOS = ("shared", "own")
+
+
+def conv_options_problem(engine: str, qe_torso: str) -> str | None:
+    """Why :class:`ConvHeads` cannot run ``engine`` with ``qe_torso`` (None: it can). The one
+    place this is decided (the constructor and the run-spec check ask it): the fused engine
+    (:mod:`obe.algorithms.deep.conv_fused`) has no gradient for Q_E's own conv yet."""
+    if qe_torso == "own" and engine != "autograd":
+        return ("qe_torso 'own' runs on conv_engine 'autograd' only; the fused engine "
+                "(conv_fused.py) has no own-torso gradient yet")
+    return None
 
 
 def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
@@ -215,9 +225,9 @@ class ConvHeads:
         if qe_torso not in QE_TORSOS:
             raise ValueError(f"ConvHeads: qe_torso must be one of {list(QE_TORSOS)}, "
                              f"got {qe_torso!r}")
-        if qe_torso == "own" and engine != "autograd":
-            raise ValueError("ConvHeads: qe_torso 'own' runs on conv_engine 'autograd' only; the "
-                             "fused engine (conv_fused.py) has no own-torso gradient yet")
+        problem = conv_options_problem(engine, qe_torso)
+        if problem:
+            raise ValueError(f"ConvHeads: {problem}")
         self.engine = engine  # "autograd": today's path; "fused": conv_fused.conv_loss_grad
         #: "shared": every member reads the one conv torso (the paper); "own" (issue 23, a deep
         #: reading): member 0 (ODQN's Q_E) reads a conv layer of its own, ``conv_e``, so its

@@ -1,0 +1,164 @@
+"""The deep readings on Taxi (issue 23, config ``deep_readings:``): per reading its final return,
+its mean return over the curve (the grid's score, Sec. III-b) and the fraction of seeds that ever
+saw the maximum reward (15), each with a Student-t CI over the grid seeds, and the difference of
+its curve mean against BDQN's baseline (the grid's own run at its chosen point), paired over the
+seeds every reading shares, with a verdict word. Tables in, tables out; the figure only draws
+(:func:`obe.plots.figure_deep_readings`).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from obe import results
+from obe.analysis.aggregate import per_seed_scores
+from obe.analysis.statistics import t_interval
+
+#: The verdict of a reading's curve-mean difference against the baseline, by its CI.
+ABOVE, BELOW, NO_DIFFERENCE, BASELINE_WORD = "above", "below", "no difference", "baseline"
+
+#: The table's columns, in order.
+COLUMNS = ["reading", "algo", "source", "reason", "n", "final", "final_low", "final_high",
+           "curve", "curve_low", "curve_high", "saw_max", "diff", "diff_low", "diff_high",
+           "verdict"]
+
+
+def reading_scores(run: pd.DataFrame) -> pd.DataFrame:
+    """Per seed of one reading's run table: final return, curve mean (``auc``), reached."""
+    algos = sorted(set(run.algo))
+    if len(algos) != 1:
+        raise ValueError(f"a deep reading's run table holds one algorithm, got {algos}")
+    return per_seed_scores(run).set_index("seed")
+
+
+def readings_table(runs: dict[str, pd.DataFrame], readings: dict, baseline: str,
+                   ci: float) -> pd.DataFrame:
+    """One row per reading (``runs``' order; ``readings``: the config's entries, source,
+    reason and algo). The difference is ``curve(reading) - curve(baseline)`` per seed, then a
+    Student-t CI: every reading runs on the grid seeds, so the pairs are the same seeds."""
+    if baseline not in runs:
+        raise ValueError(f"the baseline reading {baseline!r} is missing")
+    scores = {name: reading_scores(df) for name, df in runs.items()}
+    base = scores[baseline]
+    rows = []
+    for name, s in scores.items():
+        if set(s.index) != set(base.index):
+            raise ValueError(f"deep reading {name} ran on seeds {sorted(s.index)}, the baseline "
+                             f"on {sorted(base.index)}: the difference pairs the same seeds")
+        r = readings[name]
+        f = t_interval(s.final_return.to_numpy(), ci)
+        c = t_interval(s.auc.to_numpy(), ci)
+        d = t_interval((s.auc - base.auc.reindex(s.index)).to_numpy(), ci)
+        if name == baseline:
+            verdict = BASELINE_WORD
+        elif d[1] > 0:
+            verdict = ABOVE
+        elif d[2] < 0:
+            verdict = BELOW
+        else:
+            verdict = NO_DIFFERENCE
+        rows.append([name, r["algo"], r["source"], r["reason"], len(s), *f, *c,
+                     float(s.reached.mean()), *d, verdict])
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def readings_curves(runs: dict[str, pd.DataFrame], ci: float) -> pd.DataFrame:
+    """Per (reading, step): the mean evaluation return over seeds with its Student-t CI."""
+    rows = []
+    for name, df in runs.items():
+        ev = df[df.metric == results.EVAL_RETURN]
+        for step, g in ev.groupby("step", sort=True):
+            m, lo, hi = t_interval(g.value.to_numpy(), ci)
+            rows.append((name, str(df.algo.iloc[0]), int(step), int(g.value.notna().sum()), m,
+                         lo, hi))
+    return pd.DataFrame(rows, columns=["reading", "algo", "step", "n", "mean", "ci_low",
+                                       "ci_high"])
+
+
+def _ci(m, lo, hi) -> str:
+    return f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: float,
+                   baseline: str) -> str:
+    pct = int(round(ci * 100))
+    lines = [f"| reading | algo | source | n | final return [{pct}% CI] "
+             f"| curve mean [{pct}% CI] | saw {max_reward:g} "
+             f"| curve mean - {baseline} [{pct}% CI] | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in table.itertuples():
+        diff = "—" if r.verdict == BASELINE_WORD else _ci(r.diff, r.diff_low, r.diff_high)
+        lines.append(f"| {r.reading} | {r.algo.upper()} | {r.source} | {r.n} "
+                     f"| {_ci(r.final, r.final_low, r.final_high)} "
+                     f"| {_ci(r.curve, r.curve_low, r.curve_high)} | {r.saw_max:.0%} "
+                     f"| {diff} | {r.verdict} |")
+    caption = (
+        f"\n*Deep readings on Taxi (config `deep_readings:`): each reading is one job of the n "
+        f"grid seeds at the grid's budget ({budget:,} steps) on BDQN's grid choice (ODQN takes "
+        f"it, as in the finals); {baseline} is the grid's own run at that point. Final return: "
+        f"the majority-vote policy's exact expected return at the end of the budget; curve "
+        f"mean: the mean evaluation return over the whole curve (the grid's score, Sec. III-b); "
+        f"both Student-t {pct}% CIs over seeds. Saw {max_reward:g}: the fraction of seeds that "
+        f"received the maximum reward at least once in training. The difference is paired over "
+        f"the seeds every reading shares (Student-t {pct}% CI); verdict: {ABOVE} / {BELOW} when "
+        f"the CI excludes 0, else {NO_DIFFERENCE}. Reasons: the report's deep-readings "
+        f"section.*\n")
+    return "\n".join(lines) + "\n" + caption
+
+
+def _rows(table: pd.DataFrame, algo: str, baseline: str) -> pd.DataFrame:
+    return table[(table.algo == algo) & (table.reading != baseline)]
+
+
+def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str | None) -> str:
+    """The report section "Does any reading make ODQN beat BDQN on Taxi?", every sentence from
+    the table."""
+    pct = int(round(ci * 100))
+    base = table[table.reading == baseline].iloc[0]
+    odqn = _rows(table, "odqn", baseline)
+    others = table[(table.reading != baseline) & (table.algo != "odqn")]
+    out = []
+    beat = odqn[odqn.verdict == ABOVE]
+    n_seeds = int(base.n)
+    lead = (f"**{'Yes' if len(beat) else 'No'}.** Against BDQN's baseline ({baseline}: the "
+            f"grid's run at its chosen point, curve mean {_ci(base.curve, base.curve_low, base.curve_high)}, "
+            f"final return {_ci(base.final, base.final_low, base.final_high)}, "
+            f"{base.saw_max:.0%} of {n_seeds} seeds saw the maximum reward), ")
+    if len(odqn) == 0:
+        lead += "no ODQN reading is selected."
+    elif len(beat):
+        lead += (f"{len(beat)} of {len(odqn)} ODQN readings have a curve mean above it with "
+                 f"{pct}% confidence: " + ", ".join(
+                     f"{r.reading} ({r.reason}; difference {_ci(r.diff, r.diff_low, r.diff_high)})"
+                     for r in beat.itertuples()) + ".")
+    else:
+        best = odqn.sort_values("diff", ascending=False).iloc[0]
+        lead += (f"none of the {len(odqn)} ODQN readings has a curve mean above it with {pct}% "
+                 f"confidence; the closest is {best.reading} (difference "
+                 f"{_ci(best.diff, best.diff_low, best.diff_high)}, verdict {best.verdict}).")
+    out.append(lead)
+    out.append("")
+    out.append(f"| reading | source | reason | curve mean - {baseline} [{pct}% CI] | verdict |")
+    out.append("|---|---|---|---|---|")
+    for r in table[table.reading != baseline].itertuples():
+        out.append(f"| {r.reading} ({r.algo.upper()}) | {r.source} | {r.reason} "
+                   f"| {_ci(r.diff, r.diff_low, r.diff_high)} | {r.verdict} |")
+    out.append("")
+    if len(odqn):
+        below = odqn[odqn.verdict == BELOW]
+        out.append(f"Of the ODQN readings, {len(beat)} are above the baseline, {len(below)} "
+                   f"below and {len(odqn) - len(beat) - len(below)} show no difference at "
+                   f"{pct}%; their fraction of seeds that saw the maximum reward ranges "
+                   f"{odqn.saw_max.min():.0%}-{odqn.saw_max.max():.0%} "
+                   f"(baseline {base.saw_max:.0%}).")
+    if len(others):
+        out.append("The BDQN readings: " + "; ".join(
+            f"{r.reading} {r.verdict} (difference {_ci(r.diff, r.diff_low, r.diff_high)})"
+            for r in others.itertuples()) + ".")
+    out.append("")
+    out.append("Table: `figures/table_deep_readings.md`; the readings' reasons are in "
+               "`config/config.yaml` (`deep_readings:`) and, where [ours], in the deviations.")
+    if figure:
+        out.append("")
+        out.append(f"![Deep readings on Taxi: learning curves]({figure})")
+    return "\n".join(out) + "\n"
