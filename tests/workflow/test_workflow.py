@@ -60,7 +60,15 @@ def test_smoke_dag_end_to_end(smoke_root):
         own = pd.read_csv(root / "figures" / f"table_{half}_summary.csv")
         pd.testing.assert_frame_equal(
             joined[joined.half == half].drop(columns="half").reset_index(drop=True), own)
+    # the deep readings (issue 23): the grid's own run as the baseline, the trained readings
+    readings = pd.read_csv(root / "figures" / "table_deep_readings.csv")
+    assert list(readings.reading) == smoke["deep_readings"]["selected"]
+    assert readings.verdict.iloc[0] == "baseline" and (readings.n == 2).all()
+    assert not (root / "runs" / "deep_readings" / "bdqn_baseline").exists()
+    assert (root / "runs" / "deep_readings" / "odqn_qe_continuing" / "block0.csv.gz").exists()
+    assert (root / "figures" / "fig_deep_readings.pdf").stat().st_size > 0
     report = (root / "paper" / "report.md").read_text()
+    assert "Does any reading make ODQN beat BDQN on Taxi?" in report
     assert "Deviations and errata" in report and "| claim (paper) |" in report
     assert "| **everything** | `figures` |" in report  # claims -> commands -> resources
     assert (root / "paper" / "report.html").exists()

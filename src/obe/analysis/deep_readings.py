@@ -19,7 +19,7 @@ ABOVE, BELOW, NO_DIFFERENCE, BASELINE_WORD = "above", "below", "no difference", 
 
 #: The table's columns, in order.
 COLUMNS = ["reading", "algo", "source", "reason", "n", "final", "final_low", "final_high",
-           "curve", "curve_low", "curve_high", "saw_max", "diff", "diff_low", "diff_high",
+           "curve", "curve_low", "curve_high", "saw_max", "delta", "delta_low", "delta_high",
            "verdict"]
 
 
@@ -87,7 +87,7 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
              f"| curve mean - {baseline} [{pct}% CI] | verdict |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
-        diff = "—" if r.verdict == BASELINE_WORD else _ci(r.diff, r.diff_low, r.diff_high)
+        diff = "—" if r.verdict == BASELINE_WORD else _ci(r.delta, r.delta_low, r.delta_high)
         lines.append(f"| {r.reading} | {r.algo.upper()} | {r.source} | {r.n} "
                      f"| {_ci(r.final, r.final_low, r.final_high)} "
                      f"| {_ci(r.curve, r.curve_low, r.curve_high)} | {r.saw_max:.0%} "
@@ -129,20 +129,20 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
     elif len(beat):
         lead += (f"{len(beat)} of {len(odqn)} ODQN readings have a curve mean above it with "
                  f"{pct}% confidence: " + ", ".join(
-                     f"{r.reading} ({r.reason}; difference {_ci(r.diff, r.diff_low, r.diff_high)})"
+                     f"{r.reading} ({r.reason}; difference {_ci(r.delta, r.delta_low, r.delta_high)})"
                      for r in beat.itertuples()) + ".")
     else:
-        best = odqn.sort_values("diff", ascending=False).iloc[0]
+        best = odqn.sort_values("delta", ascending=False).iloc[0]
         lead += (f"none of the {len(odqn)} ODQN readings has a curve mean above it with {pct}% "
                  f"confidence; the closest is {best.reading} (difference "
-                 f"{_ci(best.diff, best.diff_low, best.diff_high)}, verdict {best.verdict}).")
+                 f"{_ci(best.delta, best.delta_low, best.delta_high)}, verdict {best.verdict}).")
     out.append(lead)
     out.append("")
     out.append(f"| reading | source | reason | curve mean - {baseline} [{pct}% CI] | verdict |")
     out.append("|---|---|---|---|---|")
     for r in table[table.reading != baseline].itertuples():
         out.append(f"| {r.reading} ({r.algo.upper()}) | {r.source} | {r.reason} "
-                   f"| {_ci(r.diff, r.diff_low, r.diff_high)} | {r.verdict} |")
+                   f"| {_ci(r.delta, r.delta_low, r.delta_high)} | {r.verdict} |")
     out.append("")
     if len(odqn):
         below = odqn[odqn.verdict == BELOW]
@@ -153,7 +153,7 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
                    f"(baseline {base.saw_max:.0%}).")
     if len(others):
         out.append("The BDQN readings: " + "; ".join(
-            f"{r.reading} {r.verdict} (difference {_ci(r.diff, r.diff_low, r.diff_high)})"
+            f"{r.reading} {r.verdict} (difference {_ci(r.delta, r.delta_low, r.delta_high)})"
             for r in others.itertuples()) + ".")
     out.append("")
     out.append("Table: `figures/table_deep_readings.md`; the readings' reasons are in "
