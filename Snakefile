@@ -321,9 +321,7 @@ rule report:
         figures_dir=lambda w, input: os.path.dirname(input.tabular_csv),
         sens_title=SENS_TITLE,
         mech=lambda w, input: (f"--section '{MECH_TITLE}={input.mechanism}'" if MECH_JOBS else ""),
-        dr=lambda w, input: (
-            f"--section '{DR_TITLE}={input.deep_readings}'" if DR_FIGURES else ""
-        ),
+        dr=lambda w, input: (f"--section '{DR_TITLE}={input.deep_readings}'" if DR_FIGURES else ""),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
     shell:
