@@ -372,8 +372,10 @@ deep:
 # common: whether `common` applies; hyper: the reading's overrides.
 deep_readings:
   selected: all            # [ours] the readings to run: `all` or a list of names (smoke: a few)
-  common: {}               # [ours] hyper applied to every reading with common: true (the lead's
-                           #        full-scale run sets conv_engine: fused here)
+  common: {}               # [ours] hyper applied to every reading with common: true (e.g.
+                           #        conv_engine: fused, the cheaper engine; until the fused engine
+                           #        has Q_E's own-torso gradient, odqn_qe_own_torso then needs
+                           #        common: false: the config check refuses the pair)
   readings:
     bdqn_baseline:         # the grid's chosen BDQN point itself (trains nothing)
       source: paper

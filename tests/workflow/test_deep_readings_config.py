@@ -1,0 +1,128 @@
+"""The ``deep_readings:`` config section (issue 23): strict validation, the readings' run specs
+(the grid's run at the choice for a reading that changes nothing), the DAG's paths, and the
+published mode that leaves the readings out until their tables are published."""
+import copy
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from obe.analysis.grid import merge_choice
+from obe.errors import ConfigError
+from obe.workflow.config import PAPER_CONFIG, load_config, load_smoke, validate
+from obe.workflow.dag import (deep_reading_grid_runs, deep_reading_run, deep_reading_trained,
+                              grid_runs)
+from obe.workflow.parts import deep_part
+from obe.workflow.specs import (deep_grid_spec, deep_reading_is_grid_run, deep_reading_spec,
+                                deep_readings, grid_points)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_config(PAPER_CONFIG)
+
+
+def _with(config, patch):
+    c = copy.deepcopy(config)
+    for path, value in patch.items():
+        d = c
+        *head, last = path.split("/")
+        for k in head:
+            d = d[k]
+        d[last] = value
+    return c
+
+
+def test_the_baseline_is_the_grids_run_and_the_others_train(paper):
+    names = deep_readings(paper)
+    assert names[0] == "bdqn_baseline" and len(names) == 9
+    assert [r for r in names if deep_reading_is_grid_run(paper, r)] == ["bdqn_baseline",
+                                                                         "bdqn_baseline_common"]
+    trained = deep_reading_trained(paper)
+    assert len(trained) == 7 and "odqn_baseline" in trained
+    assert deep_reading_run(paper, "odqn_chi_1") == "results/runs/deep_readings/odqn_chi_1/block0.csv.gz"
+    # the grid tables a grid reading is picked from: every BDQN point on Taxi
+    assert deep_reading_grid_runs(paper) == [
+        p for p, pt in zip(grid_runs(paper, "taxi"), grid_points(paper, "taxi"))
+        if pt["algo"] == "bdqn"]
+
+
+def test_a_reading_without_overrides_is_exactly_the_grid_point_at_the_choice(paper):
+    """What lets bdqn_baseline read the grid's table: its spec + the choice == the grid spec;
+    with a `common` setting the _common reading is its own (retrained) job."""
+    choice = {"bdqn": {"network": "conv", "hidden": 128, "bootstrap": True}}
+    for name in ("bdqn_baseline", "bdqn_baseline_common"):
+        spec = deep_reading_spec(paper, name)
+        got = dict(spec, hyper=merge_choice(spec["hyper"], choice, "bdqn"))
+        assert got == deep_grid_spec(paper, "taxi", "bdqn", "conv", 128, True)
+    fused = _with(paper, {"deep_readings/common": {"conv_engine": "fused"},
+                          "deep_readings/readings/odqn_qe_own_torso/common": False})
+    validate(fused)
+    assert not deep_reading_is_grid_run(fused, "bdqn_baseline_common")
+    assert deep_reading_is_grid_run(fused, "bdqn_baseline")
+    assert deep_reading_spec(fused, "odqn_chi_1")["hyper"]["conv_engine"] == "fused"
+    assert "conv_engine" not in deep_reading_spec(fused, "bdqn_baseline")["hyper"]
+    # a default written out is no override: no spec changes, nothing is retrained
+    same = _with(paper, {"deep_readings/common": {"conv_engine": "autograd", "head_draw": "episode"}})
+    assert deep_reading_is_grid_run(same, "bdqn_baseline_common")
+    assert deep_reading_spec(same, "odqn_baseline") == deep_reading_spec(paper, "odqn_baseline")
+
+
+def test_readings_run_on_the_grid_seeds_and_budget(paper):
+    spec = deep_reading_spec(paper, "odqn_qe_own_torso")
+    g = paper["deep"]["grid"]
+    assert spec["seeds"] == list(range(g["seeds"]["first"], g["seeds"]["first"] + g["seeds"]["count"]))
+    assert spec["hyper"]["n_steps"] == g["n_steps"] == 50000 and len(spec["seeds"]) == 20
+    assert spec["hyper"]["qe_torso"] == "own" and spec["algo"] == "odqn"
+    assert "hidden" not in spec["hyper"] and "network" not in spec["hyper"]  # from the choice
+
+
+@pytest.mark.parametrize("patch, message", [
+    ({"deep_readings/selected": ["odqn_chi_1"]}, "select it too"),
+    ({"deep_readings/selected": ["bdqn_baseline", "nope"]}, "deep_readings/selected/1: unknown"),
+    ({"deep_readings/readings/bdqn_baseline/hyper": {"chi": 0.5}}, "must be BDQN with no override"),
+    ({"deep_readings/readings/odqn_chi_1/hyper": {"hidden": 64}}, "come from the grid"),
+    ({"deep_readings/readings/odqn_chi_1/hyper": {"chi": 2.0}}, "odqn_chi_1/hyper"),
+    ({"deep_readings/readings/odqn_chi_1/hyper": {"chii": 1.0}}, "unknown deep hyper-parameter"),
+    ({"deep_readings/readings/bdqn_head_per_step/hyper": {"qe_torso": "own"}},
+     "qe_torso is read by ['odqn'] only, not bdqn"),
+    ({"deep_readings/readings/odqn_head_per_step/algo": "dqn"}, "head_draw is read by"),
+    ({"deep_readings/common": {"conv_engine": "fused"}}, "odqn_qe_own_torso/hyper"),
+])
+def test_bad_readings_fail_naming_the_key(paper, patch, message):
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")
+                       .replace("(", r"\(")):
+        validate(_with(paper, patch))
+
+
+def test_smoke_selects_a_few_readings():
+    smoke = load_smoke()
+    names = deep_readings(smoke)
+    assert names[0] == "bdqn_baseline" and "odqn_qe_continuing" in names
+    assert deep_reading_spec(smoke, "odqn_baseline")["hyper"]["n_steps"] == 400
+
+
+def test_publish_part_waits_for_the_grid_and_lists_the_readings(paper, tmp_path):
+    part = deep_part(dict(paper, output_root=str(tmp_path)))
+    waiting = [m for m in part.missing if m.startswith("deep reading ")]
+    assert len(waiting) == 7 and all("waits for the grid selection" in m for m in waiting)
+
+
+def test_published_mode_leaves_unpublished_readings_out(tmp_path):
+    """The committed data/ holds no readings yet: `figures` from published data plans neither
+    their training nor their table (and still builds), instead of failing on missing data."""
+    snakemake = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
+    proc = subprocess.run([snakemake, "-n", "figures", "--config", "source=published",
+                           f"output_root={tmp_path}/r", "--quiet", "rules"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = proc.stdout + proc.stderr
+    if (ROOT / "data" / "runs" / "deep_readings").exists():
+        pytest.skip("the readings are published: they are part of `figures`")
+    assert "deep readings' tables are not published" in text
+    assert "train_deep_reading" not in proc.stdout and "table_deep_readings" not in proc.stdout
