@@ -1,0 +1,93 @@
+"""The deep readings' table and report section (obe.analysis.deep_readings) on hand-made run
+tables whose answers are known."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from obe import results
+from obe.analysis import deep_readings as dr
+
+SEEDS = list(range(1000, 1010))
+META = {"bdqn_baseline": {"algo": "bdqn", "source": "paper", "reason": "the grid's run"},
+        "odqn_up": {"algo": "odqn", "source": "ours", "reason": "better"},
+        "odqn_down": {"algo": "odqn", "source": "ours", "reason": "worse"},
+        "odqn_same": {"algo": "odqn", "source": "ours", "reason": "noise"},
+        "bdqn_other": {"algo": "bdqn", "source": "authors", "reason": "per step"}}
+
+
+def _run(algo, curve_of_seed, reached_of_seed, steps=(0, 100, 200), seeds=SEEDS):
+    rows = []
+    for s in seeds:
+        for t in steps:
+            rows.append((s, t, results.EVAL_RETURN, curve_of_seed(s, t)))
+        rows.append((s, steps[-1], results.STEPS_TO_MAX, steps[-1]))
+        rows.append((s, steps[-1], results.MAX_REACHED, float(reached_of_seed(s))))
+    df = pd.DataFrame(rows, columns=["seed", "step", "metric", "value"])
+    return df.assign(env="taxi", algo=algo)
+
+
+def _runs():
+    rng = np.random.default_rng(0)
+    noise = {s: rng.normal(0, 2.0) for s in SEEDS}
+    base = lambda s, t: noise[s] + t / 100  # noqa: E731
+    return {
+        "bdqn_baseline": _run("bdqn", base, lambda s: s % 5 == 0),
+        "odqn_up": _run("odqn", lambda s, t: base(s, t) + 1.0 + 0.01 * (s % 3), lambda s: True),
+        "odqn_down": _run("odqn", lambda s, t: base(s, t) - 2.0, lambda s: False),
+        "odqn_same": _run("odqn", lambda s, t: base(s, t) + (0.3 if s % 2 else -0.3),
+                          lambda s: s % 2 == 0),
+        "bdqn_other": _run("bdqn", base, lambda s: s % 5 == 0),
+    }
+
+
+def test_scores_differences_and_verdicts():
+    t = dr.readings_table(_runs(), META, "bdqn_baseline", 0.95).set_index("reading")
+    assert list(t.index) == list(META)
+    assert t.loc["bdqn_baseline", "verdict"] == dr.BASELINE_WORD
+    assert t.loc["odqn_up", "verdict"] == dr.ABOVE and t.loc["odqn_down", "verdict"] == dr.BELOW
+    assert t.loc["odqn_same", "verdict"] == dr.NO_DIFFERENCE
+    assert t.loc["bdqn_other", "delta"] == 0 and t.loc["bdqn_other", "verdict"] == dr.NO_DIFFERENCE
+    assert t.loc["odqn_down", "delta"] == pytest.approx(-2.0)
+    # paired over seeds: the baseline's seed noise cancels, so the CI is tight around +1.01
+    assert t.loc["odqn_up", "delta_high"] - t.loc["odqn_up", "delta_low"] < 0.05
+    assert t.loc["odqn_up", "curve_low"] < t.loc["bdqn_baseline", "curve_high"]  # unpaired overlap
+    assert t.loc["bdqn_baseline", "saw_max"] == pytest.approx(0.2)
+    assert t.loc["odqn_up", "saw_max"] == 1.0 and t.loc["odqn_down", "saw_max"] == 0.0
+    assert t.loc["odqn_down", "final"] == pytest.approx(np.mean([v for v in
+                                                                 _noise_final("odqn_down")]))
+    assert (t.n == len(SEEDS)).all()
+
+
+def _noise_final(name):
+    df = _runs()[name]
+    ev = df[(df.metric == results.EVAL_RETURN) & (df.step == 200)]
+    return ev.value.to_numpy()
+
+
+def test_section_answers_from_the_table():
+    runs = _runs()
+    t = dr.readings_table(runs, META, "bdqn_baseline", 0.95)
+    yes = dr.section_markdown(t, 0.95, "bdqn_baseline", "../figures/fig_deep_readings.png")
+    assert yes.startswith("**Yes.**") and "1 of 3 ODQN readings" in yes and "odqn_up" in yes
+    assert "fig_deep_readings.png" in yes
+    without = {k: v for k, v in runs.items() if k != "odqn_up"}
+    no = dr.section_markdown(dr.readings_table(without, META, "bdqn_baseline", 0.95), 0.95,
+                             "bdqn_baseline", None)
+    assert no.startswith("**No.**") and "closest is odqn_same" in no
+    md = dr.table_markdown(t, 0.95, 200, 15.0, "bdqn_baseline")
+    assert sum(line.startswith("| ") for line in md.splitlines()) == len(META) + 1
+    assert "saw 15" in md
+
+
+def test_unpaired_seeds_are_refused():
+    runs = _runs()
+    runs["odqn_up"] = runs["odqn_up"][runs["odqn_up"].seed != 1003]
+    with pytest.raises(ValueError, match="pairs the same seeds"):
+        dr.readings_table(runs, META, "bdqn_baseline", 0.95)
+
+
+def test_curves_per_reading_and_step():
+    c = dr.readings_curves(_runs(), 0.95)
+    g = c[(c.reading == "odqn_down") & (c.step == 100)].iloc[0]
+    assert g.n == len(SEEDS) and g.algo == "odqn" and g.ci_low < g["mean"] < g.ci_high
+    assert len(c) == len(META) * 3
