@@ -24,6 +24,35 @@ $defs:
       network: {enum: [conv, onehot, mlp]}
       hidden: {type: integer, minimum: 1, maximum: 8192}
   gamma: {type: number, minimum: 0, exclusiveMaximum: 1}
+  deep_reading_hyper:       # a deep reading's overrides: any deep setting but the grid's (network,
+    type: object            # hidden, bootstrap) and budget, and the readings' agent options
+    additionalProperties: false
+    properties:
+      n_members: {$ref: "#/properties/deep/properties/common/properties/n_members"}
+      mask_prob: {$ref: "#/properties/deep/properties/common/properties/mask_prob"}
+      batch_size: {$ref: "#/properties/deep/properties/common/properties/batch_size"}
+      initial_replay: {$ref: "#/properties/deep/properties/common/properties/initial_replay"}
+      replay_capacity: {$ref: "#/properties/deep/properties/common/properties/replay_capacity"}
+      target_update: {$ref: "#/properties/deep/properties/common/properties/target_update"}
+      lr: {$ref: "#/properties/deep/properties/common/properties/lr"}
+      adam_eps: {$ref: "#/properties/deep/properties/common/properties/adam_eps"}
+      gamma: {$ref: "#/properties/deep/properties/common/properties/gamma"}
+      eval_every: {$ref: "#/properties/deep/properties/common/properties/eval_every"}
+      eps_start: {$ref: "#/properties/deep/properties/common/properties/eps_start"}
+      eps_end: {$ref: "#/properties/deep/properties/common/properties/eps_end"}
+      eps_decay_fraction: {$ref: "#/properties/deep/properties/common/properties/eps_decay_fraction"}
+      chi: {$ref: "#/properties/deep/properties/common/properties/chi"}
+      iota_max: {$ref: "#/properties/deep/properties/common/properties/iota_max"}
+      eta_init: {$ref: "#/properties/deep/properties/common/properties/eta_init"}
+      eta_min: {$ref: "#/properties/deep/properties/common/properties/eta_min"}
+      eta_max: {$ref: "#/properties/deep/properties/common/properties/eta_max"}
+      qe_init_scale: {$ref: "#/properties/deep/properties/common/properties/qe_init_scale"}
+      conv_channels: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_channels"}
+      conv_stride: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_stride"}
+      conv_engine: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_engine"}
+      head_draw: {enum: [episode, step]}
+      qe_terminal: {enum: [absorbing, continuing]}
+      qe_torso: {enum: [shared, own]}
   tabular_env_common: &env_common
     oiql_init: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
     steps: {$ref: "#/$defs/positive_int"}
@@ -150,7 +179,7 @@ properties:
         oneOf:
           - {const: all}
           - {type: array, uniqueItems: true, items: {type: string}}
-      common: {type: object}
+      common: {$ref: "#/$defs/deep_reading_hyper"}
       readings:
         type: object
         minProperties: 1
@@ -164,7 +193,7 @@ properties:
             reason: {type: string, minLength: 1}
             algo: {enum: [dqn, bdqn, odqn]}
             common: {type: boolean}
-            hyper: {type: object}
+            hyper: {$ref: "#/$defs/deep_reading_hyper"}
   stats:
     type: object
     additionalProperties: false

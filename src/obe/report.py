@@ -264,6 +264,9 @@ CLAIM_TARGETS = (
      ("train_sensitivity", "summary_sensitivity", "table_sensitivity", "fig_sensitivity")),
     ("Why optimism fails on Taxi: the tabular mechanism trace (issue 23; the runs are the "
      "main and sensitivity runs)", "figures/table_taxi_mechanism.md", ("taxi_mechanism",)),
+    ("Deep readings on Taxi (issue 23; the baseline is the grid's own run)",
+     "figures/table_deep_readings.md",
+     ("train_deep_reading", "table_deep_readings", "fig_deep_readings")),
     ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",

@@ -23,7 +23,8 @@ from hypothesis import strategies as st
 
 from obe.errors import ConfigError
 from obe.workflow.config import PAPER_CONFIG, SMOKE_OVERLAY, load_config, validate
-from obe.workflow.specs import (deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points,
+from obe.workflow.specs import (deep_final_blocks, deep_final_spec, deep_grid_spec,
+                                deep_reading_spec, deep_readings, grid_points,
                                 reading_spec, scaling_lengths, scaling_spec,
                                 sensitivity_readings, tabular_blocks, tabular_spec)
 from obe.workflow.strict import read_yaml
@@ -51,7 +52,7 @@ def _leaves(node, path=()):
 
 LEAVES = [(p, v) for p, v in _leaves(BASE) if p]
 #: Maps whose keys are names the user chooses (readings): a new key there is not a misspelling.
-FREE_KEYS = {("sensitivity", "readings")}
+FREE_KEYS = {("sensitivity", "readings"), ("deep_readings", "readings")}
 
 
 def _mutations(value):
@@ -105,6 +106,8 @@ def _specs(config):
             for block in deep_final_blocks(config):
                 if config["deep"]["final"]["use_grid"]:
                     yield deep_final_spec(config, env, algo, block)
+    for reading in deep_readings(config):
+        yield deep_reading_spec(config, reading)
 
 
 def _judge(config, path: tuple, original, value) -> str:

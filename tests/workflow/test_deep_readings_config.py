@@ -86,13 +86,14 @@ def test_readings_run_on_the_grid_seeds_and_budget(paper):
     ({"deep_readings/selected": ["odqn_chi_1"]}, "select it too"),
     ({"deep_readings/selected": ["bdqn_baseline", "nope"]}, "deep_readings/selected/1: unknown"),
     ({"deep_readings/readings/bdqn_baseline/hyper": {"chi": 0.5}}, "must be BDQN with no override"),
-    ({"deep_readings/readings/odqn_chi_1/hyper": {"hidden": 64}}, "come from the grid"),
+    ({"deep_readings/readings/odqn_chi_1/hyper": {"hidden": 64}}, "odqn_chi_1/hyper: unknown key"),
     ({"deep_readings/readings/odqn_chi_1/hyper": {"chi": 2.0}}, "odqn_chi_1/hyper"),
-    ({"deep_readings/readings/odqn_chi_1/hyper": {"chii": 1.0}}, "unknown deep hyper-parameter"),
+    ({"deep_readings/readings/odqn_chi_1/hyper": {"chii": 1.0}}, "odqn_chi_1/hyper: unknown key"),
     ({"deep_readings/readings/bdqn_head_per_step/hyper": {"qe_torso": "own"}},
-     "qe_torso is read by ['odqn'] only, not bdqn"),
+     "bdqn_head_per_step/hyper/qe_torso"),
     ({"deep_readings/readings/odqn_head_per_step/algo": "dqn"}, "head_draw is read by"),
-    ({"deep_readings/common": {"conv_engine": "fused"}}, "odqn_qe_own_torso/hyper"),
+    ({"deep_readings/common": {"conv_engine": "fused"}}, "odqn_qe_own_torso/hyper/qe_torso"),
+    ({"deep_readings/common": {"hidden": 64}}, "deep_readings/common: unknown key"),
 ])
 def test_bad_readings_fail_naming_the_key(paper, patch, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")

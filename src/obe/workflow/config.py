@@ -126,10 +126,6 @@ def _validate_deep_readings(config: dict, source: str) -> None:
         if r["algo"] not in deep["algos"]:
             raise ConfigError(f"{at}/algo: {r['algo']!r} is not in deep/algos "
                               f"{_list(list(deep['algos']))}")
-        fixed = sorted(set(r["hyper"]) & {"network", "hidden", "bootstrap", "n_steps"})
-        if fixed:
-            raise ConfigError(f"{at}/hyper: {_list(fixed)} come from the grid (its choice and "
-                              "budget), not from a reading")
         spec = deep_reading_spec(config, name)
         h = dict(spec["hyper"])
         if "network" not in h:  # a stand-in grid point (the choice is known only at run time)
@@ -140,8 +136,12 @@ def _validate_deep_readings(config: dict, source: str) -> None:
             hp, _ = validate_hyper(DEEP_READINGS_ENV, h)
             check_options(r["algo"], hp)
         except (ValueError, TypeError) as err:
-            raise ConfigError(f"{at}/hyper (with deep_readings/common where it applies): "
-                              f"{' '.join(str(err).split())}") from None
+            text = " ".join(str(err).split())
+            # the key the problem names: the reading's own, else the common one it takes
+            keys = [f"{at}/hyper/{k}" for k in r["hyper"] if k in text] or \
+                [f"{where}/common/{k}" for k in (sec["common"] if r["common"] else {})
+                 if k in text] or [f"{at}/hyper"]
+            raise ConfigError(f"{keys[0]} (reading {name}): {text}") from None
 
 
 def merge(base: dict, overlay: dict) -> dict:
