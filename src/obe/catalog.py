@@ -18,8 +18,10 @@ ALL_NETWORKS = tuple(sorted({n for nets in DEEP_NETWORKS.values() for n in nets}
 
 
 #: Env settings read by one network only: dropped from the other networks' specs, so that
-#: changing them reruns only the runs that read them.
-NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride", "conv_engine")}
+#: changing them reruns only the runs that read them. ``flush_denormals`` (issue 22) is generic
+#: code but was measured and adopted for the conv heads only (docs/deep_speed.md), so Taxi's
+#: setting does not reach the one-hot runs.
+NETWORK_KEYS = {"conv": ("conv_channels", "conv_stride", "conv_engine", "flush_denormals")}
 
 
 def with_network(hyper: dict, network: str) -> dict:
