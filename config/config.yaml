@@ -380,10 +380,10 @@ deep:
 # common: whether `common` applies; hyper: the reading's overrides.
 deep_readings:
   selected: all            # [ours] the readings to run: `all` or a list of names (smoke: a few)
-  common: {}               # [ours] hyper applied to every reading with common: true (e.g.
-                           #        conv_engine: fused, the cheaper engine; until the fused engine
-                           #        has Q_E's own-torso gradient, odqn_qe_own_torso then needs
-                           #        common: false: the config check refuses the pair)
+  common:                  # [ours] hyper applied to every reading with common: true: the fast
+    conv_engine: fused     #        conv engine and flush-to-zero of issue 22 (docs/deep_speed.md;
+    flush_denormals: true  #        ~2x cheaper); bdqn_baseline_common checks on the grid's own
+                           #        seeds that the engine does not change the outcome
   readings:
     bdqn_baseline:         # the grid's chosen BDQN point itself (trains nothing)
       source: paper

@@ -50,6 +50,7 @@ $defs:
       conv_channels: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_channels"}
       conv_stride: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_stride"}
       conv_engine: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/conv_engine"}
+      flush_denormals: {$ref: "#/properties/deep/properties/envs/properties/taxi/properties/flush_denormals"}
       head_draw: {enum: [episode, step]}
       qe_terminal: {enum: [absorbing, continuing]}
       qe_torso: {enum: [shared, own]}

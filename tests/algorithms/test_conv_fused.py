@@ -184,3 +184,33 @@ def test_forward_members_matches_forward():
     some = net.forward_members(params, states, members)  # (P, K, N, A)
     want = torch.stack([full[p, members[p]] for p in range(3)])
     torch.testing.assert_close(some, want, rtol=1e-6, atol=1e-6)
+
+
+def test_fused_own_torso_matches_autograd():
+    """qe_torso own on the fused engine (issue 23): the same gradients as autograd's, Q_E's own
+    conv receiving only Q_E's, and acting's Q_E read from it."""
+    images = taxi_images(taxi())
+    nets = {e: ConvHeads(images, 4, 4, 8, 3, 2, CPU, engine=e, qe_torso="own")
+            for e in ("autograd", "fused")}
+    rngs = [np.random.default_rng(s) for s in range(3)]
+    params = nets["autograd"].init_params(rngs, 0.01, CPU)
+    for p in params.values():
+        p.requires_grad_(True)
+    states, action, y, mask = _batch(3, 4, 40, 30, seed=5)
+    want = _autograd_grad(nets["autograd"], params, states, action, y, mask)
+    got = conv_loss_grad(nets["fused"], params, states, action, y, mask)
+    assert set(got) == set(want) == {"conv", "conv_e", "l1", "w2", "b2"}
+    for k in want:
+        scale = float(want[k].abs().max())
+        assert scale > 0
+        torch.testing.assert_close(got[k], want[k], rtol=0, atol=2e-6 * scale)
+    only_qe = torch.zeros_like(mask)
+    only_qe[:, 0] = 1.0
+    g_e = conv_loss_grad(nets["fused"], params, states, action, y, only_qe)
+    assert (g_e["conv"] == 0).all() and g_e["conv_e"].abs().sum() > 0
+    with torch.no_grad():
+        full = nets["autograd"].forward(params, states[:, :2])
+        members = torch.tensor([[2, 0], [1, 0], [3, 0]])
+        some = nets["fused"].forward_members(params, states[:, :2], members)
+    torch.testing.assert_close(some, torch.stack([full[p, members[p]] for p in range(3)]),
+                               rtol=1e-6, atol=1e-6)

@@ -201,9 +201,7 @@ def test_own_torso_stops_q_e_gradient_at_its_own_conv(qe_torso):
         assert not torch.allclose(g1["conv"], g2["conv"])
 
 
-def test_own_torso_refuses_the_fused_engine_and_other_networks():
-    with pytest.raises(ValueError, match="qe_torso 'own' runs on conv_engine 'autograd' only"):
-        ConvHeads(taxi_images(taxi()), 4, 4, 6, 3, 2, CPU, engine="fused", qe_torso="own")
+def test_own_torso_refuses_other_networks():
     with pytest.raises(ValueError, match="qe_torso 'own' needs network conv"):
         validate_hyper("taxi", dict(TINY, network="onehot", qe_torso="own"))
     with pytest.raises(ValueError, match="qe_terminal 'continuing' needs one start state"):

@@ -41,9 +41,13 @@ def _with(config, patch):
 def test_the_baseline_is_the_grids_run_and_the_others_train(paper):
     names = deep_readings(paper)
     assert names[0] == "bdqn_baseline" and len(names) == 9
-    assert [r for r in names if deep_reading_is_grid_run(paper, r)] == ["bdqn_baseline",
-                                                                         "bdqn_baseline_common"]
-    trained = deep_reading_trained(paper)
+    # the shipped `common` (the fast engine): only bdqn_baseline is the grid's own run
+    assert [r for r in names if deep_reading_is_grid_run(paper, r)] == ["bdqn_baseline"]
+    assert len(deep_reading_trained(paper)) == 8
+    bare = _with(paper, {"deep_readings/common": {}})  # no common: the _common reading is too
+    assert [r for r in names if deep_reading_is_grid_run(bare, r)] == ["bdqn_baseline",
+                                                                        "bdqn_baseline_common"]
+    trained = deep_reading_trained(bare)
     assert len(trained) == 7 and "odqn_baseline" in trained
     assert deep_reading_run(paper, "odqn_chi_1") == "results/runs/deep_readings/odqn_chi_1/block0.csv.gz"
     # the grid tables a grid reading is picked from: every BDQN point on Taxi
@@ -56,12 +60,12 @@ def test_a_reading_without_overrides_is_exactly_the_grid_point_at_the_choice(pap
     """What lets bdqn_baseline read the grid's table: its spec + the choice == the grid spec;
     with a `common` setting the _common reading is its own (retrained) job."""
     choice = {"bdqn": {"network": "conv", "hidden": 128, "bootstrap": True}}
+    bare = _with(paper, {"deep_readings/common": {}})
     for name in ("bdqn_baseline", "bdqn_baseline_common"):
-        spec = deep_reading_spec(paper, name)
+        spec = deep_reading_spec(bare, name)
         got = dict(spec, hyper=merge_choice(spec["hyper"], choice, "bdqn"))
-        assert got == deep_grid_spec(paper, "taxi", "bdqn", "conv", 128, True)
-    fused = _with(paper, {"deep_readings/common": {"conv_engine": "fused"},
-                          "deep_readings/readings/odqn_qe_own_torso/common": False})
+        assert got == deep_grid_spec(bare, "taxi", "bdqn", "conv", 128, True)
+    fused = _with(paper, {"deep_readings/common": {"conv_engine": "fused"}})
     validate(fused)
     assert not deep_reading_is_grid_run(fused, "bdqn_baseline_common")
     assert deep_reading_is_grid_run(fused, "bdqn_baseline")
@@ -70,7 +74,7 @@ def test_a_reading_without_overrides_is_exactly_the_grid_point_at_the_choice(pap
     # a default written out is no override: no spec changes, nothing is retrained
     same = _with(paper, {"deep_readings/common": {"conv_engine": "autograd", "head_draw": "episode"}})
     assert deep_reading_is_grid_run(same, "bdqn_baseline_common")
-    assert deep_reading_spec(same, "odqn_baseline") == deep_reading_spec(paper, "odqn_baseline")
+    assert deep_reading_spec(same, "odqn_baseline") == deep_reading_spec(bare, "odqn_baseline")
 
 
 def test_readings_run_on_the_grid_seeds_and_budget(paper):
@@ -92,7 +96,6 @@ def test_readings_run_on_the_grid_seeds_and_budget(paper):
     ({"deep_readings/readings/bdqn_head_per_step/hyper": {"qe_torso": "own"}},
      "bdqn_head_per_step/hyper/qe_torso"),
     ({"deep_readings/readings/odqn_head_per_step/algo": "dqn"}, "head_draw is read by"),
-    ({"deep_readings/common": {"conv_engine": "fused"}}, "odqn_qe_own_torso/hyper/qe_torso"),
     ({"deep_readings/common": {"hidden": 64}}, "deep_readings/common: unknown key"),
 ])
 def test_bad_readings_fail_naming_the_key(paper, patch, message):
@@ -111,7 +114,8 @@ def test_smoke_selects_a_few_readings():
 def test_publish_part_waits_for_the_grid_and_lists_the_readings(paper, tmp_path):
     part = deep_part(dict(paper, output_root=str(tmp_path)))
     waiting = [m for m in part.missing if m.startswith("deep reading ")]
-    assert len(waiting) == 7 and all("waits for the grid selection" in m for m in waiting)
+    want = len(deep_reading_trained(paper))  # every trained reading (8 with the shipped common)
+    assert len(waiting) == want and all("waits for the grid selection" in m for m in waiting)
 
 
 def test_published_mode_leaves_unpublished_readings_out(tmp_path):

@@ -40,7 +40,7 @@ import torch
 
 from obe.algorithms.deep import checkpoint as ckpt
 from obe.algorithms.deep.hyper import OPTION_ALGOS, OPTION_VALUES, OPTIONAL
-from obe.algorithms.deep.networks import CONV_ENGINES, conv_options_problem
+from obe.algorithms.deep.networks import CONV_ENGINES
 from obe.algorithms.deep import (ALGOS, ConvHeads, DeepHyper, MLPEnsemble, OneHotHeads,
                                  UniformStream, finite_horizon_return, make_agent, seed_streams,
                                  taxi_images, vote_actions, vote_policy)
@@ -102,9 +102,6 @@ def validate_hyper(env_name: str, hyper: dict) -> tuple[DeepHyper, dict]:
     if options["qe_torso"] != OPTIONAL["qe_torso"] and network != "conv":
         raise ValueError(f"deep hyper-parameter qe_torso {options['qe_torso']!r} needs network "
                          f"conv (a torso to share or not), got {network!r}")
-    problem = conv_options_problem(engine or "autograd", options["qe_torso"])
-    if problem:
-        raise ValueError(f"deep hyper-parameters: {problem}")
     if options["qe_terminal"] != OPTIONAL["qe_terminal"] and env_name != "taxi":
         raise ValueError(f"deep hyper-parameter qe_terminal {options['qe_terminal']!r} needs one "
                          f"start state (taxi), got {env_name!r}")

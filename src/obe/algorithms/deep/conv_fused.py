@@ -70,6 +70,7 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     once over the block's flat buffers, where each element's value depends on its own seed only.
     """
     conv, l1, w2, b2 = (params[k].detach() for k in ("conv", "l1", "w2", "b2"))
+    own = "conv_e" in params  # issue 23, qe_torso "own": member 0 (Q_E) on a conv of its own
     P, B = states.shape
     J, L, C, Fd, S = net.J, net.L, net.C, net.F, net.S
     M, H, A = net.M, net.H, net.A
@@ -78,6 +79,8 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     if out is None:
         out = {k: torch.empty_like(v) for k, v in (("conv", conv), ("l1", l1), ("w2", w2),
                                                    ("b2", b2))}
+    if own and "conv_e" not in out:
+        out["conv_e"] = torch.empty_like(conv)
     g_conv, g_l1, g_w2, g_b2 = out["conv"], out["l1"], out["w2"], out["b2"]
     # --- the block's distinct states, seed-major
     seed = torch.arange(P, device=dev)
@@ -89,6 +92,11 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     coef = net.phi.index_select(0, uniq - torch.repeat_interleave(seed * S, counts))  # (Utot, J)
     basis = net.basis_patches  # (J*L, K+1)
     u_all = torch.bmm(basis.expand(P, J * L, K1), conv.transpose(1, 2)).view(P, J, Fd)
+    if own:
+        conv_e = params["conv_e"].detach()
+        u_e = torch.bmm(basis.expand(P, J * L, K1), conv_e.transpose(1, 2)).view(P, J, Fd)
+        feat_e = torch.empty(n_u, Fd + 1, dtype=dt, device=dev)
+        feat_e[:, Fd] = 1.0
     # --- forward: features (Utot, F+1) with the bias input, hidden units (seed blocks (M*H, U_p))
     feat_aug = torch.empty(n_u, Fd + 1, dtype=dt, device=dev)
     feat_aug[:, Fd] = 1.0
@@ -98,10 +106,18 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     for p in range(P):
         a, u = st[p], cnt[p]
         torch.mm(coef[a:a + u], u_all[p], out=feat_aug[a:a + u, :Fd])
+        if own:
+            torch.mm(coef[a:a + u], u_e[p], out=feat_e[a:a + u, :Fd])
     feat_aug[:, :Fd].relu_()
+    if own:
+        feat_e[:, :Fd].relu_()
     for p in range(P):
         a, u = st[p], cnt[p]
-        torch.mm(w1[p], feat_aug[a:a + u].t(), out=h_p[p])
+        if own:  # rows [0, H) are member 0's hidden units, on its own features
+            torch.mm(w1[p, :H], feat_e[a:a + u].t(), out=h_p[p][:H])
+            torch.mm(w1[p, H:], feat_aug[a:a + u].t(), out=h_p[p][H:])
+        else:
+            torch.mm(w1[p], feat_aug[a:a + u].t(), out=h_p[p])
     h_buf.relu_()
     # --- Q of every (member, action, distinct state): seed blocks (M, A, U_p)
     q_buf = torch.empty(M * A * n_u, dtype=dt, device=dev)
@@ -131,11 +147,19 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     dh_buf = _relu_bw(dh_buf, h_buf)
     # --- first layer and the features: dW1 = dh [feat; 1]^T, dfeat = W1^T dh, ReLU'
     dfeat = torch.empty(n_u, Fd, dtype=dt, device=dev)
+    if own:
+        dfeat_e = torch.empty(n_u, Fd, dtype=dt, device=dev)
     for p in range(P):
         a, u = st[p], cnt[p]
         dh = dh_buf[M * H * a:M * H * (a + u)].view(M * H, u)
-        torch.mm(dh, feat_aug[a:a + u], out=g_l1[p].view(M * H, Fd + 1))
-        torch.mm(dh.t(), w1[p, :, :Fd], out=dfeat[a:a + u])  # (U_p, F)
+        if own:  # member 0 <- its own features; the others <- the shared torso's
+            torch.mm(dh[:H], feat_e[a:a + u], out=g_l1[p, 0])
+            torch.mm(dh[H:], feat_aug[a:a + u], out=g_l1[p, 1:].view((M - 1) * H, Fd + 1))
+            torch.mm(dh[:H].t(), w1[p, :H, :Fd], out=dfeat_e[a:a + u])
+            torch.mm(dh[H:].t(), w1[p, H:, :Fd], out=dfeat[a:a + u])
+        else:
+            torch.mm(dh, feat_aug[a:a + u], out=g_l1[p].view(M * H, Fd + 1))
+            torch.mm(dh.t(), w1[p, :, :Fd], out=dfeat[a:a + u])  # (U_p, F)
     dfeat = _relu_bw(dfeat, feat_aug[:, :Fd])
     # --- the conv layer through the fixed basis: du = coef^T dfeat, then the basis patches
     du = torch.empty(P, J, Fd, dtype=dt, device=dev)
@@ -143,4 +167,11 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
         a, u = st[p], cnt[p]
         torch.mm(coef[a:a + u].t(), dfeat[a:a + u], out=du[p])
     torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1), out=g_conv)
+    if own:
+        dfeat_e = _relu_bw(dfeat_e, feat_e[:, :Fd])
+        for p in range(P):
+            a, u = st[p], cnt[p]
+            torch.mm(coef[a:a + u].t(), dfeat_e[a:a + u], out=du[p])
+        torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1),
+                  out=out["conv_e"])
     return out

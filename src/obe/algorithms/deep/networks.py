@@ -12,7 +12,7 @@ from .conv_fused import conv_loss_grad
 from ...environments.tabular import TabularMDP
 
 __all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS",
-           "CONV_ENGINES", "QE_TORSOS", "conv_options_problem"]
+           "CONV_ENGINES", "QE_TORSOS"]
 
 #: How :class:`ConvHeads` computes its training gradient: "autograd" (the default, every
 #: committed table) or "fused" (:mod:`obe.algorithms.deep.conv_fused`; the run spec's
@@ -21,16 +21,6 @@ CONV_ENGINES = ("autograd", "fused")
 #: Where :class:`ConvHeads` puts member 0 (ODQN's Q_E): on the shared torso ("shared", the
 #: paper) or on a conv layer of its own ("own"; the run spec's ``qe_torso``, issue 23).
 QE_TORSOS = ("shared", "own")
-
-
-def conv_options_problem(engine: str, qe_torso: str) -> str | None:
-    """Why :class:`ConvHeads` cannot run ``engine`` with ``qe_torso`` (None: it can). The one
-    place this is decided (the constructor and the run-spec check ask it): the fused engine
-    (:mod:`obe.algorithms.deep.conv_fused`) has no gradient for Q_E's own conv yet."""
-    if qe_torso == "own" and engine != "autograd":
-        return ("qe_torso 'own' runs on conv_engine 'autograd' only; the fused engine "
-                "(conv_fused.py) has no own-torso gradient yet")
-    return None
 
 
 def _glorot(rng: np.random.Generator, shape: tuple[int, ...], fan_in: int,
@@ -225,9 +215,6 @@ class ConvHeads:
         if qe_torso not in QE_TORSOS:
             raise ValueError(f"ConvHeads: qe_torso must be one of {list(QE_TORSOS)}, "
                              f"got {qe_torso!r}")
-        problem = conv_options_problem(engine, qe_torso)
-        if problem:
-            raise ValueError(f"ConvHeads: {problem}")
         self.engine = engine  # "autograd": today's path; "fused": conv_fused.conv_loss_grad
         #: "shared": every member reads the one conv torso (the paper); "own" (issue 23, a deep
         #: reading): member 0 (ODQN's Q_E) reads a conv layer of its own, ``conv_e``, so its
@@ -319,7 +306,15 @@ class ConvHeads:
         feat_aug = _append_ones(torch.bmm(coef, u).relu_().transpose(1, 2), dim=1)  # (P, F+1, N)
         rows = (torch.arange(P, device=members.device).unsqueeze(1) * self.M + members).view(-1)
         l1 = params["l1"].reshape(P * self.M, H * (Fd + 1)).index_select(0, rows)
-        h_t = torch.bmm(l1.view(P, K * H, Fd + 1), feat_aug).relu_()  # (P, K*H, N)
+        if self.qe_torso == "own":  # member 0 reads its own conv layer (issue 23)
+            u_e = torch.bmm(basis, params["conv_e"].transpose(1, 2)).view(P, J, Fd)
+            feat_e = _append_ones(torch.bmm(coef, u_e).relu_().transpose(1, 2), dim=1)
+            l1 = l1.view(P, K, H, Fd + 1)
+            h_t = torch.cat([torch.bmm(l1[:, k], torch.where(
+                (members[:, k] == 0).view(P, 1, 1), feat_e, feat_aug)) for k in range(K)],
+                dim=1).relu_()  # (P, K*H, N)
+        else:
+            h_t = torch.bmm(l1.view(P, K * H, Fd + 1), feat_aug).relu_()  # (P, K*H, N)
         w2 = params["w2"].reshape(P * self.M, A * H).index_select(0, rows).view(P * K, A, H)
         b2 = params["b2"].reshape(P * self.M, A).index_select(0, rows).view(P * K, A, 1)
         q_t = torch.baddbmm(b2, w2, h_t.view(P * K, H, N))  # (P*K, A, N)
