@@ -10,6 +10,9 @@ import pandas as pd
 import pytest
 import yaml
 
+from obe.workflow.config import load_smoke
+from obe.workflow.specs import deep_readings
+
 ROOT = Path(__file__).resolve().parents[2]
 SNAKEMAKE = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
 
@@ -62,7 +65,7 @@ def test_smoke_dag_end_to_end(smoke_root):
             joined[joined.half == half].drop(columns="half").reset_index(drop=True), own)
     # the deep readings (issue 23): the grid's own run as the baseline, the trained readings
     readings = pd.read_csv(root / "figures" / "table_deep_readings.csv")
-    assert list(readings.reading) == smoke["deep_readings"]["selected"]
+    assert list(readings.reading) == deep_readings(load_smoke())  # config order
     assert readings.verdict.iloc[0] == "baseline" and (readings.n == 2).all()
     assert not (root / "runs" / "deep_readings" / "bdqn_baseline").exists()
     assert (root / "runs" / "deep_readings" / "odqn_qe_continuing" / "block0.csv.gz").exists()
