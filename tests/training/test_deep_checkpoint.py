@@ -48,6 +48,8 @@ def finish(proc: subprocess.Popen) -> str:
     ("taxi", "odqn", {}),                          # eta, violations, Q_E; conv autograd path
     ("taxi", "bdqn", {"conv_engine": "fused"}),    # the fast path
     ("acrobot", "odqn", {}),                       # evaluation generators' spawn counters
+    ("taxi", "odqn", {"qe_torso": "own", "head_draw": "step",
+                      "qe_terminal": "continuing"}),  # issue 23: Q_E's own conv in Adam's state
 ])
 def test_sigkilled_job_resumes_byte_identical(env, algo, hyper, tmp_path):
     spec = small_spec(env, algo, **hyper)
