@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from obe.catalog import is_device, whole_periods
+from obe.catalog import is_device, whole_periods, with_network
 from obe.errors import ConfigError, _list
 from obe.results.table import _writable_dir
 from obe.workflow.strict import _as_list, read_yaml, strict_validator
@@ -89,16 +89,23 @@ def _validate_sensitivity(config: dict, source: str) -> None:
                                   f"algorithms {r['algorithms']}")
 
 
+#: The deep readings' baseline and env (issue 23); :mod:`obe.workflow.specs` reads them from here
+#: (that module imports this one, not the other way round).
+DEEP_READINGS_BASELINE = "bdqn_baseline"
+DEEP_READINGS_ENV = "taxi"
+
+
 def _validate_deep_readings(config: dict, source: str) -> None:
     """What the schema cannot say about ``deep_readings``: names, the baseline, and every
     reading's hyper dict as the learners will read it (:func:`obe.training.deep.validate_hyper`
-    on the reading's spec at a stand-in grid point, and :func:`check_options` for its algo)."""
+    and :func:`check_options` for its algo, on the deep settings of its algorithm with
+    ``common`` where it applies and its overrides, at the pin or at a stand-in grid point: the
+    grid's choice is known only at run time). The run spec itself is
+    :func:`obe.workflow.specs.deep_reading_spec` (tests check the two agree)."""
     sec = config.get("deep_readings")
     if not sec:
         return
     from obe.training.deep import check_options, validate_hyper
-    from obe.workflow.specs import (DEEP_READINGS_BASELINE, DEEP_READINGS_ENV, deep_reading_spec,
-                                    deep_readings)
 
     readings = sec["readings"]
     where = f"{source}: deep_readings"
@@ -107,7 +114,7 @@ def _validate_deep_readings(config: dict, source: str) -> None:
             if name not in readings:
                 raise ConfigError(f"{where}/selected/{i}: unknown reading {name!r}; configured: "
                                   f"{sorted(readings)}")
-    selected = deep_readings(config)
+    selected = list(readings) if sec["selected"] == "all" else list(sec["selected"])
     if selected and DEEP_READINGS_BASELINE not in selected:
         raise ConfigError(f"{where}/selected: every reading is compared to "
                           f"{DEEP_READINGS_BASELINE!r}; select it too")
@@ -117,30 +124,33 @@ def _validate_deep_readings(config: dict, source: str) -> None:
         if base["algo"] != "bdqn" or base["common"] or base["hyper"]:
             raise ConfigError(f"{where}/readings/{DEEP_READINGS_BASELINE}: must be BDQN with no "
                               "override (algo: bdqn, common: false, hyper: {}): the grid's run")
-    if DEEP_READINGS_ENV not in deep["envs"]:
+    env = DEEP_READINGS_ENV
+    if env not in deep["envs"]:
         return
-    grid = deep["grid"]
-    nets = grid["network"].get(DEEP_READINGS_ENV) or ["conv"]
+    grid, final = deep["grid"], deep["final"]
+    nets = grid["network"].get(env) or ["conv"]
     for name, r in readings.items():
         at = f"{where}/readings/{name}"
         if r["algo"] not in deep["algos"]:
             raise ConfigError(f"{at}/algo: {r['algo']!r} is not in deep/algos "
                               f"{_list(list(deep['algos']))}")
-        spec = deep_reading_spec(config, name)
-        h = dict(spec["hyper"])
-        if "network" not in h:  # a stand-in grid point (the choice is known only at run time)
-            net = "conv" if "conv" in nets else nets[0]
-            h = dict(h, network=net, hidden=int(grid["hidden"].get(DEEP_READINGS_ENV, [16])[0]),
-                     bootstrap=True)
+        common = sec["common"] if r["common"] else {}
+        h = {**deep["common"], **deep["envs"][env], **deep["algos"][r["algo"]],
+             "n_steps": grid["n_steps"], **common, **r["hyper"]}
+        if not final["use_grid"] and env in final["pin"]:
+            h.update(final["pin"][env])
+        else:  # a stand-in grid point
+            h.update(network="conv" if "conv" in nets else nets[0],
+                     hidden=int((grid["hidden"].get(env) or [16])[0]), bootstrap=True)
+        h = with_network(h, h["network"])
         try:
-            hp, _ = validate_hyper(DEEP_READINGS_ENV, h)
+            hp, _ = validate_hyper(env, h)
             check_options(r["algo"], hp)
         except (ValueError, TypeError) as err:
             text = " ".join(str(err).split())
             # the key the problem names: the reading's own, else the common one it takes
             keys = [f"{at}/hyper/{k}" for k in r["hyper"] if k in text] or \
-                [f"{where}/common/{k}" for k in (sec["common"] if r["common"] else {})
-                 if k in text] or [f"{at}/hyper"]
+                [f"{where}/common/{k}" for k in common if k in text] or [f"{at}/hyper"]
             raise ConfigError(f"{keys[0]} (reading {name}): {text}") from None
 
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from obe.catalog import DEEP_ENV_LABEL, with_network
 from obe.errors import ConfigError
-from obe.workflow.config import blocks, merge, seed_list
+from obe.workflow.config import (DEEP_READINGS_BASELINE, DEEP_READINGS_ENV, blocks, merge,
+                                 seed_list)
 
 
 def tabular_blocks(config: dict) -> list[int]:
@@ -280,10 +281,8 @@ def expected_scores(config: dict, half: str, env: str) -> dict:
 
 
 # =============================================================================== deep readings
-#: The deep reading every other is compared to (issue 23; config ``deep_readings``).
-DEEP_READINGS_BASELINE = "bdqn_baseline"
-#: The env of the deep readings.
-DEEP_READINGS_ENV = "taxi"
+# DEEP_READINGS_BASELINE, DEEP_READINGS_ENV: the reading every other is compared to and the
+# readings' env (issue 23; defined in obe.workflow.config, which checks them, imported above).
 
 
 def deep_readings(config: dict) -> list[str]:
