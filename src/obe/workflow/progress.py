@@ -10,8 +10,8 @@ Each job writes its progress (a tqdm bar with its rate and ETA) to its own log,
 A job counts as running while its log was written in the last ``--since`` seconds and its last
 segment is a progress bar (the training jobs'; the other jobs take seconds and draw none).
 
-``plan`` asks Snakemake for the jobs a command would run (``snakemake -n --quiet rules`` with
-the arguments given) and prices each rule at the mean CPU and wall time of its committed
+``plan`` asks Snakemake for the jobs a command would run (``snakemake -n <targets> --quiet
+rules`` with the arguments given; ``--quiet`` last, or it takes the targets for its choices) and prices each rule at the mean CPU and wall time of its committed
 benchmark files (``data/benchmarks/``, the published run at paper scale; rules without any are
 counted as seconds). It is an estimate for the paper config: a smoke run costs far less.
 """
@@ -55,7 +55,7 @@ def running(results: Path, since: float, now: float | None = None) -> list[tuple
 
 def planned_jobs(args: list[str]) -> dict[str, int]:
     """{rule: count} of the jobs ``snakemake -n <args>`` would run."""
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--quiet", "rules", *args],
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", *args, "--quiet", "rules"],
                           cwd=ROOT, capture_output=True, text=True)
     if proc.returncode != 0:
         tail = (proc.stdout + proc.stderr).strip().splitlines()[-1:] or ["no output"]
