@@ -25,12 +25,12 @@ per distinct state first), so the two agree to float32 rounding, not bit for bit
 
 Layout (the second version, issue 22): the distinct states of every seed of the block sit in
 one sorted list (``torch.unique`` of ``p * S + s``: seed-major, seed p's U_p states in a row),
-and every buffer (features, hidden units, Q, their gradients) holds seed p's block at the
-rows of its states. What needs a seed's own weights is a product per seed (eight: the
-features, the hidden units, Q, dW2, dh, dW1, dfeat, du); everything elementwise or scattered (the ReLUs and their
-backward passes, the loss gradient, the ``index_add_`` sums, the bias gradients) runs once over
-the block. Measured on 50 seeds this cut the Python-level torch calls per seed from ~35 to ~15
-(docs/deep_speed.md).
+and every buffer (features, hidden units, Q, their gradients) holds seed p's block at the rows
+of its states. What needs a seed's own weights is a product per seed (eight: the features, the
+hidden units, Q, dW2, dh, dW1, dfeat, du); everything elementwise or scattered (the ReLUs and
+their backward passes, the loss gradient, the ``index_add_`` sums, the bias gradients) runs
+once over the block. Measured on 50 seeds this cut the Python-level torch calls per seed from
+~35 to ~15 (docs/deep_speed.md).
 
 Batch invariance and determinism: every per-seed matmul has shapes that depend on that seed's
 batch only (U_p is its own count of distinct states), the block-wide operations are elementwise
