@@ -128,6 +128,7 @@ PUBLISHED_RUNS = sorted(
         + DEEP_RUNS
         + SENS_RUNS
         + SC_RUNS
+        + GC_RUNS
         + TH_UPDATES
         + TH_CELLS
         + TH_IDENTITY

@@ -368,7 +368,7 @@ deep:
 # chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
 # with the budget below) reads the main run instead of training again.
 scaling:
-  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300]  # [ours] issue 12: 10-100, 10x
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400]  # [ours] issue 12: 10-100, 10x
                            #        around the paper's 50; issue 24: past 100, where the fits put
                            #        OQL's crossover with QL. N = 400 was asked for and not finished:
                            #        the shared machine gave each job ~4% of a core (QL, OQL, OIQL
@@ -396,10 +396,20 @@ scaling:
                            #        cost ~N^4 (3,200 evaluations at N = 400, ~2x the training); the
                            #        steps to the far reward are counted every step and the final
                            #        return is at the budget
-  max_n: {bql: 200}        # [ours] longest length per algorithm (the others: every length). BQL's
-                           #        median is not reached from N = 50 on (0-3% of its seeds see the
-                           #        far reward at N = 50-200): its N = 300 run would only confirm it,
-                           #        at ~40% of that length's cost, which the loaded machine of issue
-                           #        24's session could not spare
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
                            #        t-interval needs n - 2 >= 1 degrees of freedom)
+  gamma_check:             # [ours] issue 24: is the discount why no median is reached at N >= 300?
+                           #        OIQL's optimism (an untried action is worth 1) seen d states away
+                           #        is worth gamma^d at s_1, where staying pays 0.001 / (1 - gamma)
+                           #        (0.1 at 0.99), so its frontier stalls at d* = ln(1000 (1 - gamma)) /
+                           #        -ln(gamma) = 229 states at gamma = 0.99. The same runs (seeds,
+                           #        budget, period) with another gamma test it; table_chain_scaling_gamma
+    lengths: [300, 400]    # [ours] the lengths where no median is reached at gamma = 0.99
+    discount_c: 1.0        # [ours] gamma(N) = 1 - c / N; c = 1 (1 - gamma = 1/N) about maximizes
+                           #        d* / N (c = e N / 1000 to first order): d* = 361 at N = 300 (past the
+                           #        chain: OIQL predicted to reach s_N), 366 at N = 400 (short of it;
+                           #        no gamma gives d* > 1000 / e = 368, so OIQL predicted to fail at
+                           #        400 with any gamma); 1 - 1/(10 N) would make staying worth 0.01 N
+                           #        >= 3, more than any optimism of 1 (predicted to fail at both)
+    algorithms: [ql, oiql, bql, oql]   # [ours] all four; only OIQL's prediction is this sharp (QL,
+                           #        BQL and OQL's optimism is a N(0, 2) draw or a bonus, not 1)

@@ -373,3 +373,17 @@ properties:
         propertyNames: {enum: [ql, oiql, bql, oql]}
         additionalProperties: {type: integer, minimum: 3, maximum: 100000}
       fit_min_lengths: {type: integer, minimum: 3, maximum: 1000}
+      gamma_check:
+        type: object
+        additionalProperties: false
+        required: [lengths, discount_c, algorithms]
+        properties:
+          lengths:
+            type: array
+            uniqueItems: true
+            items: {type: integer, minimum: 3, maximum: 100000}
+          discount_c: {type: number, exclusiveMinimum: 0, maximum: 1.0e+4}
+          algorithms:
+            type: array
+            uniqueItems: true
+            items: {enum: [ql, oiql, bql, oql]}

@@ -53,3 +53,4 @@ scaling:
   lengths: [10, 50]        # one trained length, and 50, which reuses the smoke main chain runs
   budget: {floor: 2000, per_n2: 0.5}  # 2000 steps at every length (0.5 * 50^2 < 2000)
   eval_every: 500
+  gamma_check: {lengths: [10]}  # the discount check at the trained length (gamma 0.9)

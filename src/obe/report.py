@@ -267,9 +267,11 @@ CLAIM_TARGETS = (
     ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",
-      "section_scaling")),
+      "section_scaling", "train_scaling_gamma", "table_chain_scaling_gamma")),
     ("of which the training at N > 100 (issue 24)",
      "figures/table_chain_scaling.md", ("train_scaling",), lambda job: _chain_n(job) > 100),
+    ("of which the discount check (issue 24, `scaling.gamma_check`)",
+     "figures/table_chain_scaling_gamma.md", ("train_scaling_gamma", "table_chain_scaling_gamma")),
 )
 
 

@@ -5,12 +5,15 @@
 # `python -m obe train` as the main runs; a job whose spec equals the main chain job's (N = 50 at
 # the main budget) reads the main run's file, so nothing is trained twice.
 from obe.workflow.specs import (
+    gamma_check_algos,
+    gamma_check_lengths,
+    gamma_check_spec,
     scaling_algos,
     scaling_lengths,
     scaling_reuses_main,
     scaling_spec,
 )  # noqa: E402
-from obe.workflow.dag import both, scaling_run  # noqa: E402
+from obe.workflow.dag import both, gamma_check_run, scaling_run  # noqa: E402
 
 SC = config["scaling"]
 SC_LENGTHS = scaling_lengths(config)
@@ -41,10 +44,24 @@ SC_RUNS = [
     for b in TAB_BLOCKS
 ]
 
-SCALING_FIGURES = both(f"{F}/chain_scaling.{{ext}}") + [
-    f"{F}/table_chain_scaling.md",
-    f"{F}/table_chain_scaling.csv",
-]
+#: Issue 24's discount check (scaling.gamma_check): the same jobs at another gamma, and the
+#: scaling runs of the same lengths it is compared with.
+GC_LENGTHS = gamma_check_lengths(config)
+GC_JOBS = [(n, a, b) for n in GC_LENGTHS for a in gamma_check_algos(config, n) for b in TAB_BLOCKS]
+GC_RUNS = [gamma_check_run(config, n, a, b) for n, a, b in GC_JOBS]
+GC_BASE = [scaling_run(config, n, a, b) for n, a, b in GC_JOBS]
+GC_TABLES = (
+    [f"{F}/table_chain_scaling_gamma.md", f"{F}/table_chain_scaling_gamma.csv"] if GC_JOBS else []
+)
+
+SCALING_FIGURES = (
+    both(f"{F}/chain_scaling.{{ext}}")
+    + [
+        f"{F}/table_chain_scaling.md",
+        f"{F}/table_chain_scaling.csv",
+    ]
+    + GC_TABLES
+)
 
 SCALING_BENCHMARKS = (
     [
@@ -54,6 +71,8 @@ SCALING_BENCHMARKS = (
         for b in TAB_BLOCKS
         if (n, a, b) not in SC_REUSED
     ]
+    + [f"{R}/benchmarks/train_scaling_gamma/chain{n}_{a}_block{b}.tsv" for n, a, b in GC_JOBS]
+    + ([f"{R}/benchmarks/table_chain_scaling_gamma/table.tsv"] if GC_JOBS else [])
     + [
         f"{R}/benchmarks/scaling_scores/chain.tsv",
         f"{R}/benchmarks/table_chain_scaling/table.tsv",
@@ -83,6 +102,62 @@ rule train_scaling:
         spec=lambda w: canonical_json(scaling_spec(config, int(w.n), w.algo, int(w.block))),
     shell:
         "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+
+
+rule train_scaling_gamma:
+    """The discount check (issue 24): one scaling job at gamma = 1 - c / N instead of the
+    chain's gamma, trained by the same command."""
+    output:
+        f"{R}/runs/scaling_gamma/chain{{n}}/{{algo}}/block{{block}}.csv.gz",
+    log:
+        f"{R}/logs/train_scaling_gamma/chain{{n}}_{{algo}}_block{{block}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_scaling_gamma/chain{{n}}_{{algo}}_block{{block}}.tsv"
+    wildcard_constraints:
+        n="|".join(map(str, GC_LENGTHS)) or "no-length-to-check",
+    conda:
+        "../../envs/obe.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    params:
+        spec=lambda w: canonical_json(gamma_check_spec(config, int(w.n), w.algo, int(w.block))),
+    shell:
+        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+
+
+rule table_chain_scaling_gamma:
+    """The discount check (issue 24): per (N, algo) the chain's gamma against 1 - c / N."""
+    input:
+        base=GC_BASE,
+        check=GC_RUNS,
+        info=RUN_INFO,
+    output:
+        md=report(
+            f"{F}/table_chain_scaling_gamma.md",
+            caption="../report/scaling.rst",
+            category="Beyond the paper",
+            subcategory="Chain scaling",
+        ),
+        csv=report(
+            f"{F}/table_chain_scaling_gamma.csv",
+            caption="../report/scaling.rst",
+            category="Beyond the paper",
+            subcategory="Chain scaling",
+        ),
+    log:
+        f"{R}/logs/table_chain_scaling_gamma/table.log",
+    benchmark:
+        f"{R}/benchmarks/table_chain_scaling_gamma/table.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        main_gamma=config["tabular"]["envs"]["chain"]["model"]["gamma"],
+    shell:
+        "python -m obe scaling-gamma-table --runs {input.base} {input.check} --ci {params.ci} "
+        "--main-gamma {params.main_gamma} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
 
 rule scaling_scores:
@@ -166,6 +241,7 @@ rule section_scaling:
         csv=f"{F}/table_chain_scaling.csv",
         md=f"{F}/table_chain_scaling.md",
         png=f"{F}/chain_scaling.png",
+        gamma=GC_TABLES,
     output:
         SC_SECTION,
     log:
@@ -179,10 +255,16 @@ rule section_scaling:
         ci=STATS["ci"],
         floor=SC["budget"]["floor"],
         per_n2=SC["budget"]["per_n2"],
+        gamma=lambda w, input: (
+            f"--gamma-table {input.gamma[1]} --gamma-table-md {input.gamma[0]} "
+            f"--main-gamma {config['tabular']['envs']['chain']['model']['gamma']}"
+            if input.gamma
+            else ""
+        ),
     shell:
         "python -m obe scaling-section --table {input.csv} --table-md {input.md} "
         "--figure {input.png} --report-dir {params.report_dir} --floor {params.floor} "
-        "--per-n2 {params.per_n2} --ci {params.ci} --out {output} > {log} 2>&1"
+        "--per-n2 {params.per_n2} --ci {params.ci} {params.gamma} --out {output} > {log} 2>&1"
 
 
 # drawing and text only: run where Snakemake runs (as the Snakefile's other plot rules)

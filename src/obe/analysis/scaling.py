@@ -329,10 +329,42 @@ def _fastest(df: pd.DataFrame) -> str:
             + ", ".join(f"N = {n}: {_label(a)}" for n, a in best.items()) + ".")
 
 
+def _budget_check(df: pd.DataFrame) -> str:
+    """Issue 24: does the fastest algorithm's median stay well inside each length's budget (so
+    the budget rule, not the censoring, sets the slower algorithms' medians)? Where no median is
+    reached at a length, the largest share of seeds that saw the far reward there."""
+    fracs, none = [], []
+    for n, g in df.groupby("n_states", sort=True):
+        ok = g[g.km_median.notna()]
+        if len(ok):
+            r = ok.loc[ok.km_median.idxmin()]
+            fracs.append((float(r.km_median / r.budget), int(n), r))
+        else:
+            r = g.loc[g.fraction_reached.idxmax()]
+            none.append(f"N = {int(n)} ({_label(r.algo)}'s {r.fraction_reached:.0%} at most)")
+    text = ""
+    if fracs:
+        f, n, r = max(fracs, key=lambda x: x[0])
+        word = "well inside" if f <= WELL_INSIDE else "inside"
+        text = (f"the fastest median stays {word} each budget where one is reached: at most "
+                f"{f:.0%} of it (N = {n}: {_label(r.algo)}'s {r.km_median:,.0f} of "
+                f"{int(r.budget):,} steps)")
+    if none:
+        text += ("; " if text else "") + ("no algorithm's median is reached at "
+                                          + ", ".join(none) + ", within a budget "
+                                          "of the same rule")
+    return text[0].upper() + text[1:] + "." if text else ""
+
+
+#: Issue 24: the fastest median at most this share of its budget counts as "well inside" it.
+WELL_INSIDE = 0.2
+
+
 def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor: int,
-                     per_n2: float, ci: float) -> str:
+                     per_n2: float, ci: float, gamma=None) -> str:
     """The report section: question, setup, figure, table and a conclusion generated from the
-    fitted exponents (nothing in it is typed by hand)."""
+    fitted exponents (nothing in it is typed by hand); with ``gamma`` = (table, its Markdown,
+    the chain's discount) also the discount check (:mod:`obe.analysis.scaling_gamma`)."""
     pct = int(round(ci * 100))
     fits = _fits(df)
     lengths = sorted(set(df.n_states))
@@ -359,11 +391,21 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
     if other:
         summary.append("not shown polynomial: " + ", ".join(map(_label, other)))
     cross = _crossover_text(df, pct)
+    budget = _budget_check(df)
+    extra = []
+    if gamma is not None:
+        from obe.analysis.scaling_gamma import gamma_sentence
+
+        g_df, g_md, main_gamma = gamma
+        extra = ["**Discount check** (generated from the table below): "
+                 + gamma_sentence(g_df, main_gamma), "", g_md]
     return "\n".join([
         intro, f"![chain_scaling]({figure_rel})\n", table_md,
         "**Conclusion** (generated from the fits above):\n", *bullets, "",
         "In short, " + "; ".join(summary) + "." + _method_comparison(fits) + _fastest(df), "",
-        *([f"**Crossover** (generated from the table above): {cross}", ""] if cross else [])])
+        *([f"**Crossover** (generated from the table above): {cross}", ""] if cross else []),
+        *([f"**Budget** (generated from the table above): {budget}", ""] if budget else []),
+        *extra])
 
 
 def _local_exponent(med: pd.DataFrame, algo: str):

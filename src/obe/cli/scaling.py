@@ -38,16 +38,34 @@ def _read_table(path) -> pd.DataFrame:
                     na_values=["", "NaN", "nan"]).fillna({"not_reached": ""})
 
 
+def _cmd_gamma_table(args) -> None:
+    from obe.analysis.scaling_gamma import gamma_markdown, gamma_scores, gamma_table
+    from obe.results import atomic_write_text, write_table
+
+    df = gamma_table(gamma_scores(args.runs), args.ci)
+    write_table(df, args.csv)
+    atomic_write_text(args.md, gamma_markdown(df, args.ci, args.main_gamma))
+
+
 def _cmd_section(args) -> None:
     import os
     from pathlib import Path
 
     from obe.results import atomic_write_text
 
+    if (args.gamma_table is None) != (args.gamma_table_md is None) \
+            or (args.gamma_table is not None and args.main_gamma is None):
+        raise SystemExit("scaling-section: --gamma-table, --gamma-table-md and --main-gamma "
+                         "go together")
+    gamma = None
+    if args.gamma_table is not None:
+        gamma = (read_csv(args.gamma_table, "chain-scaling gamma-check table",
+                          columns=("algo", "gamma", "n_states")),
+                 Path(args.gamma_table_md).read_text(), args.main_gamma)
     rel = os.path.relpath(Path(args.figure).resolve(), Path(args.report_dir).resolve())
     text = section_markdown(_read_table(args.table), table_md=Path(args.table_md).read_text(),
                             figure_rel=Path(rel).as_posix(), floor=args.floor,
-                            per_n2=args.per_n2, ci=args.ci)
+                            per_n2=args.per_n2, ci=args.ci, gamma=gamma)
     atomic_write_text(args.out, text)
 
 
@@ -76,6 +94,17 @@ def add_subcommands(sub) -> None:
     p.add_argument("--out", required=True)
     p.set_defaults(func=_cmd_plot)
 
+    g = sub.add_parser("scaling-gamma-table",
+                       help="chain run tables at two discounts -> discount-check table "
+                            "(.csv + .md)")
+    g.add_argument("--runs", nargs="+", required=True,
+                   help="the scaling runs and the gamma-check runs of the same lengths")
+    g.add_argument("--ci", type=_level, required=True)
+    g.add_argument("--main-gamma", type=float, required=True, help="tabular.envs.chain.model.gamma")
+    g.add_argument("--csv", required=True)
+    g.add_argument("--md", required=True)
+    g.set_defaults(func=_cmd_gamma_table)
+
     r = sub.add_parser("scaling-section", help="chain scaling table -> report section (.md)")
     r.add_argument("--table", required=True, help="the scaling table (.csv)")
     r.add_argument("--table-md", required=True)
@@ -84,5 +113,8 @@ def add_subcommands(sub) -> None:
     r.add_argument("--floor", type=_int_at_least(1), required=True, help="scaling.budget.floor")
     r.add_argument("--per-n2", type=float, required=True, help="scaling.budget.per_n2")
     r.add_argument("--ci", type=_level, required=True, help="as the table was made with")
+    r.add_argument("--gamma-table", help="the discount-check table (.csv), if any")
+    r.add_argument("--gamma-table-md", help="the discount-check table (.md)")
+    r.add_argument("--main-gamma", type=float, help="tabular.envs.chain.model.gamma")
     r.add_argument("--out", required=True)
     r.set_defaults(func=_cmd_section)

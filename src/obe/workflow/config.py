@@ -149,6 +149,7 @@ def check_config(config: dict, source: str = "config") -> None:
     _check_theory(config["theory"], bad)
     _check_deep_common(config, bad)
     _check_deep_grid(config, bad)
+    _check_gamma_check(config, bad)
 
 
 def _check_theory(theory: dict, bad) -> None:
@@ -168,6 +169,34 @@ def _check_theory(theory: dict, bad) -> None:
     bt = theory["bonus_taylor"]["etas"]
     if not bt["min"] < bt["max"]:
         bad("theory/bonus_taylor/etas", f"min ({bt['min']}) must be below max ({bt['max']})")
+
+
+def _check_gamma_check(config: dict, bad) -> None:
+    """Issue 24's discount check: its lengths are scaling lengths (the check compares with
+    their runs at the chain's discount), its algorithms tabular ones, and its discount
+    ``1 - discount_c / N`` lies in (0, 1) and differs from the chain's at every length."""
+    sc = config["scaling"]
+    check = sc.get("gamma_check")
+    if not check:
+        return
+    key = "scaling/gamma_check"
+    for i, n in enumerate(check["lengths"]):
+        if n not in sc["lengths"]:
+            bad(f"{key}/lengths/{i}", f"{n} is not in scaling/lengths {sc['lengths']}")
+    for i, algo in enumerate(check["algorithms"]):
+        if algo not in config["tabular"]["algorithms"]:
+            bad(f"{key}/algorithms/{i}", f"{algo!r} is not in tabular/algorithms "
+                                         f"{config['tabular']['algorithms']}")
+    c = check["discount_c"]
+    main = config["tabular"]["envs"].get("chain", {}).get("model", {}).get("gamma", 0.99)
+    for n in check["lengths"]:
+        gamma = 1.0 - float(c) / n
+        if not 0.0 < gamma < 1.0:
+            bad(f"{key}/discount_c", f"{c} gives gamma = 1 - {c}/{n} = {gamma!r} at N = {n}; "
+                                     "it must lie in (0, 1): 0 < discount_c < N")
+        if gamma == main:
+            bad(f"{key}/discount_c", f"{c} gives the chain's own gamma {main} at N = {n}: "
+                                     "nothing to check")
 
 
 def _check_deep_common(config: dict, bad) -> None:

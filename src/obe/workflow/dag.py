@@ -90,6 +90,11 @@ def scaling_run(config: dict, n: int, algo: str, block: int) -> str:
     return f"{root}/runs/scaling/chain{n}/{algo}/block{block}.csv.gz"
 
 
+def gamma_check_run(config: dict, n: int, algo: str, block: int) -> str:
+    """The run table of the discount check's (N, algo, block) (rule train_scaling_gamma)."""
+    return f"{config['output_root']}/runs/scaling_gamma/chain{n}/{algo}/block{block}.csv.gz"
+
+
 # --------------------------------------------------------------------------- published data
 def training_benchmarks(benchmarks: list[str]) -> list[str]:
     """The training jobs' own benchmark files among ``benchmarks`` (the resources table's

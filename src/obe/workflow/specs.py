@@ -157,6 +157,40 @@ def scaling_reuses_main(config: dict, n: int, algo: str, block: int) -> bool:
             and scaling_spec(config, n, algo, block) == tabular_spec(config, "chain", algo, block))
 
 
+def gamma_check_lengths(config: dict) -> list[int]:
+    """The chain lengths of ``scaling.gamma_check`` (issue 24's discount check), ascending;
+    none when the section has no ``gamma_check``."""
+    check = config["scaling"].get("gamma_check") or {}
+    return sorted(int(n) for n in check.get("lengths", []))
+
+
+def gamma_check_algos(config: dict, n: int) -> list[str]:
+    """The algorithms of the discount check at length ``n``: ``gamma_check.algorithms`` in
+    ``tabular.algorithms`` order, those that also run at ``n`` with the main discount."""
+    wanted = set(config["scaling"]["gamma_check"]["algorithms"])
+    return [a for a in scaling_algos(config, n) if a in wanted]
+
+
+def gamma_check_gamma(config: dict, n: int) -> float:
+    """The discount of the check at length ``n``: ``1 - discount_c / n`` (the rule and its
+    reason are in config/config.yaml)."""
+    return 1.0 - float(config["scaling"]["gamma_check"]["discount_c"]) / int(n)
+
+
+def gamma_check_spec(config: dict, n: int, algo: str, block: int) -> dict:
+    """One job of the discount check: the scaling job (:func:`scaling_spec`, same seeds, budget,
+    evaluation period) with the chain's ``gamma`` replaced by :func:`gamma_check_gamma`."""
+    if int(n) not in gamma_check_lengths(config):
+        raise ConfigError(f"unknown gamma-check chain length {n!r}; configured "
+                          f"(scaling/gamma_check/lengths): {gamma_check_lengths(config)}")
+    if algo not in gamma_check_algos(config, n):
+        raise ConfigError(f"{algo} is not in the gamma check at chain length {n} "
+                          "(scaling/gamma_check/algorithms)")
+    spec = scaling_spec(config, n, algo, block)
+    spec["model"] = dict(spec["model"], gamma=gamma_check_gamma(config, n))
+    return spec
+
+
 def deep_envs(config: dict) -> list[str]:
     return list(config["deep"]["envs"])
 
