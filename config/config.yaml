@@ -370,12 +370,13 @@ deep:
 scaling:
   lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400]  # [ours] issue 12: 10-100, 10x
                            #        around the paper's 50; issue 24: past 100, where the fits put
-                           #        OQL's crossover with QL. N = 400 was asked for and not finished:
-                           #        the shared machine gave each job ~4% of a core (QL, OQL, OIQL
-                           #        there are ~500 CPU-s on an idle core, estimated from 40k steps)
+                           #        OQL's crossover with QL, up to 400. One job (64 seeds, 1 thread;
+                           #        CPU-s, data/benchmarks/train_scaling, on the loaded shared
+                           #        2-core machine): N = 300: QL 88, OIQL 83, BQL 192, OQL 126;
+                           #        N = 400: QL 126, OIQL 121, BQL 324, OQL 181
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
                            #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
-                           #        1.8M, 3.2M, 7.2M
+                           #        1.8M, 3.2M, 7.2M, 12.8M
     floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
     per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
                            #        keeps up with; measured (figures/table_chain_scaling.md): the
@@ -384,10 +385,11 @@ scaling:
                            #        medians are inside it too (N = 200: 1.95M, 1.78M of 3.2M) but
                            #        near it (22% and 38% of their seeds censored at N = 200); slower
                            #        growth is right-censored, which the Kaplan-Meier estimate handles.
-                           #        At N = 300 no median is reached in 7.2M (QL 12%, OQL 2%, OIQL 0%
-                           #        of the seeds): likely the discount, not the budget (optimism seen
-                           #        d states away is 0.99^d, below the near reward's 0.1 = 0.001 /
-                           #        (1 - 0.99) past d ~ 229; not checked with another gamma)
+                           #        At N = 300 and 400 no median is reached in 7.2M and 12.8M steps
+                           #        (N = 300: QL 12%, OQL 2%, OIQL and BQL 0% of the seeds; N = 400:
+                           #        none): the discount, not the budget, for OIQL at least (the
+                           #        gamma_check below: with gamma = 1 - 1/N, 100% of OIQL's seeds reach
+                           #        s_N at both, medians 1.0M and 2.4M, 14% and 18% of the budget)
   eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
   max_evals: 200           # [ours] period(N) = the smallest multiple of eval_every with at most 200
                            #        evaluations per run: 4000 up to N = 100 (those runs unchanged),

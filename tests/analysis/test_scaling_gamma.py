@@ -123,7 +123,7 @@ def test_budget_sentence_names_the_largest_share_and_the_lengths_without_a_media
     text = _budget_check(scaling_table(pd.DataFrame(rows), 0.95, 3))
     assert text.startswith("The fastest median stays well inside each budget where one is "
                            "reached: at most 15% of it (N = 20: OIQL's 150 of 1,000 steps)")
-    assert "no algorithm's median is reached at N = 30 (QL's 25% at most)" in text
+    assert "no algorithm's median is reached at N = 30 (QL's 25% of the seeds at most)" in text
 
 
 # --------------------------------------------------------------------------- pipeline

@@ -341,7 +341,9 @@ def _budget_check(df: pd.DataFrame) -> str:
             fracs.append((float(r.km_median / r.budget), int(n), r))
         else:
             r = g.loc[g.fraction_reached.idxmax()]
-            none.append(f"N = {int(n)} ({_label(r.algo)}'s {r.fraction_reached:.0%} at most)")
+            none.append(f"N = {int(n)} (" + (f"{_label(r.algo)}'s {r.fraction_reached:.0%} of "
+                                             "the seeds at most" if r.fraction_reached > 0 else
+                                             "no seed saw the far reward") + ")")
     text = ""
     if fracs:
         f, n, r = max(fracs, key=lambda x: x[0])
