@@ -405,13 +405,24 @@ scaling:
                            #        is worth gamma^d at s_1, where staying pays 0.001 / (1 - gamma)
                            #        (0.1 at 0.99), so its frontier stalls at d* = ln(1000 (1 - gamma)) /
                            #        -ln(gamma) = 229 states at gamma = 0.99. The same runs (seeds,
-                           #        budget, period) with another gamma test it; table_chain_scaling_gamma
+                           #        budget, period) with another gamma test it; measured
+                           #        (figures/table_chain_scaling_gamma.md): with 1 - 1/N, OIQL reaches
+                           #        s_N on 100% of the seeds at N = 300 and at 400 (medians 1.0M and
+                           #        2.4M; at 400 its final return stays the near reward's 0.409), QL
+                           #        12% -> 6% and 0% -> 0%, OQL 2% -> 9% and 0% -> 2%: the discount
+                           #        stalls OIQL, not QL or OQL. Cost: 700 CPU-s for the six jobs (QL
+                           #        70 + 150, OIQL 69 + 121, OQL 108 + 181)
     lengths: [300, 400]    # [ours] the lengths where no median is reached at gamma = 0.99
     discount_c: 1.0        # [ours] gamma(N) = 1 - c / N; c = 1 (1 - gamma = 1/N) about maximizes
                            #        d* / N (c = e N / 1000 to first order): d* = 361 at N = 300 (past the
                            #        chain: OIQL predicted to reach s_N), 366 at N = 400 (short of it;
                            #        no gamma gives d* > 1000 / e = 368, so OIQL predicted to fail at
-                           #        400 with any gamma); 1 - 1/(10 N) would make staying worth 0.01 N
-                           #        >= 3, more than any optimism of 1 (predicted to fail at both)
-    algorithms: [ql, oiql, bql, oql]   # [ours] all four; only OIQL's prediction is this sharp (QL,
-                           #        BQL and OQL's optimism is a N(0, 2) draw or a bonus, not 1)
+                           #        400 with any gamma: it did not fail, the bound, which assumes
+                           #        converged values, is not tight there); 1 - 1/(10 N) would make
+                           #        staying worth 0.01 N >= 3, more than any optimism of 1
+    algorithms: [ql, oiql, oql]   # [ours] only OIQL's prediction is sharp (QL's and OQL's optimism is
+                           #        a N(0, 2) draw or a bonus, not 1); BQL left out: its median is
+                           #        not reached from N = 50 on, where d* = 229 is far past the chain,
+                           #        so the discount cannot be what stops it, and its two jobs (~520
+                           #        CPU-s, as its N = 300, 400 runs) would be 43% of the check's cost
+                           #        (BQL at 400 was stopped at 52%: a 40-min job on the loaded machine)

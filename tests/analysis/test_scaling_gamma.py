@@ -93,8 +93,9 @@ def test_gamma_table_and_sentence_report_what_the_other_discount_changed():
     assert oiql.loc[1 - 1 / 300].oiql_predicted == 1 and oiql.loc[0.99].oiql_predicted == 0
     assert df[df.algo == "ql"].oiql_reach.isna().all()
     text = gamma_sentence(df, 0.99)
-    assert "OIQL 0% -> 62%" in text and "QL 0% -> 0%" in text
-    assert "OIQL at N = 300 (median 400, 40% of the budget)" in text
+    assert "goes at N = 300: QL 0% -> 0%, OIQL 0% -> 62%; at N = 400: OIQL 0% -> 0%." in text
+    assert ("OIQL at N = 300 (median 400, 40% of the budget; final return 0.625, against 0.000 "
+            "at 0.99)") in text
     assert "Still not reached: QL at N = 300, OIQL at N = 400" in text
     assert "N = 300: d* = 361, predicted to reach s_N, 62% of the seeds did (as predicted)" in text
     assert "N = 400: d* = 366, predicted not to reach s_N, 0% of the seeds did (as predicted)" \

@@ -20,6 +20,7 @@ if _MISSING:
 ruleorder: restore_published > train_tabular
 ruleorder: restore_published > train_sensitivity
 ruleorder: restore_published > train_scaling
+ruleorder: restore_published > train_scaling_gamma
 ruleorder: restore_published > train_deep_grid
 ruleorder: restore_published > train_deep
 ruleorder: restore_published > theory_trace

@@ -151,17 +151,20 @@ def _median_text(r) -> str:
 
 def gamma_sentence(df: pd.DataFrame, main_gamma: float) -> str:
     """The check's outcome in words, generated from :func:`gamma_table`'s rows."""
-    parts, fixed, still, oiql = [], [], [], []
+    parts, fixed, still, oiql = {}, [], [], []
     for (n, algo), g in df.groupby(["n_states", "algo"], sort=False):
         base = g[g.gamma == main_gamma]
         other = g[g.gamma != main_gamma]
         if len(base) != 1 or len(other) != 1:
             raise ValueError(f"N = {n}, {algo}: need the chain's gamma {main_gamma} and one other")
         b, o = base.iloc[0], other.iloc[0]
-        parts.append(f"{algo.upper()} {b.fraction_reached:.0%} -> {o.fraction_reached:.0%}")
+        parts.setdefault(int(n), []).append(
+            f"{algo.upper()} {b.fraction_reached:.0%} -> {o.fraction_reached:.0%}")
         if np.isfinite(o.km_median) and not np.isfinite(b.km_median):
             fixed.append(f"{algo.upper()} at N = {n} ({_median_text(o)}, "
-                         f"{o.km_median / o.budget:.0%} of the budget)")
+                         f"{o.km_median / o.budget:.0%} of the budget; final return "
+                         f"{o.final_return:.3f}, against {b.final_return:.3f} at "
+                         f"{_gamma(main_gamma)})")
         elif not np.isfinite(o.km_median):
             still.append(f"{algo.upper()} at N = {n}")
         if algo == "oiql":
@@ -172,13 +175,12 @@ def gamma_sentence(df: pd.DataFrame, main_gamma: float) -> str:
                         f" s_N, {o.fraction_reached:.0%} of the seeds did ("
                         + ("as predicted" if seen == (o.oiql_predicted == 1) else
                            "against the prediction") + ")")
-    ns = sorted(set(df.n_states))
     gammas = ", ".join(f"{_gamma(x)} at N = {n}"
                        for n, x in df[df.gamma != main_gamma].groupby("n_states").gamma.first()
                        .items())
     text = (f"With gamma = 1 - c / N ({gammas}) instead of {_gamma(main_gamma)}, the share of "
-            f"seeds that saw the far reward at N = {', '.join(map(str, ns))} goes "
-            + "; ".join(parts) + ". ")
+            "seeds that saw the far reward goes "
+            + "; ".join(f"at N = {n}: " + ", ".join(p) for n, p in parts.items()) + ". ")
     text += ("A median is reached with the check's discount where none was at "
              f"{_gamma(main_gamma)}: " + "; ".join(fixed) + ". " if fixed else
              f"No median is reached with the check's discount where none was at "
