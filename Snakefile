@@ -131,6 +131,7 @@ PUBLISHED_RUNS = sorted(
         + DR_RUNS
         + SENS_RUNS
         + SC_RUNS
+        + GC_RUNS
         + TH_UPDATES
         + TH_CELLS
         + TH_IDENTITY

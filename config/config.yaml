@@ -449,14 +449,15 @@ deep_readings:
 # chain's default N + 9 [Osband et al. 2016]. A job whose spec equals the main chain job's (N = 50
 # with the budget below) reads the main run instead of training again.
 scaling:
-  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300]  # [ours] issue 12: 10-100, 10x
+  lengths: [10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400]  # [ours] issue 12: 10-100, 10x
                            #        around the paper's 50; issue 24: past 100, where the fits put
-                           #        OQL's crossover with QL. N = 400 was asked for and not finished:
-                           #        the shared machine gave each job ~4% of a core (QL, OQL, OIQL
-                           #        there are ~500 CPU-s on an idle core, estimated from 40k steps)
+                           #        OQL's crossover with QL, up to 400. One job (64 seeds, 1 thread;
+                           #        CPU-s, data/benchmarks/train_scaling, on the loaded shared
+                           #        2-core machine): N = 300: QL 88, OIQL 83, BQL 192, OQL 126;
+                           #        N = 400: QL 126, OIQL 121, BQL 324, OQL 181
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
                            #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
-                           #        1.8M, 3.2M, 7.2M
+                           #        1.8M, 3.2M, 7.2M, 12.8M
     floor: 200000          # [ours] the main chain budget, so N = 50 is exactly the main run (reused)
     per_n2: 80             # [ours] 80 * 50^2 = 200k: grows as N^2 past 50, the growth a deep explorer
                            #        keeps up with; measured (figures/table_chain_scaling.md): the
@@ -465,10 +466,11 @@ scaling:
                            #        medians are inside it too (N = 200: 1.95M, 1.78M of 3.2M) but
                            #        near it (22% and 38% of their seeds censored at N = 200); slower
                            #        growth is right-censored, which the Kaplan-Meier estimate handles.
-                           #        At N = 300 no median is reached in 7.2M (QL 12%, OQL 2%, OIQL 0%
-                           #        of the seeds): likely the discount, not the budget (optimism seen
-                           #        d states away is 0.99^d, below the near reward's 0.1 = 0.001 /
-                           #        (1 - 0.99) past d ~ 229; not checked with another gamma)
+                           #        At N = 300 and 400 no median is reached in 7.2M and 12.8M steps
+                           #        (N = 300: QL 12%, OQL 2%, OIQL and BQL 0% of the seeds; N = 400:
+                           #        none): the discount, not the budget, for OIQL at least (the
+                           #        gamma_check below: with gamma = 1 - 1/N, 100% of OIQL's seeds reach
+                           #        s_N at both, medians 1.0M and 2.4M, 14% and 18% of the budget)
   eval_every: 4000         # [ours] as tabular.envs.chain.eval_every (needed for the N = 50 reuse)
   max_evals: 200           # [ours] period(N) = the smallest multiple of eval_every with at most 200
                            #        evaluations per run: 4000 up to N = 100 (those runs unchanged),
@@ -477,10 +479,31 @@ scaling:
                            #        cost ~N^4 (3,200 evaluations at N = 400, ~2x the training); the
                            #        steps to the far reward are counted every step and the final
                            #        return is at the budget
-  max_n: {bql: 200}        # [ours] longest length per algorithm (the others: every length). BQL's
-                           #        median is not reached from N = 50 on (0-3% of its seeds see the
-                           #        far reward at N = 50-200): its N = 300 run would only confirm it,
-                           #        at ~40% of that length's cost, which the loaded machine of issue
-                           #        24's session could not spare
   fit_min_lengths: 3       # [ours] fewest lengths with a reached median for a growth fit (the slope's
                            #        t-interval needs n - 2 >= 1 degrees of freedom)
+  gamma_check:             # [ours] issue 24: is the discount why no median is reached at N >= 300?
+                           #        OIQL's optimism (an untried action is worth 1) seen d states away
+                           #        is worth gamma^d at s_1, where staying pays 0.001 / (1 - gamma)
+                           #        (0.1 at 0.99), so its frontier stalls at d* = ln(1000 (1 - gamma)) /
+                           #        -ln(gamma) = 229 states at gamma = 0.99. The same runs (seeds,
+                           #        budget, period) with another gamma test it; measured
+                           #        (figures/table_chain_scaling_gamma.md): with 1 - 1/N, OIQL reaches
+                           #        s_N on 100% of the seeds at N = 300 and at 400 (medians 1.0M and
+                           #        2.4M; at 400 its final return stays the near reward's 0.409), QL
+                           #        12% -> 6% and 0% -> 0%, OQL 2% -> 9% and 0% -> 2%: the discount
+                           #        stalls OIQL, not QL or OQL. Cost: 700 CPU-s for the six jobs (QL
+                           #        70 + 150, OIQL 69 + 121, OQL 108 + 181)
+    lengths: [300, 400]    # [ours] the lengths where no median is reached at gamma = 0.99
+    discount_c: 1.0        # [ours] gamma(N) = 1 - c / N; c = 1 (1 - gamma = 1/N) about maximizes
+                           #        d* / N (c = e N / 1000 to first order): d* = 361 at N = 300 (past the
+                           #        chain: OIQL predicted to reach s_N), 366 at N = 400 (short of it;
+                           #        no gamma gives d* > 1000 / e = 368, so OIQL predicted to fail at
+                           #        400 with any gamma: it did not fail, the bound, which assumes
+                           #        converged values, is not tight there); 1 - 1/(10 N) would make
+                           #        staying worth 0.01 N >= 3, more than any optimism of 1
+    algorithms: [ql, oiql, oql]   # [ours] only OIQL's prediction is sharp (QL's and OQL's optimism is
+                           #        a N(0, 2) draw or a bonus, not 1); BQL left out: its median is
+                           #        not reached from N = 50 on, where d* = 229 is far past the chain,
+                           #        so the discount cannot be what stops it, and its two jobs (~520
+                           #        CPU-s, as its N = 300, 400 runs) would be 43% of the check's cost
+                           #        (BQL at 400 was stopped at 52%: a 40-min job on the loaded machine)
