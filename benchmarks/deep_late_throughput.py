@@ -32,10 +32,38 @@ from obe.workflow.config import load_config  # noqa: E402
 from obe.training.deep import keep_freed_memory, train_deep_block  # noqa: E402
 
 
-def identity(env, algo, hyper, seeds):
-    """The key train_deep_block gives this job (its defaults: model None, cpu, 1 thread)."""
+def identity(env, algo, hyper, seeds, code=True):
+    """The key train_deep_block gives this job (its defaults: model None, cpu, 1 thread);
+    ``code=False``: without the training code's hash (the made checkpoint, which may be older
+    than the code; :func:`upgrade`)."""
     return ckpt.job_key({"env": env, "algo": algo, "hyper": hyper, "seeds": seeds,
-                         "model": None, "device": "cpu", "threads": 1, "kernels": True})
+                         "model": None, "device": "cpu", "threads": 1, "kernels": True},
+                        code=code)
+
+
+def load_made(base, env, algo, made, seeds):
+    """The made checkpoint: of this code, else of an older one (upgraded, :func:`upgrade`)."""
+    try:
+        return ckpt.load(base, identity(env, algo, made, seeds))
+    except ckpt.CheckpointMismatch:
+        step, state = ckpt.load(base, identity(env, algo, made, seeds, code=False))
+        upgrade(state)
+        return step, state
+
+
+def upgrade(state) -> None:
+    """A checkpoint made before issue 23's deep options (head_draw, qe_terminal, qe_torso):
+    give the restored objects those settings at their defaults, today's behaviour, so a
+    benchmark checkpoint of an hour's work stays usable (a training job refuses such a
+    checkpoint instead: its key holds the training code's hash)."""
+    from obe.algorithms.deep.hyper import OPTIONAL
+
+    agent = state[0]
+    agent.net.__dict__.setdefault("qe_torso", OPTIONAL["qe_torso"])
+    agent.__dict__.setdefault("restart_state", None)
+    for name, value in OPTIONAL.items():
+        if not hasattr(agent.hp, name):
+            object.__setattr__(agent.hp, name, value)
 
 
 def main():
@@ -75,7 +103,7 @@ def main():
         print(f"made {base} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
         return
     made = dict(h, conv_engine=args.make_engine) if args.network == "conv" else h
-    step, state = ckpt.load(base, identity(args.env, args.algo, made, seeds))
+    step, state = load_made(base, args.env, args.algo, made, seeds)
     for engine in args.engines:
         for ftz in args.ftz:
             he = dict(h, conv_engine=engine) if args.network == "conv" else h
@@ -106,7 +134,7 @@ def main():
                               "seed_steps_per_s": round(args.seeds * args.window / dt)}),
                   flush=True)
         # restore for the next engine from the same bytes
-        step, state = ckpt.load(base, identity(args.env, args.algo, made, seeds))
+        step, state = load_made(base, args.env, args.algo, made, seeds)
 
 
 if __name__ == "__main__":

@@ -148,3 +148,27 @@ def test_snakemake_rerun_after_sigkill_resumes_byte_identical(tmp_path):
     assert "resumed from" in (root / "logs/train_deep_grid/taxi_bdqn_conv_h16_boot.log").read_text()
     assert out.read_bytes() == (tmp_path / "a" / rel).read_bytes()
     assert not ckpt.exists()
+
+
+def test_checkpoint_of_other_training_code_is_refused(tmp_path, monkeypatch):
+    """The key holds the training code's hash: a checkpoint written by other code (here: the
+    same job with a patched hash) is refused instead of resuming half on each version."""
+    from obe.algorithms.deep import checkpoint as ck
+
+    ident = {"env": "taxi", "algo": "bdqn", "hyper": {"n_steps": 10}, "seeds": [0]}
+    path = tmp_path / "t.csv.gz.ckpt"
+    ck.save(path, ck.job_key(ident), 5, {"x": 1})
+    assert ck.load(path, ck.job_key(ident)) == (5, {"x": 1})
+    assert ck.job_key(ident) != ck.job_key(ident, code=False)
+    monkeypatch.setattr(ck, "code_hash", lambda: "0" * 64)
+    with pytest.raises(ck.CheckpointMismatch, match="another run spec or code version"):
+        ck.load(path, ck.job_key(ident))
+
+
+def test_code_hash_covers_the_training_code():
+    from obe.algorithms.deep import checkpoint as ck
+
+    root = Path(ck.__file__).resolve().parents[2]
+    for part in ck.CODE:
+        assert (root / part).exists(), part  # a renamed module would drop out silently
+    assert len(ck.code_hash()) == 64

@@ -18,22 +18,28 @@ Atomicity: written to ``<path>.tmp`` in the same directory, flushed and ``fsync`
 torn one), then the directory is ``fsync``-ed.
 
 Identity: the checkpoint records a key, the SHA-256 of the job's identity (env, algo, hyper,
-seeds, model, device, thread count, kernel switch, torch/numpy/numba versions and this
-module's format). A checkpoint whose key differs is refused with one line naming the file
-(:class:`CheckpointMismatch`); it is never silently used or overwritten.
+seeds, model, device, thread count, kernel switch, torch/numpy/numba versions, this module's
+format and :func:`code_hash`, the training code's source). A checkpoint whose key differs is
+refused with one line naming the file (:class:`CheckpointMismatch`); it is never silently
+used or overwritten. The code hash matters: a pickle restores objects without running their
+constructors, so a checkpoint of older code either breaks on an attribute the new code added
+or, worse, resumes a run half on one code version and half on another (seen on a benchmark
+checkpoint made before issue 23's options; docs/deep_speed.md).
 
 The files are pickles: load only checkpoints this project wrote (they live under
 ``results/``, next to the job's table).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
 import pickle
 from pathlib import Path
 
-__all__ = ["FORMAT", "CheckpointMismatch", "job_key", "save", "load", "remove", "path_for"]
+__all__ = ["FORMAT", "CODE", "CheckpointMismatch", "code_hash", "job_key", "save", "load",
+           "remove", "path_for"]
 
 #: Bump when the saved state's layout changes (old checkpoints are then refused).
 FORMAT = 1
@@ -49,14 +55,37 @@ def path_for(out: str | os.PathLike) -> Path:
     return Path(str(out) + ".ckpt")
 
 
-def job_key(identity: dict) -> str:
-    """SHA-256 of the job's identity (canonical JSON) and the library versions."""
+#: The sources a deep run's results depend on (relative to the ``obe`` package): the
+#: networks, agents and kernels, the training loop, the environments, the shared maths.
+CODE = ("algorithms", "training", "environments", "operators.py", "torch_ops.py", "catalog.py")
+
+
+@functools.lru_cache(maxsize=1)
+def code_hash() -> str:
+    """SHA-256 of the training code's ``.py`` files (:data:`CODE`), path and bytes."""
+    root = Path(__file__).resolve().parents[2]  # src/obe
+    files = []
+    for part in CODE:
+        p = root / part
+        files.extend(sorted(p.rglob("*.py")) if p.is_dir() else [p])
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def job_key(identity: dict, code: bool = True) -> str:
+    """SHA-256 of the job's identity (canonical JSON), the library versions and (``code``) the
+    training code's hash. ``code=False`` only for benchmarks that restore an older checkpoint
+    on purpose (benchmarks/deep_late_throughput.py)."""
     import numba
     import numpy
     import torch
 
     full = dict(identity, _format=FORMAT, _torch=torch.__version__, _numpy=numpy.__version__,
                 _numba=numba.__version__)
+    if code:
+        full["_code"] = code_hash()
     text = json.dumps(full, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
