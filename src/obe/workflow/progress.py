@@ -14,8 +14,9 @@ segment is a progress bar (the training jobs'; the other jobs take seconds and d
 rules`` with the arguments given; ``--quiet`` last, or it takes the targets for its choices)
 and prices each rule at the mean CPU and wall time of its committed benchmark files
 (``data/benchmarks/``, the published run at paper scale; rules without any are counted as
-seconds). It is an estimate for the paper config: a smoke run costs far less. """ from
-__future__ import annotations
+seconds). It is an estimate for the paper config: a smoke run costs far less.
+"""
+from __future__ import annotations
 
 import re
 import subprocess
