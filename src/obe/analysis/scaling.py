@@ -365,8 +365,9 @@ WELL_INSIDE = 0.2
 def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor: int,
                      per_n2: float, ci: float, gamma=None) -> str:
     """The report section: question, setup, figure, table and a conclusion generated from the
-    fitted exponents (nothing in it is typed by hand); with ``gamma`` = (table, its Markdown,
-    the chain's discount) also the discount check (:mod:`obe.analysis.scaling_gamma`)."""
+    fitted exponents (nothing in it is typed by hand); with ``gamma`` = (the discount check's
+    generated sentence, its table's Markdown) also the discount check
+    (:func:`obe.analysis.scaling_gamma.gamma_sentence` makes the sentence)."""
     pct = int(round(ci * 100))
     fits = _fits(df)
     lengths = sorted(set(df.n_states))
@@ -396,11 +397,8 @@ def section_markdown(df: pd.DataFrame, *, table_md: str, figure_rel: str, floor:
     budget = _budget_check(df)
     extra = []
     if gamma is not None:
-        from obe.analysis.scaling_gamma import gamma_sentence
-
-        g_df, g_md, main_gamma = gamma
-        extra = ["**Discount check** (generated from the table below): "
-                 + gamma_sentence(g_df, main_gamma), "", g_md]
+        sentence, g_md = gamma
+        extra = ["**Discount check** (generated from the table below): " + sentence, "", g_md]
     return "\n".join([
         intro, f"![chain_scaling]({figure_rel})\n", table_md,
         "**Conclusion** (generated from the fits above):\n", *bullets, "",

@@ -59,9 +59,11 @@ def _cmd_section(args) -> None:
                          "go together")
     gamma = None
     if args.gamma_table is not None:
-        gamma = (read_csv(args.gamma_table, "chain-scaling gamma-check table",
-                          columns=("algo", "gamma", "n_states")),
-                 Path(args.gamma_table_md).read_text(), args.main_gamma)
+        from obe.analysis.scaling_gamma import gamma_sentence
+
+        g_df = read_csv(args.gamma_table, "chain-scaling gamma-check table",
+                        columns=("algo", "gamma", "n_states"))
+        gamma = (gamma_sentence(g_df, args.main_gamma), Path(args.gamma_table_md).read_text())
     rel = os.path.relpath(Path(args.figure).resolve(), Path(args.report_dir).resolve())
     text = section_markdown(_read_table(args.table), table_md=Path(args.table_md).read_text(),
                             figure_rel=Path(rel).as_posix(), floor=args.floor,

@@ -60,8 +60,10 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
             raise ConfigError(f"{source}: tabular/envs/{env}/steps ({block['steps']}) must be a "
                               f"multiple of eval_every ({block['eval_every']})")
     _validate_sensitivity(config, source)
-    _validate_deep_readings(config, source)
     check_config(config, source)  # contradictory settings, unwritable output folders
+    # after the deep section's own checks: a problem there is named at its key, not at the
+    # first reading that inherits it
+    _validate_deep_readings(config, source)
     return config
 
 
