@@ -76,9 +76,13 @@ set-resources:
     mem_mb: 1000
     runtime: 70
     cpus_per_task: 1
-  train_scaling:  # 39 job(s): <= 2597 s wall, <= 525 MB (slowest: chain300_oql_block0.tsv)
-    mem_mb: 1000
+  train_scaling:  # 44 job(s): <= 2597 s wall, <= 1236 MB (slowest: chain300_oql_block0.tsv)
+    mem_mb: 1900
     runtime: 70
+    cpus_per_task: 1
+  train_scaling_gamma:  # 6 job(s): <= 570 s wall, <= 620 MB (slowest: chain400_ql_block0.tsv)
+    mem_mb: 1000
+    runtime: 20
     cpus_per_task: 1
   train_sensitivity:  # 117 job(s): <= 116 s wall, <= 358 MB (slowest: budget_x2_head_per_step_taxi_bql_block0.tsv)
     mem_mb: 1000

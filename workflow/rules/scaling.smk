@@ -96,7 +96,8 @@ rule train_scaling:
         "../../envs/obe.yaml"
     threads: 1
     resources:
-        mem_mb=1000,
+        # BQL at N = 400 peaks at 1,236 MB (its benchmark file): 1.5x that, rounded up
+        mem_mb=2000,
         runtime=30,
     params:
         spec=lambda w: canonical_json(scaling_spec(config, int(w.n), w.algo, int(w.block))),
@@ -119,7 +120,8 @@ rule train_scaling_gamma:
         "../../envs/obe.yaml"
     threads: 1
     resources:
-        mem_mb=1000,
+        # BQL at N = 400 peaks at 1,236 MB (its benchmark file): 1.5x that, rounded up
+        mem_mb=2000,
         runtime=30,
     params:
         spec=lambda w: canonical_json(gamma_check_spec(config, int(w.n), w.algo, int(w.block))),
