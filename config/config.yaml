@@ -379,7 +379,12 @@ deep:
 # Fields: source/reason as the tags above (shown in the report's deep-readings section); algo;
 # common: whether `common` applies; hyper: the reading's overrides.
 deep_readings:
-  selected: all            # [ours] the readings to run: `all` or a list of names (smoke: a few)
+  selected: [bdqn_baseline, bdqn_baseline_common, odqn_baseline, bdqn_head_per_step,
+             odqn_qe_continuing, odqn_qe_own_torso]
+                           # [ours] the readings to run: `all` or a list of names. Six of the nine
+                           #        are trained and published (issue 23's session of 2026-12-16,
+                           #        by parts); odqn_head_per_step, odqn_chi_0.5 and odqn_chi_1 are
+                           #        next (~1,100 CPU-s each on the fast engine): then `all`
   common:                  # [ours] hyper applied to every reading with common: true: the fast
     conv_engine: fused     #        conv engine and flush-to-zero of issue 22 (docs/deep_speed.md;
     flush_denormals: true  #        ~2x cheaper); bdqn_baseline_common checks on the grid's own

@@ -39,6 +39,8 @@ def _with(config, patch):
 
 
 def test_the_baseline_is_the_grids_run_and_the_others_train(paper):
+    assert deep_readings(paper)[0] == "bdqn_baseline"  # the shipped selection (by parts)
+    paper = _with(paper, {"deep_readings/selected": "all"})
     names = deep_readings(paper)
     assert names[0] == "bdqn_baseline" and len(names) == 9
     # the shipped `common` (the fast engine): only bdqn_baseline is the grid's own run
