@@ -42,3 +42,27 @@ def test_merge_is_recursive_and_lists_replace():
     base = {"a": {"b": 1, "c": [1, 2]}, "d": 0}
     assert merge(base, {"a": {"c": [3]}}) == {"a": {"b": 1, "c": [3]}, "d": 0}
     assert base == {"a": {"b": 1, "c": [1, 2]}, "d": 0}  # not modified in place
+
+
+def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
+    """config/deep_fused.yaml (issue 22's regeneration, issue 23's grid round, by parts) loads on
+    the paper config, and changes the spec of the conv jobs only: every one-hot and Acrobot
+    grid point keeps its spec, every conv one takes the fast engine and flush-to-zero."""
+    from obe.workflow.specs import deep_grid_spec, grid_points
+
+    base = load_config(ROOT / "config" / "config.yaml")
+    fused = load_config(ROOT / "config" / "config.yaml", ROOT / "config" / "deep_fused.yaml")
+    old = {(e, p["algo"], p["network"], p["hidden"], p["bootstrap"])
+           for e in ("taxi", "acrobot") for p in grid_points(base, e)}
+    for env in ("taxi", "acrobot"):
+        for p in grid_points(fused, env):
+            key = (env, p["algo"], p["network"], p["hidden"], p["bootstrap"])
+            spec = deep_grid_spec(fused, env, p["algo"], p["network"], p["hidden"], p["bootstrap"])
+            if p["network"] == "conv":
+                assert spec["hyper"]["conv_engine"] == "fused"
+                assert spec["hyper"]["flush_denormals"] is True
+            elif key in old:
+                assert spec == deep_grid_spec(base, *key)
+    new = {(e, p["hidden"]) for e in ("taxi", "acrobot") for p in grid_points(fused, e)} - {
+        (k[0], k[3]) for k in old}
+    assert new == {("taxi", 256), ("acrobot", 256)}  # the second width round
