@@ -1,7 +1,9 @@
 """Config overlays: the smoke overlay holds only what differs from the paper config."""
+from pathlib import Path
+
 import yaml
 
-from obe.workflow.config import PAPER_CONFIG, SMOKE_OVERLAY, load_smoke, merge
+from obe.workflow.config import PAPER_CONFIG, SMOKE_OVERLAY, load_config, load_smoke, merge
 
 
 def _leaves(d, prefix=()):
@@ -50,8 +52,8 @@ def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
     grid point keeps its spec, every conv one takes the fast engine and flush-to-zero."""
     from obe.workflow.specs import deep_grid_spec, grid_points
 
-    base = load_config(ROOT / "config" / "config.yaml")
-    fused = load_config(ROOT / "config" / "config.yaml", ROOT / "config" / "deep_fused.yaml")
+    base = load_config(PAPER_CONFIG)
+    fused = load_config(PAPER_CONFIG, Path(PAPER_CONFIG).with_name("deep_fused.yaml"))
     old = {(e, p["algo"], p["network"], p["hidden"], p["bootstrap"])
            for e in ("taxi", "acrobot") for p in grid_points(base, e)}
     for env in ("taxi", "acrobot"):
