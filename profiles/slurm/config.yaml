@@ -76,6 +76,10 @@ set-resources:
     mem_mb: 1000
     runtime: 70
     cpus_per_task: 1
+  train_deep_reading:  # 5 job(s): <= 3065 s wall, <= 590 MB (slowest: odqn_baseline_block0.tsv)
+    mem_mb: 1000
+    runtime: 80
+    cpus_per_task: 1
   train_scaling:  # 44 job(s): <= 2597 s wall, <= 1236 MB (slowest: chain300_oql_block0.tsv)
     mem_mb: 1900
     runtime: 70
