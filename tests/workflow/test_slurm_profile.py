@@ -44,7 +44,8 @@ def _slurm_plugin_options() -> set[str]:
 
 def _rule_names() -> set[str]:
     files = [REPO / "Snakefile", *sorted((REPO / "workflow").rglob("*.smk"))]
-    return {m for f in files for m in re.findall(r"^rule (\w+):", f.read_text(), re.M)}
+    pattern = r"^(?:rule (\w+):|use rule \w+ as (\w+)(?: with)?:)"  # a rule, or one by `use`
+    return {a or b for f in files for a, b in re.findall(pattern, f.read_text(), re.M)}
 
 
 @pytest.fixture(scope="module")
