@@ -282,7 +282,7 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     it too) for the whole job, and clears them after: results change wherever a value would
     have been subnormal, so it is a run-spec setting (config/config.yaml).
     """
-    ftz = hyper.get("flush_denormals", False) is True
+    ftz = bool(hyper.get("flush_denormals", False))  # validated (a bool) inside the job
     if ftz and not torch.set_flush_denormal(True):
         raise RuntimeError("flush_denormals: this CPU does not support flush-to-zero")
     try:
