@@ -284,18 +284,25 @@ def deep_final_blocks(config: dict) -> list[int]:
     return list(range(len(blocks(seed_list(f["seeds"]), f["block_size"]))))
 
 
+def _with_pin(config: dict, env: str, hyper: dict) -> dict:
+    """``hyper`` as a final-style job runs it: unchanged with ``use_grid`` (the grid's choice
+    file supplies network, hidden, bootstrap), else with the final runs' pin merged."""
+    f = config["deep"]["final"]
+    if f["use_grid"]:
+        return hyper
+    if env not in f["pin"]:
+        raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
+    pin = dict(f["pin"][env])
+    return with_network(dict(hyper, **pin), pin["network"])
+
+
 def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
     """One final-run job. With ``use_grid`` the (network, hidden, bootstrap) are *not* in the
     spec: the job reads them from the grid rule's choice file (its input), so the DAG carries
     "pick on the grid seeds, run on the final seeds"."""
     f = config["deep"]["final"]
     seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")
-    hyper = deep_hyper(config, env, algo, f["n_steps"])
-    if not f["use_grid"]:
-        if env not in f["pin"]:
-            raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
-        pin = dict(f["pin"][env])
-        hyper = with_network(dict(hyper, **pin), pin["network"])
+    hyper = _with_pin(config, env, deep_hyper(config, env, algo, f["n_steps"]))
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env),
             "seeds": seeds, "device": config["deep"]["device"]}
@@ -358,11 +365,7 @@ def deep_reading_spec(config: dict, reading: str) -> dict:
     env = DEEP_READINGS_ENV
     hyper = without_defaults({**deep_hyper(config, env, algo, d["grid"]["n_steps"]),
                               **deep_reading_overrides(config, reading)}, SPEC_DEFAULTS)
-    if not d["final"]["use_grid"]:
-        if env not in d["final"]["pin"]:
-            raise ConfigError(f"deep/final/pin has no entry for {env!r} (use_grid is false)")
-        pin = dict(d["final"]["pin"][env])
-        hyper = with_network(dict(hyper, **pin), pin["network"])
+    hyper = _with_pin(config, env, hyper)
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env), "seeds": seed_list(d["grid"]["seeds"]),
             "device": d["device"]}

@@ -160,18 +160,17 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
         else:
             torch.mm(dh, feat_aug[a:a + u], out=g_l1[p].view(M * H, Fd + 1))
             torch.mm(dh.t(), w1[p, :, :Fd], out=dfeat[a:a + u])  # (U_p, F)
-    dfeat = _relu_bw(dfeat, feat_aug[:, :Fd])
     # --- the conv layer through the fixed basis: du = coef^T dfeat, then the basis patches
     du = torch.empty(P, J, Fd, dtype=dt, device=dev)
-    for p in range(P):
-        a, u = st[p], cnt[p]
-        torch.mm(coef[a:a + u].t(), dfeat[a:a + u], out=du[p])
-    torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1), out=g_conv)
-    if own:
-        dfeat_e = _relu_bw(dfeat_e, feat_e[:, :Fd])
+
+    def conv_grad(dfeat_pre, feat, g):  # ReLU' of the features, then into the conv weights
+        d = _relu_bw(dfeat_pre, feat[:, :Fd])
         for p in range(P):
             a, u = st[p], cnt[p]
-            torch.mm(coef[a:a + u].t(), dfeat_e[a:a + u], out=du[p])
-        torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1),
-                  out=out["conv_e"])
+            torch.mm(coef[a:a + u].t(), d[a:a + u], out=du[p])
+        torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1), out=g)
+
+    conv_grad(dfeat, feat_aug, g_conv)
+    if own:
+        conv_grad(dfeat_e, feat_e, out["conv_e"])
     return out

@@ -264,23 +264,29 @@ class ConvHeads:
             p["conv_e"] = np.stack(conv_e)
         return {k: torch.from_numpy(v).to(device) for k, v in p.items()}
 
+    def _coef(self, states: torch.Tensor) -> torch.Tensor:
+        """(P, N) state indices -> (P, N, J) their basis coefficients ``phi[s]``."""
+        P, N = states.shape
+        return torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, self.J)
+
+    def _features(self, conv: torch.Tensor, coef: torch.Tensor) -> torch.Tensor:
+        """(P, C, K+1) conv weights, (P, N, J) coefficients -> (P, F+1, N): relu(conv(img(s)))
+        and the bias input 1, through ``conv(basis)`` (see the class docstring)."""
+        P, N, J = coef.shape
+        basis = self.basis_patches.expand(P, J * self.L, self.K + 1)  # (P, J*L, K+1), shared
+        u = torch.bmm(basis, conv.transpose(1, 2)).view(P, J, self.F)  # (P, J, F) conv(basis)
+        feat = torch.bmm(coef, u).relu_()  # (P, N, F)
+        return _append_ones(feat.transpose(1, 2), dim=1)
+
     def forward(self, params: dict[str, torch.Tensor], states: torch.Tensor) -> torch.Tensor:
         """``states`` (P, N) int64 state indices -> Q (P, M, N, A) (a transposed view)."""
         P, N = states.shape
-        L, K, Fd, M, H, A = self.L, self.K, self.F, self.M, self.H, self.A
-        J = self.J
-        basis = self.basis_patches.expand(P, J * L, K + 1)  # (P, J*L, K+1), shared
-        coef = torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, J)  # (P, N, J)
-
-        def features(w):  # (P, C, K+1) conv weights -> (P, F+1, N) relu(conv(img(s))) and a 1
-            u = torch.bmm(basis, w.transpose(1, 2)).view(P, J, Fd)  # (P, J, F) conv(basis)
-            feat = torch.bmm(coef, u).relu_()  # (P, N, F)
-            return _append_ones(feat.view(P, N, Fd).transpose(1, 2), dim=1)
-
-        feat_aug = features(params["conv"])  # (P, F+1, N)
+        Fd, M, H, A = self.F, self.M, self.H, self.A
+        coef = self._coef(states)
+        feat_aug = self._features(params["conv"], coef)  # (P, F+1, N)
         if self.qe_torso == "own":  # member 0 on conv_e, members 1.. on the shared conv
             l1 = params["l1"]
-            h_e = torch.bmm(l1[:, 0], features(params["conv_e"]))  # (P, H, N)
+            h_e = torch.bmm(l1[:, 0], self._features(params["conv_e"], coef))  # (P, H, N)
             h_u = torch.bmm(l1[:, 1:].reshape(P, (M - 1) * H, Fd + 1), feat_aug)
             h_t = torch.cat([h_e, h_u], dim=1).relu_()  # (P, M*H, N)
         else:
@@ -299,16 +305,13 @@ class ConvHeads:
         """
         P, N = states.shape
         K = members.shape[1]
-        L, Fd, H, A, J = self.L, self.F, self.H, self.A, self.J
-        basis = self.basis_patches.expand(P, J * L, self.K + 1)
-        u = torch.bmm(basis, params["conv"].transpose(1, 2)).view(P, J, Fd)
-        coef = torch.index_select(self.phi, 0, states.reshape(-1)).view(P, N, J)
-        feat_aug = _append_ones(torch.bmm(coef, u).relu_().transpose(1, 2), dim=1)  # (P, F+1, N)
+        Fd, H, A = self.F, self.H, self.A
+        coef = self._coef(states)
+        feat_aug = self._features(params["conv"], coef)  # (P, F+1, N)
         rows = (torch.arange(P, device=members.device).unsqueeze(1) * self.M + members).view(-1)
         l1 = params["l1"].reshape(P * self.M, H * (Fd + 1)).index_select(0, rows)
         if self.qe_torso == "own":  # member 0 reads its own conv layer (issue 23)
-            u_e = torch.bmm(basis, params["conv_e"].transpose(1, 2)).view(P, J, Fd)
-            feat_e = _append_ones(torch.bmm(coef, u_e).relu_().transpose(1, 2), dim=1)
+            feat_e = self._features(params["conv_e"], coef)
             l1 = l1.view(P, K, H, Fd + 1)
             h_t = torch.cat([torch.bmm(l1[:, k], torch.where(
                 (members[:, k] == 0).view(P, 1, 1), feat_e, feat_aug)) for k in range(K)],
