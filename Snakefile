@@ -148,6 +148,16 @@ PUBLISHED_BENCH = training_benchmarks(
     + SCALING_BENCHMARKS
     + SENS_BENCHMARKS
 )
+#: The grid's selections (scores and choice file per env), published beside the grid tables
+#: though they are derived from them: `python -m obe restore-tree` then restores them with the
+#: tables' modification time, so a restored tree does not rerun grid_select, whose new choice
+#: file would make Snakemake (by mtime) retrain every final and reading that reads it. Published
+#: mode does not restore them: grid_select recomputes them from the grid tables there.
+PUBLISHED_SELECTIONS = (
+    [f for e in DEEP_ENVS for f in (grid_scores(config, e), grid_choice(config, e))]
+    if USE_GRID
+    else []
+)
 CHECK = f"{R}/reproduction_check.md"
 
 if SOURCE == "published":
@@ -240,7 +250,7 @@ rule publish:
     """After a full run: pack the per-seed tables into data/ and record the figures' checksums
     (commit both; `snakemake --cores 2 publish`)."""
     input:
-        runs=PUBLISHED_RUNS + PUBLISHED_BENCH,
+        runs=PUBLISHED_RUNS + PUBLISHED_BENCH + PUBLISHED_SELECTIONS,
         info=RUN_INFO,
         figures=PUBLISHED_FIGURES,
     output:

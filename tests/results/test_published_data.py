@@ -22,6 +22,7 @@ import io
 import json
 import os
 import random
+import re
 import shutil
 import subprocess
 import sys
@@ -87,6 +88,40 @@ def test_published_tables_regenerate_the_committed_ones(tmp_path):
     smk("--cores", "2", *targets, *over)
     for name in names:
         assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
+
+
+def test_restored_data_tree_plans_no_training(tmp_path):
+    """The README's by-parts recipe on the committed data: `restore-tree` of data/, then
+    `snakemake -n figures` by modification time plans no training job. (Before the grid's
+    selections were published, grid_select reran in a restored tree and its new choice file
+    made every final and reading table out of date: Snakemake deleted and retrained them.)"""
+    from obe.results.published import restore_tree
+
+    results = tmp_path / "results"
+    restore_tree(DATA, results)
+    for env in ("taxi", "acrobot"):  # the selection is published, and grid_select's own output
+        assert (results / "grid" / f"{env}_choice.json").exists(), env
+    plan = smk("-n", "--cores", "2", "figures", "--rerun-triggers", "mtime", "--config",
+               f"output_root={results}", f"figures_dir={tmp_path}/figures",
+               f"report_dir={tmp_path}/paper", "--quiet", "rules")
+    jobs = {m.group(1) for m in re.finditer(r"^(\w+)\s+\d+$", plan, re.M)} - {"total"}
+    assert "aggregate_deep" in jobs  # the plan is not empty: it rebuilds the figures
+    assert not {j for j in jobs if j.startswith("train_") or j == "grid_select"}, plan
+
+
+@pytest.mark.full_scale
+def test_published_grid_selection_is_the_recomputed_one(tmp_path):
+    """The published choice files are what grid_select computes from the published grid
+    tables (published mode recomputes them and never reads the published ones)."""
+    over = ["--config", f"output_root={tmp_path}", "source=published"]
+    targets = [str(tmp_path / "grid" / f"{e}_{k}") for e in ("taxi", "acrobot")
+               for k in ("choice.json", "scores.csv.gz")]
+    smk("--cores", "2", *targets, *over)
+    for env in ("taxi", "acrobot"):
+        rel = f"grid/{env}_choice.json"
+        assert (tmp_path / rel).read_bytes() == (DATA / rel).read_bytes(), rel
+        assert (tmp_path / "grid" / f"{env}_scores.csv.gz").read_bytes() == \
+            unpack((DATA / "grid" / f"{env}_scores.csv.xz").read_bytes(), env)
 
 
 def test_fresh_clone_regenerates_one_figure_from_published_data(tmp_path):
