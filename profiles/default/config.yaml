@@ -13,3 +13,10 @@ show-failed-logs: true
 # every job writes through a temporary file and a rename, so such an output is at worst
 # recomputed, never half-written (docs/reliability.md).
 rerun-incomplete: true
+
+# The console: Snakemake's own, with job lines over 300 characters (the file lists of `input:`
+# and `reason:`, a failed job's `shell:`) cut at an item boundary and marked; error messages are
+# never cut, and the whole text is in Snakemake's log under .snakemake/log/. The plugin is
+# src/snakemake_logger_plugin_obe (installed with the package; `--logger` on the command line
+# replaces it).
+logger: obe

@@ -37,8 +37,22 @@ def smoke_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("smoke")
     over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={root}",
             f"figures_dir={root}/figures", f"report_dir={root}/paper", f"data_dir={root}/data"]
-    smk("--cores", "2", "figures", *over)
+    proc = smk("--cores", "2", "figures", *over)
+    (root / "console.txt").write_text(proc.stdout + proc.stderr)
     return root, over
+
+
+def test_smoke_console_is_readable(smoke_root):
+    """Issue 21 item 3: the console of a normal run (the smoke DAG) has no line over 300
+    characters (the job fields are shortened by the obe logger plugin of profiles/default),
+    while Snakemake's own log file keeps every line whole."""
+    root, _ = smoke_root
+    lines = (root / "console.txt").read_text().splitlines()
+    assert max(map(len, lines)) <= 300, max(lines, key=len)
+    assert any(" chars more)" in line for line in lines)  # the plugin ran and cut a line
+    assert any(line.startswith("    input: ") for line in lines)  # Snakemake's job blocks
+    log = max((ROOT / ".snakemake" / "log").glob("*.snakemake.log"), key=os.path.getmtime)
+    assert max(map(len, log.read_text().splitlines())) > 300  # the whole lines are there
 
 
 def test_smoke_dag_end_to_end(smoke_root):
