@@ -153,6 +153,38 @@ def test_kernel_matches_reference_loop_for_every_option(algo, kw, model_fn):
         assert rc[i] == len(returns) and rs[i] == sum(returns)
 
 
+@pytest.mark.parametrize("algo, kw", [("ql", {}), ("oiql", {}), ("bql", dict(bootstrap_prob=0.7)),
+                                     ("oql", {}), ("oql", dict(alpha_counter="member_update")),
+                                     ("oql", dict(qe_terminal="continuing"))])
+def test_reference_observer_sees_every_update_and_changes_nothing(algo, kw):
+    """The observer gets every step once, in order; its ``*_before`` rows are the tables just
+    before the update, its live tables just after, which differ from before only at (s, a);
+    and observing leaves the run's outputs bit for bit as they are without an observer."""
+    model, steps = chain(), 1500
+    h = hyper(algo, **kw)
+    plain = reference_run(h, model, 5, steps)
+    q, q_e, *_ = reference_run(h, model, 5, 0)
+    seen = []
+
+    def observe(ev):
+        s, a, s2 = ev.s, ev.a, ev.s2
+        assert np.array_equal(ev.q_sa_before, q[:, s, a]) and ev.q_e_sa_before == q_e[s, a]
+        assert np.array_equal(ev.q_next_before, q[:, s2]) and np.array_equal(ev.q_e_next_before,
+                                                                             q_e[s2])
+        changed, changed_e = ev.q != q, ev.q_e != q_e
+        changed[:, s, a], changed_e[s, a] = False, False
+        assert not changed.any() and not changed_e.any()
+        assert ev.n_sa.sum() == ev.step and ev.alphas.shape == (h.n_members,)
+        q[:], q_e[:] = ev.q, ev.q_e
+        seen.append(ev.step)
+
+    observed = reference_run(h, model, 5, steps, observer=observe)
+    assert seen == list(range(1, steps + 1))
+    assert np.array_equal(observed[0], plain[0]) and np.array_equal(observed[1], plain[1])
+    assert observed[2:] == plain[2:]
+    assert np.array_equal(q, plain[0]) and np.array_equal(q_e, plain[1])
+
+
 def test_option_changes_the_run():
     """Each option is really read: the final tables differ from the baseline's. (OQL enters
     Taxi's goal rarely early on: 31 of seeds 0-31 never do in 3,000 steps, seed 2 does, so

@@ -1,5 +1,6 @@
 """The theory checks of Sec. II (obe.theory): eq. 12, the eqs. 9-11 identity, U >= 0, the eq. 8
 coefficient, the contraction and the fixed point of the optimistic Bellman operator."""
+import dataclasses
 import json
 from pathlib import Path
 
@@ -71,13 +72,33 @@ def test_shared_target_scales_central_moments_exactly(n):
                                    (1 - alpha) ** n * central_moment(q, n), rtol=1e-9, atol=1e-14)
 
 
-def test_trace_follows_reference_run():
-    model, h = chain(10, gamma=0.9), hyper(0.5, 0.3)
+@pytest.mark.parametrize("options", [{}, {"head_draw": "step"}, {"oql_policy": "mean"}])
+def test_trace_follows_reference_run(options):
+    """The trace is reference_run's run: the same transitions, counts and rates step by step
+    (the behaviour options too, which a loop of the trace's own would have to copy), and the
+    same final tables."""
+    model = chain(10, gamma=0.9)
+    h = dataclasses.replace(hyper(0.5, 0.3), **options)
     res = oql_trace(model, h, seed=7, n_steps=400, orders=ORDERS)
-    q_ref, q_e_ref, _, _ = reference_run(h, model, 7, 400)
+    steps = []
+    q_ref, q_e_ref, _, _ = reference_run(h, model, 7, 400, observer=steps.append)
+    up = res["updates"]
+    assert len(up) == len(steps) == 400
+    for col in ("step", "s", "a", "alpha", "done"):
+        assert up[col].tolist() == [getattr(ev, col) for ev in steps], col
+    assert (up.n == up.groupby(["s", "a"]).cumcount() + 1).all()     # visits, this one included
     last = res["cells"][res["cells"].step == 400].sort_values(["s", "a"])
     np.testing.assert_array_equal(last.q_e.to_numpy(), q_e_ref.ravel())
     np.testing.assert_array_equal(last.m2.to_numpy(), central_moment(q_ref, 2, axis=0).ravel())
+
+
+@pytest.mark.parametrize("options", [{"alpha_counter": "member_update"},
+                                     {"qe_terminal": "continuing"}, {"qe_init": 1.0}])
+def test_trace_refuses_readings_its_side_tables_do_not_follow(options):
+    """The Definition-1 and typeset tables take the visit's rate and start at Q_E = 0."""
+    h = dataclasses.replace(hyper(0.5, 0.3), **options)
+    with pytest.raises(ValueError, match="baseline"):
+        oql_trace(chain(10, gamma=0.9), h, seed=7, n_steps=10)
 
 
 def test_moment_scaling_law_holds_for_alpha_below_one(traces):

@@ -577,11 +577,38 @@ def definition1_target(q_next, r, done, gamma, eta):
 
 
 # --------------------------------------------------------------------------- reference
-def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: int):
+@dataclass(frozen=True)
+class ReferenceStep:
+    """One step of :func:`reference_run` as its ``observer`` sees it, just after the update.
+
+    ``q``, ``q_e`` and ``n_sa`` are the run's live tables (after this step's update; read them,
+    do not write them); the ``*_before`` fields are copies taken just before the update."""
+
+    step: int                   # 1-based: the step's number
+    s: int
+    a: int
+    r: float
+    s2: int
+    done: bool
+    alpha: float                # the visit's rate (Q_E's; every member's under alpha_counter visit)
+    alphas: np.ndarray          # (M,) each member's rate (a BQL head masked off is not updated)
+    n_sa: np.ndarray            # (S, A) visit counts, this visit included
+    q: np.ndarray               # (M, S, A) Q (Q~ for OQL) after the update
+    q_e: np.ndarray             # (S, A) Q_E after the update
+    q_sa_before: np.ndarray     # (M,) Q[:, s, a] before the update
+    q_e_sa_before: float        # Q_E[s, a] before the update
+    q_next_before: np.ndarray   # (M, A) Q[:, s2] before the update
+    q_e_next_before: np.ndarray  # (A,) Q_E[s2] before the update
+
+
+def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: int,
+                  observer=None):
     """A plain per-seed Python loop of the same algorithm (slow; for tests and benchmarks).
 
     Consumes the seed's step stream one step at a time, so agreement with the
     chunked kernel also shows that chunking does not change the stream.
+    ``observer``: None, or a callable given a :class:`ReferenceStep` after every update (the
+    theory traces record the run through it, :func:`obe.theory.trace.oql_trace`).
     Returns (q, q_e, first_max, episode_returns).
     """
     init_rng, rng = seed_streams(seed)
@@ -643,6 +670,8 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
                 if masked_in[m]:
                     n_upd[s, a] += 1
                     alphas[m] = rate(n_upd[s, a])
+        if observer is not None:
+            before = (q[:, s, a].copy(), q_e[s, a], q[:, s2].copy(), q_e[s2].copy())
         if hyper.algo in ("ql", "oiql"):
             v = 0.0 if done else q[0, s2].max()
             q[0, s, a] += alpha * (r + model.gamma * v - q[0, s, a])
@@ -658,6 +687,8 @@ def reference_run(hyper: TabularHyper, model: TabularMDP, seed: int, n_steps: in
                                   hyper.eta)[1]
             q[:, s, a] += alphas * (y_tilde - q[:, s, a])
             q_e[s, a] += alpha * (y_e - q_e[s, a])
+        if observer is not None:
+            observer(ReferenceStep(t + 1, s, a, r, s2, done, alpha, alphas, n_sa, q, q_e, *before))
         ep_ret += r
         t_ep += 1
         if first_max < 0 and r >= model.max_reward - 1e-9:

@@ -1,4 +1,6 @@
-"""eq. 12's data: :func:`oql_trace` runs OQL with per-update instrumentation (the central
+"""eq. 12's data: :func:`oql_trace` runs OQL (the per-seed reference loop
+:func:`obe.algorithms.tabular.reference_run`, through its observer) with per-update
+instrumentation (the central
 moments of the updated cell before and after each update, the recorded transitions, the three
 readings of eq. 11 as explicit splits), :func:`trace_spec_run` runs it for one run spec of
 :func:`obe.theory.specs.theory_spec`. The tables built from the traces are
@@ -9,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (INERT, OPTIONS, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
-                                    definition1_target, init_tables, oql_targets, seed_streams)
+from obe.algorithms.tabular import (INERT, OPTIONS, TabularHyper, definition1_target, init_tables,
+                                    reference_run, seed_streams)
 from obe.environments.tabular import TabularMDP, make_model
 from obe.operators import bonus, central_moment, log_mean_exp
 from obe.theory.operator import expected_next_values
@@ -44,12 +46,14 @@ def _split_alt_target(q_t_next, q_e_next, r, done, gamma, eta, reading):
 
 def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
               orders=(2, 3, 4), snapshot_every: int | None = None) -> dict[str, pd.DataFrame]:
-    """Run OQL like :func:`obe.algorithms.tabular.reference_run` and record every update.
+    """Run OQL with :func:`obe.algorithms.tabular.reference_run` and record every update.
 
-    The trajectory (initial tables, behaviour, transitions) is exactly reference_run's for the
-    same seed. Alongside the split tables (Q~, Q_E) it keeps, on the same transitions, a
-    Definition-1 table ``Q_i`` and one split per alternative reading of eq. 11
-    (:data:`READINGS`).
+    The run is reference_run's own (its ``observer`` hands this function every update), so
+    the trajectory and the split tables (Q~, Q_E) are reference_run's for the same seed.
+    Alongside them it keeps, on the same transitions, a Definition-1 table ``Q_i`` and one
+    split per alternative reading of eq. 11 (:data:`READINGS`). These side tables take the
+    visit's rate and start from Q_E = 0, so the trace needs the baseline ``alpha_counter``
+    (visit), ``qe_terminal`` (absorbing) and ``qe_init`` (0).
 
     Returns three tables:
 
@@ -64,24 +68,18 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
     """
     if hyper.algo != "oql":
         raise ValueError(f"oql_trace needs algo 'oql', got {hyper.algo!r}")
+    if (hyper.alpha_counter, hyper.qe_terminal, hyper.qe_init) != ("visit", "absorbing", 0.0):
+        raise ValueError("oql_trace implements the baseline alpha_counter 'visit', qe_terminal "
+                         f"'absorbing' and qe_init 0; got {hyper.alpha_counter!r}, "
+                         f"{hyper.qe_terminal!r}, {hyper.qe_init!r}")
     orders = tuple(sorted({int(n) for n in orders} | {2}))          # M_2 is always needed (floors)
     gamma, eta = model.gamma, hyper.eta
-    init_rng, rng = seed_streams(seed)
-    q, q_e = init_tables(hyper, model, init_rng)                       # (M, S, A), (S, A)
-    M, S, A = q.shape
-    q_def = q.copy()                                                   # Definition 1 (Q_E = 0 at t=0)
-    alts = {rd: (q.copy(), q_e.copy()) for rd in READINGS[1:]}
-    m2_init = central_moment(q, 2, axis=0)                             # (S, A)
-    n_sa = np.zeros((S, A), np.int64)
-    start_cum = np.cumsum(model.start)
-    start_cum[-1] = 1.0
-    cum = model.cum_prob
-    need_reset, s, head, t_ep = True, 0, 0, 0
+    q0, q_e0 = init_tables(hyper, model, seed_streams(seed)[0])        # reference_run's start
+    _, S, A = q0.shape
+    q_def = q0.copy()                                                 # Definition 1 (Q_E = 0 at t=0)
+    alts = {rd: (q0.copy(), q_e0.copy()) for rd in READINGS[1:]}
+    m2_init = central_moment(q0, 2, axis=0)                            # (S, A)
     snap = snapshot_every or n_steps
-
-    def argmax_tie(row, u):
-        ties = np.flatnonzero(row == row.max())
-        return int(ties[min(int(u * len(ties)), len(ties) - 1)])
 
     rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
     for qty in ("qtilde", "q"):
@@ -92,7 +90,10 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
         rec[f"id_{rd}"] = []
     cells, ident = [], []
 
-    def snapshot(step):
+    def split(rd, q, q_e):
+        return (q, q_e) if rd == "max_inside" else alts[rd]
+
+    def snapshot(step, q, q_e, n_sa):
         q_full = q + q_e[None]
         u_model = bonus(gamma * expected_next_values(q_full, model), eta, axis=0)   # eq. 7
         ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
@@ -101,32 +102,17 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
             "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": m2_init.ravel(),
             "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
         for rd in READINGS:
-            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
+            qt, qe = split(rd, q, q_e)
             ident.append({"step": step, "reading": rd,
                           "max_abs_error": float(np.abs(q_def - (qt + qe[None])).max())})
 
-    snapshot(0)
-    for t in range(n_steps):
-        u = rng.random(hyper.n_slots)
-        if need_reset:
-            s = int(min(np.searchsorted(start_cum, u[U_START], side="right"), S - 1))
-            head = min(int(u[U_HEAD] * M), M - 1)
-            t_ep, need_reset = 0, False
-        a = argmax_tie(q[head, s] + q_e[s], u[U_TIE])                  # pi_o of Sec. II-A d)
-        k = int(min(np.searchsorted(cum[s, a], u[U_TRANS], side="right"), cum.shape[-1] - 1))
-        s2, r = int(model.next_state[s, a, k]), float(model.reward[s, a, k])
-        done = bool(model.terminal[s2])
-        n_sa[s, a] += 1
-        alpha = hyper.alpha_init * (n_sa[s, a] + hyper.alpha_offset) ** (-hyper.alpha_exponent)
-
-        before_t = q[:, s, a].copy()
-        before_q = before_t + q_e[s, a]
-        u_sample = 0.0 if done else float(bonus(gamma * (q[:, s2] + q_e[s2][None]).max(axis=1), eta))
-        # the artifact's split (eqs. 9-11) ...
-        y_t, y_e = oql_targets(q[:, s2], q_e[s2], r, done, gamma, eta)
-        q[:, s, a] += alpha * (y_t - q[:, s, a])
-        q_e[s, a] += alpha * (y_e - q_e[s, a])
-        # ... Definition 1 on the same transition ...
+    def observe(ev):  # one OQL update of reference_run (the artifact's split, eqs. 9-11)
+        s, a, r, s2, done, alpha = ev.s, ev.a, ev.r, ev.s2, ev.done, ev.alpha
+        before_t = ev.q_sa_before
+        before_q = before_t + ev.q_e_sa_before
+        u_sample = 0.0 if done else float(
+            bonus(gamma * (ev.q_next_before + ev.q_e_next_before[None]).max(axis=1), eta))
+        # Definition 1 on the same transition ...
         y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
         q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
         # ... and the typeset readings of eq. 11
@@ -135,12 +121,12 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
             qt[:, s, a] += alpha * (ya - qt[:, s, a])
             qe[s, a] += alpha * (yb - qe[s, a])
 
-        after_t = q[:, s, a]
-        after_q = after_t + q_e[s, a]
-        rec["step"].append(t + 1)
+        after_t = ev.q[:, s, a]
+        after_q = after_t + ev.q_e[s, a]
+        rec["step"].append(ev.step)
         rec["s"].append(s)
         rec["a"].append(a)
-        rec["n"].append(int(n_sa[s, a]))
+        rec["n"].append(int(ev.n_sa[s, a]))
         rec["alpha"].append(alpha)
         rec["done"].append(done)
         rec["m2_init"].append(float(m2_init[s, a]))
@@ -151,16 +137,14 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
                 rec[f"{qty}_m{n}_after"].append(ma)
             rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
         for rd in READINGS:
-            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
+            qt, qe = split(rd, ev.q, ev.q_e)
             rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
+        if ev.step % snap == 0 or ev.step == n_steps:
+            if not cells or cells[-1].step.iloc[0] != ev.step:
+                snapshot(ev.step, ev.q, ev.q_e, ev.n_sa)
 
-        t_ep += 1
-        if done or t_ep >= model.horizon:
-            need_reset = True
-        s = s2
-        if (t + 1) % snap == 0 or t + 1 == n_steps:
-            if not cells or cells[-1].step.iloc[0] != t + 1:
-                snapshot(t + 1)
+    snapshot(0, q0, q_e0, np.zeros((S, A), np.int64))
+    reference_run(hyper, model, seed, n_steps, observer=observe)
     updates = pd.DataFrame(rec)
     return {"updates": updates, "cells": pd.concat(cells, ignore_index=True),
             "identity": pd.DataFrame(ident)}
