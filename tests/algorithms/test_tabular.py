@@ -202,7 +202,8 @@ def test_qe_continuing_target_reads_the_start_state():
     """qe_terminal continuing: a transition into the absorbing goal updates Q~ towards r and
     Q_E towards eq. 11 at the start state (oql_targets there), not towards 0; on a chain
     (nothing absorbing) the reading is the baseline bit for bit."""
-    from obe.algorithms.tabular import _update_oql, qe_restart_state
+    from obe.algorithms.tabular import qe_restart_state
+    from obe.algorithms.tabular.kernel import _update_oql
 
     model = taxi()
     h = hyper("oql", qe_terminal="continuing")
@@ -266,7 +267,8 @@ def test_lab_counter_alpha_sequence_two_visits():
     """The authors' lab-code counter (one counter per cell shared by the members, stepped per
     member update): OQL member m of visit n gets (M (n - 1) + m)^-0.3; BQL steps it only for
     masked-in heads; Q_E keeps the per-visit rate n^-0.3."""
-    from obe.algorithms.tabular import BQL, N_FIXED_SLOTS, OQL, _learning_rates
+    from obe.algorithms.tabular import BQL, N_FIXED_SLOTS, OQL
+    from obe.algorithms.tabular.kernel import _learning_rates
 
     M, exp = 3, 0.3
     n_sa, n_upd = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64)
@@ -295,7 +297,8 @@ def test_lab_counter_alpha_sequence_two_visits():
 
 
 def test_alpha_offset_first_rate_below_one():
-    from obe.algorithms.tabular import QL, N_FIXED_SLOTS, _learning_rates
+    from obe.algorithms.tabular import QL, N_FIXED_SLOTS
+    from obe.algorithms.tabular.kernel import _learning_rates
 
     n_sa, n_upd, rates = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64), np.empty(2)
     _learning_rates(QL, n_sa, n_upd, 0, 0, np.zeros(N_FIXED_SLOTS), 1.0, 1.0, 0.3, 1.0, False,

@@ -44,6 +44,89 @@ def _split_alt_target(q_t_next, q_e_next, r, done, gamma, eta, reading):
     return float(r + v_tilde.mean()), float(log_mean_exp(x, eta) - v_tilde.mean())
 
 
+class _Recorder:
+    """The observer of one traced run: the side tables (Definition 1, the typeset readings),
+    updated on reference_run's transitions, and the records of :func:`oql_trace`."""
+
+    def __init__(self, model: TabularMDP, hyper: TabularHyper, q0, q_e0, orders, n_steps: int,
+                 snapshot_every: int | None):
+        self.model, self.gamma, self.eta = model, model.gamma, hyper.eta
+        self.orders, self.n_steps = orders, n_steps
+        self.q_def = q0.copy()                              # Definition 1 (Q_E = 0 at t=0)
+        self.alts = {rd: (q0.copy(), q_e0.copy()) for rd in READINGS[1:]}
+        self.m2_init = central_moment(q0, 2, axis=0)                   # (S, A)
+        self.snap = snapshot_every or n_steps
+        rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
+        for qty in ("qtilde", "q"):
+            for n in orders:
+                rec[f"{qty}_m{n}_before"], rec[f"{qty}_m{n}_after"] = [], []
+            rec[f"{qty}_scale"] = []
+        for rd in READINGS:
+            rec[f"id_{rd}"] = []
+        self.rec, self.cells, self.ident = rec, [], []
+
+    def split(self, rd, q, q_e):
+        return (q, q_e) if rd == "max_inside" else self.alts[rd]
+
+    def snapshot(self, step, q, q_e, n_sa):
+        _, S, A = q.shape
+        q_full = q + q_e[None]
+        u_model = bonus(self.gamma * expected_next_values(q_full, self.model), self.eta,
+                        axis=0)                                        # eq. 7
+        ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
+        self.cells.append(pd.DataFrame({
+            "step": step, "s": ss.ravel(), "a": aa.ravel(), "n": n_sa.ravel(),
+            "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": self.m2_init.ravel(),
+            "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
+        for rd in READINGS:
+            qt, qe = self.split(rd, q, q_e)
+            self.ident.append({"step": step, "reading": rd,
+                               "max_abs_error": float(np.abs(self.q_def - (qt + qe[None])).max())})
+
+    def __call__(self, ev):  # one OQL update of reference_run (the artifact's split, eqs. 9-11)
+        s, a, r, s2, done, alpha = ev.s, ev.a, ev.r, ev.s2, ev.done, ev.alpha
+        gamma, eta, q_def, rec = self.gamma, self.eta, self.q_def, self.rec
+        before_t = ev.q_sa_before
+        before_q = before_t + ev.q_e_sa_before
+        u_sample = 0.0 if done else float(
+            bonus(gamma * (ev.q_next_before + ev.q_e_next_before[None]).max(axis=1), eta))
+        # Definition 1 on the same transition ...
+        y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
+        q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
+        # ... and the typeset readings of eq. 11
+        for rd, (qt, qe) in self.alts.items():
+            ya, yb = _split_alt_target(qt[:, s2], qe[s2], r, done, gamma, eta, rd)
+            qt[:, s, a] += alpha * (ya - qt[:, s, a])
+            qe[s, a] += alpha * (yb - qe[s, a])
+
+        after_t = ev.q[:, s, a]
+        after_q = after_t + ev.q_e[s, a]
+        rec["step"].append(ev.step)
+        rec["s"].append(s)
+        rec["a"].append(a)
+        rec["n"].append(int(ev.n_sa[s, a]))
+        rec["alpha"].append(alpha)
+        rec["done"].append(done)
+        rec["m2_init"].append(float(self.m2_init[s, a]))
+        rec["u_sample"].append(u_sample)
+        for qty, b, af in (("qtilde", before_t, after_t), ("q", before_q, after_q)):
+            for n, mb, ma in zip(self.orders, _moments(b, self.orders), _moments(af, self.orders)):
+                rec[f"{qty}_m{n}_before"].append(mb)
+                rec[f"{qty}_m{n}_after"].append(ma)
+            rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
+        for rd in READINGS:
+            qt, qe = self.split(rd, ev.q, ev.q_e)
+            rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
+        if ev.step % self.snap == 0 or ev.step == self.n_steps:
+            if not self.cells or self.cells[-1].step.iloc[0] != ev.step:
+                self.snapshot(ev.step, ev.q, ev.q_e, ev.n_sa)
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        return {"updates": pd.DataFrame(self.rec),
+                "cells": pd.concat(self.cells, ignore_index=True),
+                "identity": pd.DataFrame(self.ident)}
+
+
 def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
               orders=(2, 3, 4), snapshot_every: int | None = None) -> dict[str, pd.DataFrame]:
     """Run OQL with :func:`obe.algorithms.tabular.reference_run` and record every update.
@@ -73,81 +156,11 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
                          f"'absorbing' and qe_init 0; got {hyper.alpha_counter!r}, "
                          f"{hyper.qe_terminal!r}, {hyper.qe_init!r}")
     orders = tuple(sorted({int(n) for n in orders} | {2}))          # M_2 is always needed (floors)
-    gamma, eta = model.gamma, hyper.eta
     q0, q_e0 = init_tables(hyper, model, seed_streams(seed)[0])        # reference_run's start
-    _, S, A = q0.shape
-    q_def = q0.copy()                                                 # Definition 1 (Q_E = 0 at t=0)
-    alts = {rd: (q0.copy(), q_e0.copy()) for rd in READINGS[1:]}
-    m2_init = central_moment(q0, 2, axis=0)                            # (S, A)
-    snap = snapshot_every or n_steps
-
-    rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
-    for qty in ("qtilde", "q"):
-        for n in orders:
-            rec[f"{qty}_m{n}_before"], rec[f"{qty}_m{n}_after"] = [], []
-        rec[f"{qty}_scale"] = []
-    for rd in READINGS:
-        rec[f"id_{rd}"] = []
-    cells, ident = [], []
-
-    def split(rd, q, q_e):
-        return (q, q_e) if rd == "max_inside" else alts[rd]
-
-    def snapshot(step, q, q_e, n_sa):
-        q_full = q + q_e[None]
-        u_model = bonus(gamma * expected_next_values(q_full, model), eta, axis=0)   # eq. 7
-        ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
-        cells.append(pd.DataFrame({
-            "step": step, "s": ss.ravel(), "a": aa.ravel(), "n": n_sa.ravel(),
-            "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": m2_init.ravel(),
-            "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
-        for rd in READINGS:
-            qt, qe = split(rd, q, q_e)
-            ident.append({"step": step, "reading": rd,
-                          "max_abs_error": float(np.abs(q_def - (qt + qe[None])).max())})
-
-    def observe(ev):  # one OQL update of reference_run (the artifact's split, eqs. 9-11)
-        s, a, r, s2, done, alpha = ev.s, ev.a, ev.r, ev.s2, ev.done, ev.alpha
-        before_t = ev.q_sa_before
-        before_q = before_t + ev.q_e_sa_before
-        u_sample = 0.0 if done else float(
-            bonus(gamma * (ev.q_next_before + ev.q_e_next_before[None]).max(axis=1), eta))
-        # Definition 1 on the same transition ...
-        y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
-        q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
-        # ... and the typeset readings of eq. 11
-        for rd, (qt, qe) in alts.items():
-            ya, yb = _split_alt_target(qt[:, s2], qe[s2], r, done, gamma, eta, rd)
-            qt[:, s, a] += alpha * (ya - qt[:, s, a])
-            qe[s, a] += alpha * (yb - qe[s, a])
-
-        after_t = ev.q[:, s, a]
-        after_q = after_t + ev.q_e[s, a]
-        rec["step"].append(ev.step)
-        rec["s"].append(s)
-        rec["a"].append(a)
-        rec["n"].append(int(ev.n_sa[s, a]))
-        rec["alpha"].append(alpha)
-        rec["done"].append(done)
-        rec["m2_init"].append(float(m2_init[s, a]))
-        rec["u_sample"].append(u_sample)
-        for qty, b, af in (("qtilde", before_t, after_t), ("q", before_q, after_q)):
-            for n, mb, ma in zip(orders, _moments(b, orders), _moments(af, orders)):
-                rec[f"{qty}_m{n}_before"].append(mb)
-                rec[f"{qty}_m{n}_after"].append(ma)
-            rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
-        for rd in READINGS:
-            qt, qe = split(rd, ev.q, ev.q_e)
-            rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
-        if ev.step % snap == 0 or ev.step == n_steps:
-            if not cells or cells[-1].step.iloc[0] != ev.step:
-                snapshot(ev.step, ev.q, ev.q_e, ev.n_sa)
-
-    snapshot(0, q0, q_e0, np.zeros((S, A), np.int64))
-    reference_run(hyper, model, seed, n_steps, observer=observe)
-    updates = pd.DataFrame(rec)
-    return {"updates": updates, "cells": pd.concat(cells, ignore_index=True),
-            "identity": pd.DataFrame(ident)}
+    recorder = _Recorder(model, hyper, q0, q_e0, orders, n_steps, snapshot_every)
+    recorder.snapshot(0, q0, q_e0, np.zeros(q0.shape[1:], np.int64))
+    reference_run(hyper, model, seed, n_steps, observer=recorder)
+    return recorder.tables()
 
 
 def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:

@@ -3,7 +3,7 @@
 The traced runs *are* the main runs: the same config specs (``obe.workflow.specs.tabular_spec``
 / ``reading_spec``: hyper-parameters, 64 seeds, 200k steps), the same streams and the same
 kernel pieces (``_act``, ``_learning_rates``, ``_update_ql``, ``_update_oql`` of
-``obe.algorithms.tabular``); :func:`_traced_chunk` is ``_run_chunk``'s loop with counters
+``obe.algorithms.tabular.kernel``); :func:`_traced_chunk` is ``_run_chunk``'s loop with counters
 added, and :func:`check_against_runs` checks every seed's steps to the reward 15 and final
 greedy return against the committed run tables, bit for bit (``tests/training/
 test_taxi_trace.py`` checks the final tables against ``run_chunk``).
@@ -24,9 +24,10 @@ import numba
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (BQL, OIQL, QL, U_HEAD, U_START, U_TRANS, TabularHyper, _act,
-                                    _learning_rates, _update_bql, _update_ql, _update_oql,
+from obe.algorithms.tabular import (BQL, OIQL, QL, U_HEAD, U_START, U_TRANS, TabularHyper,
                                     draw_uniforms, evaluate_block, init_block, qe_restart_state)
+from obe.algorithms.tabular.kernel import (_act, _learning_rates, _update_bql, _update_ql,
+                                           _update_oql)
 from obe.catalog import TRACE_PHASES as PHASES
 from obe.catalog import TRACE_SNAPSHOT as SNAPSHOT
 from obe.catalog import TRACE_WINDOW as WINDOW
