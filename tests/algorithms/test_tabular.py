@@ -153,6 +153,38 @@ def test_kernel_matches_reference_loop_for_every_option(algo, kw, model_fn):
         assert rc[i] == len(returns) and rs[i] == sum(returns)
 
 
+@pytest.mark.parametrize("algo, kw", [("ql", {}), ("oiql", {}), ("bql", dict(bootstrap_prob=0.7)),
+                                     ("oql", {}), ("oql", dict(alpha_counter="member_update")),
+                                     ("oql", dict(qe_terminal="continuing"))])
+def test_reference_observer_sees_every_update_and_changes_nothing(algo, kw):
+    """The observer gets every step once, in order; its ``*_before`` rows are the tables just
+    before the update, its live tables just after, which differ from before only at (s, a);
+    and observing leaves the run's outputs bit for bit as they are without an observer."""
+    model, steps = chain(), 1500
+    h = hyper(algo, **kw)
+    plain = reference_run(h, model, 5, steps)
+    q, q_e, *_ = reference_run(h, model, 5, 0)
+    seen = []
+
+    def observe(ev):
+        s, a, s2 = ev.s, ev.a, ev.s2
+        assert np.array_equal(ev.q_sa_before, q[:, s, a]) and ev.q_e_sa_before == q_e[s, a]
+        assert np.array_equal(ev.q_next_before, q[:, s2]) and np.array_equal(ev.q_e_next_before,
+                                                                             q_e[s2])
+        changed, changed_e = ev.q != q, ev.q_e != q_e
+        changed[:, s, a], changed_e[s, a] = False, False
+        assert not changed.any() and not changed_e.any()
+        assert ev.n_sa.sum() == ev.step and ev.alphas.shape == (h.n_members,)
+        q[:], q_e[:] = ev.q, ev.q_e
+        seen.append(ev.step)
+
+    observed = reference_run(h, model, 5, steps, observer=observe)
+    assert seen == list(range(1, steps + 1))
+    assert np.array_equal(observed[0], plain[0]) and np.array_equal(observed[1], plain[1])
+    assert observed[2:] == plain[2:]
+    assert np.array_equal(q, plain[0]) and np.array_equal(q_e, plain[1])
+
+
 def test_option_changes_the_run():
     """Each option is really read: the final tables differ from the baseline's. (OQL enters
     Taxi's goal rarely early on: 31 of seeds 0-31 never do in 3,000 steps, seed 2 does, so
@@ -170,7 +202,8 @@ def test_qe_continuing_target_reads_the_start_state():
     """qe_terminal continuing: a transition into the absorbing goal updates Q~ towards r and
     Q_E towards eq. 11 at the start state (oql_targets there), not towards 0; on a chain
     (nothing absorbing) the reading is the baseline bit for bit."""
-    from obe.algorithms.tabular import _update_oql, qe_restart_state
+    from obe.algorithms.tabular import qe_restart_state
+    from obe.algorithms.tabular.kernel import _update_oql
 
     model = taxi()
     h = hyper("oql", qe_terminal="continuing")
@@ -234,7 +267,8 @@ def test_lab_counter_alpha_sequence_two_visits():
     """The authors' lab-code counter (one counter per cell shared by the members, stepped per
     member update): OQL member m of visit n gets (M (n - 1) + m)^-0.3; BQL steps it only for
     masked-in heads; Q_E keeps the per-visit rate n^-0.3."""
-    from obe.algorithms.tabular import BQL, N_FIXED_SLOTS, OQL, _learning_rates
+    from obe.algorithms.tabular import BQL, N_FIXED_SLOTS, OQL
+    from obe.algorithms.tabular.kernel import _learning_rates
 
     M, exp = 3, 0.3
     n_sa, n_upd = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64)
@@ -263,7 +297,8 @@ def test_lab_counter_alpha_sequence_two_visits():
 
 
 def test_alpha_offset_first_rate_below_one():
-    from obe.algorithms.tabular import QL, N_FIXED_SLOTS, _learning_rates
+    from obe.algorithms.tabular import QL, N_FIXED_SLOTS
+    from obe.algorithms.tabular.kernel import _learning_rates
 
     n_sa, n_upd, rates = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64), np.empty(2)
     _learning_rates(QL, n_sa, n_upd, 0, 0, np.zeros(N_FIXED_SLOTS), 1.0, 1.0, 0.3, 1.0, False,

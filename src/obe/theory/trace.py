@@ -1,4 +1,6 @@
-"""eq. 12's data: :func:`oql_trace` runs OQL with per-update instrumentation (the central
+"""eq. 12's data: :func:`oql_trace` runs OQL (the per-seed reference loop
+:func:`obe.algorithms.tabular.reference_run`, through its observer) with per-update
+instrumentation (the central
 moments of the updated cell before and after each update, the recorded transitions, the three
 readings of eq. 11 as explicit splits), :func:`trace_spec_run` runs it for one run spec of
 :func:`obe.theory.specs.theory_spec`. The tables built from the traces are
@@ -9,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (INERT, OPTIONS, U_HEAD, U_START, U_TIE, U_TRANS, TabularHyper,
-                                    definition1_target, init_tables, oql_targets, seed_streams)
+from obe.algorithms.tabular import (INERT, OPTIONS, TabularHyper, definition1_target, init_tables,
+                                    reference_run, seed_streams)
 from obe.environments.tabular import TabularMDP, make_model
 from obe.operators import bonus, central_moment, log_mean_exp
 from obe.theory.operator import expected_next_values
@@ -42,14 +44,99 @@ def _split_alt_target(q_t_next, q_e_next, r, done, gamma, eta, reading):
     return float(r + v_tilde.mean()), float(log_mean_exp(x, eta) - v_tilde.mean())
 
 
+class _Recorder:
+    """The observer of one traced run: the side tables (Definition 1, the typeset readings),
+    updated on reference_run's transitions, and the records of :func:`oql_trace`."""
+
+    def __init__(self, model: TabularMDP, hyper: TabularHyper, q0, q_e0, orders, n_steps: int,
+                 snapshot_every: int | None):
+        self.model, self.gamma, self.eta = model, model.gamma, hyper.eta
+        self.orders, self.n_steps = orders, n_steps
+        self.q_def = q0.copy()                              # Definition 1 (Q_E = 0 at t=0)
+        self.alts = {rd: (q0.copy(), q_e0.copy()) for rd in READINGS[1:]}
+        self.m2_init = central_moment(q0, 2, axis=0)                   # (S, A)
+        self.snap = snapshot_every or n_steps
+        rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
+        for qty in ("qtilde", "q"):
+            for n in orders:
+                rec[f"{qty}_m{n}_before"], rec[f"{qty}_m{n}_after"] = [], []
+            rec[f"{qty}_scale"] = []
+        for rd in READINGS:
+            rec[f"id_{rd}"] = []
+        self.rec, self.cells, self.ident = rec, [], []
+
+    def split(self, rd, q, q_e):
+        return (q, q_e) if rd == "max_inside" else self.alts[rd]
+
+    def snapshot(self, step, q, q_e, n_sa):
+        _, S, A = q.shape
+        q_full = q + q_e[None]
+        u_model = bonus(self.gamma * expected_next_values(q_full, self.model), self.eta,
+                        axis=0)                                        # eq. 7
+        ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
+        self.cells.append(pd.DataFrame({
+            "step": step, "s": ss.ravel(), "a": aa.ravel(), "n": n_sa.ravel(),
+            "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": self.m2_init.ravel(),
+            "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
+        for rd in READINGS:
+            qt, qe = self.split(rd, q, q_e)
+            self.ident.append({"step": step, "reading": rd,
+                               "max_abs_error": float(np.abs(self.q_def - (qt + qe[None])).max())})
+
+    def __call__(self, ev):  # one OQL update of reference_run (the artifact's split, eqs. 9-11)
+        s, a, r, s2, done, alpha = ev.s, ev.a, ev.r, ev.s2, ev.done, ev.alpha
+        gamma, eta, q_def, rec = self.gamma, self.eta, self.q_def, self.rec
+        before_t = ev.q_sa_before
+        before_q = before_t + ev.q_e_sa_before
+        u_sample = 0.0 if done else float(
+            bonus(gamma * (ev.q_next_before + ev.q_e_next_before[None]).max(axis=1), eta))
+        # Definition 1 on the same transition ...
+        y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
+        q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
+        # ... and the typeset readings of eq. 11
+        for rd, (qt, qe) in self.alts.items():
+            ya, yb = _split_alt_target(qt[:, s2], qe[s2], r, done, gamma, eta, rd)
+            qt[:, s, a] += alpha * (ya - qt[:, s, a])
+            qe[s, a] += alpha * (yb - qe[s, a])
+
+        after_t = ev.q[:, s, a]
+        after_q = after_t + ev.q_e[s, a]
+        rec["step"].append(ev.step)
+        rec["s"].append(s)
+        rec["a"].append(a)
+        rec["n"].append(int(ev.n_sa[s, a]))
+        rec["alpha"].append(alpha)
+        rec["done"].append(done)
+        rec["m2_init"].append(float(self.m2_init[s, a]))
+        rec["u_sample"].append(u_sample)
+        for qty, b, af in (("qtilde", before_t, after_t), ("q", before_q, after_q)):
+            for n, mb, ma in zip(self.orders, _moments(b, self.orders), _moments(af, self.orders)):
+                rec[f"{qty}_m{n}_before"].append(mb)
+                rec[f"{qty}_m{n}_after"].append(ma)
+            rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
+        for rd in READINGS:
+            qt, qe = self.split(rd, ev.q, ev.q_e)
+            rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
+        if ev.step % self.snap == 0 or ev.step == self.n_steps:
+            if not self.cells or self.cells[-1].step.iloc[0] != ev.step:
+                self.snapshot(ev.step, ev.q, ev.q_e, ev.n_sa)
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        return {"updates": pd.DataFrame(self.rec),
+                "cells": pd.concat(self.cells, ignore_index=True),
+                "identity": pd.DataFrame(self.ident)}
+
+
 def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
               orders=(2, 3, 4), snapshot_every: int | None = None) -> dict[str, pd.DataFrame]:
-    """Run OQL like :func:`obe.algorithms.tabular.reference_run` and record every update.
+    """Run OQL with :func:`obe.algorithms.tabular.reference_run` and record every update.
 
-    The trajectory (initial tables, behaviour, transitions) is exactly reference_run's for the
-    same seed. Alongside the split tables (Q~, Q_E) it keeps, on the same transitions, a
-    Definition-1 table ``Q_i`` and one split per alternative reading of eq. 11
-    (:data:`READINGS`).
+    The run is reference_run's own (its ``observer`` hands this function every update), so
+    the trajectory and the split tables (Q~, Q_E) are reference_run's for the same seed.
+    Alongside them it keeps, on the same transitions, a Definition-1 table ``Q_i`` and one
+    split per alternative reading of eq. 11 (:data:`READINGS`). These side tables take the
+    visit's rate and start from Q_E = 0, so the trace needs the baseline ``alpha_counter``
+    (visit), ``qe_terminal`` (absorbing) and ``qe_init`` (0).
 
     Returns three tables:
 
@@ -64,106 +151,16 @@ def oql_trace(model: TabularMDP, hyper: TabularHyper, seed: int, n_steps: int,
     """
     if hyper.algo != "oql":
         raise ValueError(f"oql_trace needs algo 'oql', got {hyper.algo!r}")
+    if (hyper.alpha_counter, hyper.qe_terminal, hyper.qe_init) != ("visit", "absorbing", 0.0):
+        raise ValueError("oql_trace implements the baseline alpha_counter 'visit', qe_terminal "
+                         f"'absorbing' and qe_init 0; got {hyper.alpha_counter!r}, "
+                         f"{hyper.qe_terminal!r}, {hyper.qe_init!r}")
     orders = tuple(sorted({int(n) for n in orders} | {2}))          # M_2 is always needed (floors)
-    gamma, eta = model.gamma, hyper.eta
-    init_rng, rng = seed_streams(seed)
-    q, q_e = init_tables(hyper, model, init_rng)                       # (M, S, A), (S, A)
-    M, S, A = q.shape
-    q_def = q.copy()                                                   # Definition 1 (Q_E = 0 at t=0)
-    alts = {rd: (q.copy(), q_e.copy()) for rd in READINGS[1:]}
-    m2_init = central_moment(q, 2, axis=0)                             # (S, A)
-    n_sa = np.zeros((S, A), np.int64)
-    start_cum = np.cumsum(model.start)
-    start_cum[-1] = 1.0
-    cum = model.cum_prob
-    need_reset, s, head, t_ep = True, 0, 0, 0
-    snap = snapshot_every or n_steps
-
-    def argmax_tie(row, u):
-        ties = np.flatnonzero(row == row.max())
-        return int(ties[min(int(u * len(ties)), len(ties) - 1)])
-
-    rec = {k: [] for k in ("step", "s", "a", "n", "alpha", "done", "m2_init", "u_sample")}
-    for qty in ("qtilde", "q"):
-        for n in orders:
-            rec[f"{qty}_m{n}_before"], rec[f"{qty}_m{n}_after"] = [], []
-        rec[f"{qty}_scale"] = []
-    for rd in READINGS:
-        rec[f"id_{rd}"] = []
-    cells, ident = [], []
-
-    def snapshot(step):
-        q_full = q + q_e[None]
-        u_model = bonus(gamma * expected_next_values(q_full, model), eta, axis=0)   # eq. 7
-        ss, aa = np.meshgrid(np.arange(S), np.arange(A), indexing="ij")
-        cells.append(pd.DataFrame({
-            "step": step, "s": ss.ravel(), "a": aa.ravel(), "n": n_sa.ravel(),
-            "m2": central_moment(q, 2, axis=0).ravel(), "m2_init": m2_init.ravel(),
-            "q_e": q_e.ravel(), "u_model": u_model.ravel()}))
-        for rd in READINGS:
-            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
-            ident.append({"step": step, "reading": rd,
-                          "max_abs_error": float(np.abs(q_def - (qt + qe[None])).max())})
-
-    snapshot(0)
-    for t in range(n_steps):
-        u = rng.random(hyper.n_slots)
-        if need_reset:
-            s = int(min(np.searchsorted(start_cum, u[U_START], side="right"), S - 1))
-            head = min(int(u[U_HEAD] * M), M - 1)
-            t_ep, need_reset = 0, False
-        a = argmax_tie(q[head, s] + q_e[s], u[U_TIE])                  # pi_o of Sec. II-A d)
-        k = int(min(np.searchsorted(cum[s, a], u[U_TRANS], side="right"), cum.shape[-1] - 1))
-        s2, r = int(model.next_state[s, a, k]), float(model.reward[s, a, k])
-        done = bool(model.terminal[s2])
-        n_sa[s, a] += 1
-        alpha = hyper.alpha_init * (n_sa[s, a] + hyper.alpha_offset) ** (-hyper.alpha_exponent)
-
-        before_t = q[:, s, a].copy()
-        before_q = before_t + q_e[s, a]
-        u_sample = 0.0 if done else float(bonus(gamma * (q[:, s2] + q_e[s2][None]).max(axis=1), eta))
-        # the artifact's split (eqs. 9-11) ...
-        y_t, y_e = oql_targets(q[:, s2], q_e[s2], r, done, gamma, eta)
-        q[:, s, a] += alpha * (y_t - q[:, s, a])
-        q_e[s, a] += alpha * (y_e - q_e[s, a])
-        # ... Definition 1 on the same transition ...
-        y_def = definition1_target(q_def[:, s2], r, done, gamma, eta)
-        q_def[:, s, a] += alpha * (y_def - q_def[:, s, a])
-        # ... and the typeset readings of eq. 11
-        for rd, (qt, qe) in alts.items():
-            ya, yb = _split_alt_target(qt[:, s2], qe[s2], r, done, gamma, eta, rd)
-            qt[:, s, a] += alpha * (ya - qt[:, s, a])
-            qe[s, a] += alpha * (yb - qe[s, a])
-
-        after_t = q[:, s, a]
-        after_q = after_t + q_e[s, a]
-        rec["step"].append(t + 1)
-        rec["s"].append(s)
-        rec["a"].append(a)
-        rec["n"].append(int(n_sa[s, a]))
-        rec["alpha"].append(alpha)
-        rec["done"].append(done)
-        rec["m2_init"].append(float(m2_init[s, a]))
-        rec["u_sample"].append(u_sample)
-        for qty, b, af in (("qtilde", before_t, after_t), ("q", before_q, after_q)):
-            for n, mb, ma in zip(orders, _moments(b, orders), _moments(af, orders)):
-                rec[f"{qty}_m{n}_before"].append(mb)
-                rec[f"{qty}_m{n}_after"].append(ma)
-            rec[f"{qty}_scale"].append(float(max(np.abs(b).max(), np.abs(af).max())))
-        for rd in READINGS:
-            qt, qe = (q, q_e) if rd == "max_inside" else alts[rd]
-            rec[f"id_{rd}"].append(float(np.abs(q_def[:, s, a] - (qt[:, s, a] + qe[s, a])).max()))
-
-        t_ep += 1
-        if done or t_ep >= model.horizon:
-            need_reset = True
-        s = s2
-        if (t + 1) % snap == 0 or t + 1 == n_steps:
-            if not cells or cells[-1].step.iloc[0] != t + 1:
-                snapshot(t + 1)
-    updates = pd.DataFrame(rec)
-    return {"updates": updates, "cells": pd.concat(cells, ignore_index=True),
-            "identity": pd.DataFrame(ident)}
+    q0, q_e0 = init_tables(hyper, model, seed_streams(seed)[0])        # reference_run's start
+    recorder = _Recorder(model, hyper, q0, q_e0, orders, n_steps, snapshot_every)
+    recorder.snapshot(0, q0, q_e0, np.zeros(q0.shape[1:], np.int64))
+    reference_run(hyper, model, seed, n_steps, observer=recorder)
+    return recorder.tables()
 
 
 def trace_spec_run(spec: dict) -> dict[str, pd.DataFrame]:
