@@ -378,6 +378,10 @@ deep:
 # grid's own run at the chosen point (bdqn_baseline, the baseline every reading is compared to).
 # Fields: source/reason as the tags above (shown in the report's deep-readings section); algo;
 # common: whether `common` applies; hyper: the reading's overrides.
+# control: the reading this one differs from by its own overrides only (same seeds, same
+# `common`), so that the difference against it is what the change itself does: the ODQN
+# readings against odqn_baseline, the BDQN ones and odqn_baseline (the paper's claim on one
+# engine) against bdqn_baseline_common, that one against bdqn_baseline (the engine).
 deep_readings:
   selected: [bdqn_baseline, bdqn_baseline_common, odqn_baseline, bdqn_head_per_step,
              odqn_qe_continuing, odqn_qe_own_torso]
@@ -402,48 +406,56 @@ deep_readings:
       algo: bdqn
       common: true
       hyper: {}
+      control: bdqn_baseline
     odqn_baseline:         # [paper] ODQN at BDQN's choice (as the finals), on the grid seeds
       source: paper
       reason: "ODQN at BDQN's grid choice (Sec. III-b: 'using the best hyper-parameter setup found for BDQN')"
       algo: odqn
       common: true
       hyper: {}
+      control: bdqn_baseline_common
     bdqn_head_per_step:    # [authors] the lab code's BootPolicy draws the head at every step
       source: authors
       reason: "BDQN draws its behaviour head at every step (the lab's BootPolicy; Algorithm 1 and [25]: per episode)"
       algo: bdqn
       common: true
       hyper: {head_draw: step}
+      control: bdqn_baseline_common
     odqn_head_per_step:    # [ours] our reading of moving Algorithm 1's per-episode draws of i and psi to every step
       source: ours
       reason: "ODQN draws its head i ~ U{2..M} and psi ~ Bernoulli(chi) at every step (Algorithm 1 draws both per episode)"
       algo: odqn
       common: true
       hyper: {head_draw: step}
+      control: odqn_baseline
     odqn_qe_continuing:    # [ours] the non-episodic exploration value of intrinsic-reward methods (tabular qe_continuing)
       source: ours
       reason: "entering the absorbing goal, Q_E's target is eq. 13 at the next episode's start state (the unbiased members' stays r)"
       algo: odqn
       common: true
       hyper: {qe_terminal: continuing}
+      control: odqn_baseline
     odqn_qe_own_torso:     # [ours] docs/deep_taxi_diagnosis.md: Q_E gives 84-90% of the shared torso's gradient
       source: ours
       reason: "Q_E on a conv layer of its own (same init rule), so its gradient no longer reaches the unbiased heads' shared torso"
       algo: odqn
       common: true
       hyper: {qe_torso: own}
+      control: odqn_baseline
     odqn_chi_0.5:          # [ours] twice the paper's share of optimistic episodes
       source: ours
       reason: "chi = 0.5 (the paper: 0.25): half the episodes optimistic"
       algo: odqn
       common: true
       hyper: {chi: 0.5}
+      control: odqn_baseline
     odqn_chi_1:            # [ours] every episode optimistic, as OQL's policy in the tabular case
       source: ours
       reason: "chi = 1: every episode optimistic (OQL's policy, Sec. II-B)"
       algo: odqn
       common: true
       hyper: {chi: 1.0}
+      control: odqn_baseline
 
 # Beyond the paper (issue 12): time to the far reward of the N-Chain against its length N, the
 # deep-exploration test of Osband et al. (2016), the paper's ref. [25]: polynomial growth for

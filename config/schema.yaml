@@ -195,6 +195,7 @@ properties:
             algo: {enum: [dqn, bdqn, odqn]}
             common: {type: boolean}
             hyper: {$ref: "#/$defs/deep_reading_hyper"}
+            control: {type: string, minLength: 1}
   stats:
     type: object
     additionalProperties: false

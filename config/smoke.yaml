@@ -21,11 +21,11 @@ tabular:
 sensitivity:
   selected: [baseline, eta_1]  # the baseline (reuses the main runs) and one OQL-only override
 
-deep_readings:              # the grid's run, one retrained BDQN reading and three ODQN readings at the
+deep_readings:              # the grid's run, two retrained BDQN readings and three ODQN readings at the
                             # smoke grid's 2 seeds and 400 steps (odqn_qe_own_torso is left out:
                             # the smoke grid may pick the one-hot network, which has no torso)
-  selected: [bdqn_baseline, bdqn_head_per_step, odqn_baseline, odqn_head_per_step,
-             odqn_qe_continuing]
+  selected: [bdqn_baseline, bdqn_baseline_common, bdqn_head_per_step, odqn_baseline,
+             odqn_head_per_step, odqn_qe_continuing]
 
 stats:
   bootstrap_resamples: 200

@@ -9,10 +9,12 @@ from obe.analysis import deep_readings as dr
 
 SEEDS = list(range(1000, 1010))
 META = {"bdqn_baseline": {"algo": "bdqn", "source": "paper", "reason": "the grid's run"},
-        "odqn_up": {"algo": "odqn", "source": "ours", "reason": "better"},
-        "odqn_down": {"algo": "odqn", "source": "ours", "reason": "worse"},
+        "odqn_up": {"algo": "odqn", "source": "ours", "reason": "better", "control": "odqn_same"},
+        "odqn_down": {"algo": "odqn", "source": "ours", "reason": "worse",
+                      "control": "odqn_same"},
         "odqn_same": {"algo": "odqn", "source": "ours", "reason": "noise"},
-        "bdqn_other": {"algo": "bdqn", "source": "authors", "reason": "per step"}}
+        "bdqn_other": {"algo": "bdqn", "source": "authors", "reason": "per step",
+                       "control": "bdqn_baseline"}}
 
 
 def _run(algo, curve_of_seed, reached_of_seed, steps=(0, 100, 200), seeds=SEEDS):
@@ -91,3 +93,37 @@ def test_curves_per_reading_and_step():
     g = c[(c.reading == "odqn_down") & (c.step == 100)].iloc[0]
     assert g.n == len(SEEDS) and g.algo == "odqn" and g.ci_low < g["mean"] < g.ci_high
     assert len(c) == len(META) * 3
+
+
+def test_each_reading_against_its_control():
+    """The control columns pair a reading with the one it differs from by its own change: the
+    difference is the reading's curve minus its control's per seed, with its own verdict; a
+    reading without a control (or whose control is not run) has none."""
+    runs = _runs()
+    t = dr.readings_table(runs, META, "bdqn_baseline", 0.95).set_index("reading")
+    # odqn_up - odqn_same per seed: +1 + 0.01 (s % 3) -/+ 0.3 by parity: mean known exactly
+    want = np.mean([1.0 + 0.01 * (s % 3) - (0.3 if s % 2 else -0.3) for s in SEEDS])
+    assert t.loc["odqn_up", "control"] == "odqn_same"
+    assert t.loc["odqn_up", "delta_control"] == pytest.approx(want)
+    assert t.loc["odqn_up", "verdict_control"] == dr.ABOVE
+    assert t.loc["odqn_down", "verdict_control"] == dr.BELOW
+    assert t.loc["bdqn_other", "delta_control"] == 0
+    assert t.loc["bdqn_other", "verdict_control"] == dr.NO_DIFFERENCE
+    assert t.loc["odqn_same", "control"] == "" and np.isnan(t.loc["odqn_same", "delta_control"])
+    without = {k: v for k, v in runs.items() if k != "odqn_same"}  # the control not run
+    t2 = dr.readings_table(without, META, "bdqn_baseline", 0.95).set_index("reading")
+    assert t2.loc["odqn_up", "control"] == "" and t2.loc["odqn_up", "verdict_control"] == ""
+    sec = dr.section_markdown(t.reset_index(), 0.95, "bdqn_baseline", None)
+    assert "odqn_up - odqn_same" in sec and "that lower it: odqn_down" in sec
+    assert "What no reading explains" not in sec  # odqn_up beats the baseline
+    no = dr.section_markdown(t2.reset_index(), 0.95, "bdqn_baseline", None)
+    assert "What no reading explains" not in no  # odqn_up still beats it (no control run)
+    no_up = {k: v for k, v in runs.items() if k != "odqn_up"}
+    sec3 = dr.section_markdown(dr.readings_table(no_up, META, "bdqn_baseline", 0.95), 0.95,
+                               "bdqn_baseline", None)
+    assert "What no reading explains: none of the single changes tested on ODQN (odqn_down)" \
+        in sec3
+    bad = dict(META, odqn_same=dict(META["odqn_same"], control="odqn_same"))
+    with pytest.raises(ValueError, match="itself"):
+        dr.readings_table(runs, bad, "bdqn_baseline", 0.95)
+    assert "odqn_same: " in dr.table_markdown(t.reset_index(), 0.95, 200, 15.0, "bdqn_baseline")

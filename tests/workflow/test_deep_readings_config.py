@@ -99,6 +99,10 @@ def test_readings_run_on_the_grid_seeds_and_budget(paper):
      "bdqn_head_per_step/hyper/qe_torso"),
     ({"deep_readings/readings/odqn_head_per_step/algo": "dqn"}, "head_draw is read by"),
     ({"deep_readings/common": {"hidden": 64}}, "deep_readings/common: unknown key"),
+    ({"deep_readings/readings/odqn_chi_1/control": "odqn_chi_2"},
+     "odqn_chi_1/control: 'odqn_chi_2' is not another configured reading"),
+    ({"deep_readings/readings/odqn_chi_1/control": "odqn_chi_1"},
+     "odqn_chi_1/control: 'odqn_chi_1' is not another"),
 ])
 def test_bad_readings_fail_naming_the_key(paper, patch, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")

@@ -17,10 +17,14 @@ from obe.analysis.statistics import t_interval
 #: The verdict of a reading's curve-mean difference against the baseline, by its CI.
 ABOVE, BELOW, NO_DIFFERENCE, BASELINE_WORD = "above", "below", "no difference", "baseline"
 
-#: The table's columns, in order.
+#: The table's columns, in order. ``control``: the reading a reading differs from by its own
+#: overrides only (config ``control:``, e.g. odqn_baseline for an ODQN reading), and the paired
+#: curve-mean difference against it with its verdict: what the reading's change itself does
+#: (empty where the reading names none or its control is not among the readings run).
 COLUMNS = ["reading", "algo", "source", "reason", "n", "final", "final_low", "final_high",
            "curve", "curve_low", "curve_high", "saw_max", "delta", "delta_low", "delta_high",
-           "verdict"]
+           "verdict", "control", "delta_control", "delta_control_low", "delta_control_high",
+           "verdict_control"]
 
 
 def reading_scores(run: pd.DataFrame) -> pd.DataFrame:
@@ -49,17 +53,23 @@ def readings_table(runs: dict[str, pd.DataFrame], readings: dict, baseline: str,
         f = t_interval(s.final_return.to_numpy(), ci)
         c = t_interval(s.auc.to_numpy(), ci)
         d = t_interval((s.auc - base.auc.reindex(s.index)).to_numpy(), ci)
-        if name == baseline:
-            verdict = BASELINE_WORD
-        elif d[1] > 0:
-            verdict = ABOVE
-        elif d[2] < 0:
-            verdict = BELOW
+        verdict = BASELINE_WORD if name == baseline else _verdict(d)
+        control = r.get("control") or ""
+        if control == name:
+            raise ValueError(f"deep reading {name} names itself as its control")
+        if control in scores:
+            dc = t_interval((s.auc - scores[control].auc.reindex(s.index)).to_numpy(), ci)
+            vc = _verdict(dc)
         else:
-            verdict = NO_DIFFERENCE
+            control, dc, vc = "", (np.nan, np.nan, np.nan), ""
         rows.append([name, r["algo"], r["source"], r["reason"], len(s), *f, *c,
-                     float(s.reached.mean()), *d, verdict])
+                     float(s.reached.mean()), *d, verdict, control, *dc, vc])
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def _verdict(d) -> str:
+    """The verdict word of a difference's (mean, low, high)."""
+    return ABOVE if d[1] > 0 else BELOW if d[2] < 0 else NO_DIFFERENCE
 
 
 def readings_curves(runs: dict[str, pd.DataFrame], ci: float) -> pd.DataFrame:
@@ -84,14 +94,15 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
     pct = int(round(ci * 100))
     lines = [f"| reading | algo | source | n | final return [{pct}% CI] "
              f"| curve mean [{pct}% CI] | saw {max_reward:g} "
-             f"| curve mean - {baseline} [{pct}% CI] | verdict |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"| curve mean - {baseline} [{pct}% CI] | verdict "
+             f"| control: curve mean - control [{pct}% CI], verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         diff = "—" if r.verdict == BASELINE_WORD else _ci(r.delta, r.delta_low, r.delta_high)
         lines.append(f"| {r.reading} | {r.algo.upper()} | {r.source} | {r.n} "
                      f"| {_ci(r.final, r.final_low, r.final_high)} "
                      f"| {_ci(r.curve, r.curve_low, r.curve_high)} | {r.saw_max:.0%} "
-                     f"| {diff} | {r.verdict} |")
+                     f"| {diff} | {r.verdict} | {_control_cell(r)} |")
     caption = (
         f"\n*Deep readings on Taxi (config `deep_readings:`): each reading is one job of the n "
         f"grid seeds at the grid's budget ({budget:,} steps) on BDQN's grid choice (ODQN takes "
@@ -101,9 +112,42 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
         f"both Student-t {pct}% CIs over seeds. Saw {max_reward:g}: the fraction of seeds that "
         f"received the maximum reward at least once in training. The difference is paired over "
         f"the seeds every reading shares (Student-t {pct}% CI); verdict: {ABOVE} / {BELOW} when "
-        f"the CI excludes 0, else {NO_DIFFERENCE}. Reasons: the report's deep-readings "
-        f"section.*\n")
+        f"the CI excludes 0, else {NO_DIFFERENCE}. Control: the reading this one differs from "
+        f"by its own overrides only (config `control:`), the difference paired and judged the "
+        f"same way: what the reading's change itself does. Reasons: the report's "
+        f"deep-readings section.*\n")
     return "\n".join(lines) + "\n" + caption
+
+
+def _control_sentences(table, pct, baseline, beat, odqn) -> list[str]:
+    """The mechanism paragraph: each reading against its own control, grouped by verdict, and
+    what none of the ODQN readings explains."""
+    ctl = table[table.control.map(lambda c: isinstance(c, str) and bool(c))]
+    if not len(ctl):
+        return []
+    out = ["", "Each change on its own (against its control: the reading it differs from by its "
+               "own overrides only, same seeds; config `control:`): " + "; ".join(
+                   f"{r.reading} - {r.control} "
+                   f"{_ci(r.delta_control, r.delta_control_low, r.delta_control_high)} "
+                   f"({r.verdict_control})" for r in ctl.itertuples()) + "."]
+    groups = {w: list(ctl.reading[ctl.verdict_control == w]) for w in (ABOVE, BELOW,
+                                                                        NO_DIFFERENCE)}
+    out.append(f"Changes that raise the curve at {pct}%: {', '.join(groups[ABOVE]) or 'none'}; "
+               f"that lower it: {', '.join(groups[BELOW]) or 'none'}; that change nothing "
+               f"measurable: {', '.join(groups[NO_DIFFERENCE]) or 'none'}.")
+    tested = [r for r in odqn.reading if r in set(ctl.reading)]
+    if tested and not len(beat):
+        out.append(f"What no reading explains: none of the single changes tested on ODQN "
+                   f"({', '.join(tested)}) makes it beat {baseline}, so ODQN's deficit on Taxi "
+                   f"is not explained by any one of them alone.")
+    return out
+
+
+def _control_cell(r) -> str:
+    if not isinstance(r.control, str) or not r.control:
+        return "—"
+    return (f"{r.control}: {_ci(r.delta_control, r.delta_control_low, r.delta_control_high)}, "
+            f"{r.verdict_control}")
 
 
 def _rows(table: pd.DataFrame, algo: str, baseline: str) -> pd.DataFrame:
@@ -155,6 +199,7 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
         out.append("The BDQN readings: " + "; ".join(
             f"{r.reading} {r.verdict} (difference {_ci(r.delta, r.delta_low, r.delta_high)})"
             for r in others.itertuples()) + ".")
+    out += _control_sentences(table, pct, baseline, beat, odqn)
     out.append("")
     out.append("Table: `figures/table_deep_readings.md`; the readings' reasons are in "
                "`config/config.yaml` (`deep_readings:`) and, where [ours], in the deviations.")

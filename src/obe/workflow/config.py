@@ -120,6 +120,11 @@ def _validate_deep_readings(config: dict, source: str) -> None:
     if selected and DEEP_READINGS_BASELINE not in selected:
         raise ConfigError(f"{where}/selected: every reading is compared to "
                           f"{DEEP_READINGS_BASELINE!r}; select it too")
+    for name, r in readings.items():
+        control = r.get("control")
+        if control is not None and (control not in readings or control == name):
+            raise ConfigError(f"{where}/readings/{name}/control: {control!r} is not another "
+                              f"configured reading; configured: {sorted(readings)}")
     deep = config["deep"]
     if DEEP_READINGS_BASELINE in readings:
         base = readings[DEEP_READINGS_BASELINE]
