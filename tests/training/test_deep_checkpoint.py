@@ -172,3 +172,14 @@ def test_code_hash_covers_the_training_code():
     for part in ck.CODE:
         assert (root / part).exists(), part  # a renamed module would drop out silently
     assert len(ck.code_hash()) == 64
+    # every module the deep training imports (directly or not) is hashed, but the error types
+    # and the run-table writer (they do not change a run's state)
+    import grimp
+
+    graph = grimp.build_graph("obe")
+    used = graph.find_upstream_modules("obe.training.deep") | {"obe.training.deep"}
+    used -= {"obe.errors", "obe.results", "obe.results.table"}
+    for mod in sorted(used):
+        rel = mod.split(".", 1)[1].replace(".", "/")
+        assert any(rel == part.removesuffix(".py") or rel.startswith(part + "/")
+                   or rel == part for part in ck.CODE), f"{mod} is not in CODE"

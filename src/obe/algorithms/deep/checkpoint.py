@@ -56,8 +56,12 @@ def path_for(out: str | os.PathLike) -> Path:
 
 
 #: The sources a deep run's results depend on (relative to the ``obe`` package): the
-#: networks, agents and kernels, the training loop, the environments, the shared maths.
-CODE = ("algorithms", "training", "environments", "operators.py", "torch_ops.py", "catalog.py")
+#: networks, agents and kernels, the training loop and its guards, the environments, the shared
+#: maths: every module :mod:`obe.training.deep` imports, directly or not, except the error
+#: types and the run-table writer (tests/training/test_deep_checkpoint.py checks it against the
+#: import graph). Not the tabular kernel: a change there must not void a deep checkpoint.
+CODE = ("algorithms/deep", "training/deep.py", "training/guards.py", "environments",
+        "operators.py", "torch_ops.py", "catalog.py")
 
 
 @functools.lru_cache(maxsize=1)
