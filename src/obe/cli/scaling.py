@@ -2,23 +2,24 @@
 scaling study (:mod:`obe.analysis.scaling`) from run tables to its report section."""
 from __future__ import annotations
 
-import pandas as pd
-
-from obe.analysis.scaling import (chain_scores, figure_chain_scaling, scaling_markdown,
-                                  scaling_table, section_markdown)
 from obe.cli.common import _int_at_least, _level
-from obe.results.inputs import read_csv
+
+# The analysis (scipy.stats, ~0.5 s to import) loads inside the commands, as in the other
+# command modules: every `python -m obe` process builds this parser, a restore job included.
 
 
 # --------------------------------------------------------------------------- command line
 def _cmd_scores(args) -> None:
+    from obe.analysis.scaling import chain_scores
     from obe.results import write_table
 
     write_table(chain_scores(args.runs), args.out)
 
 
 def _cmd_table(args) -> None:
+    from obe.analysis.scaling import scaling_markdown, scaling_table
     from obe.results import atomic_write_text, write_table
+    from obe.results.inputs import read_csv
 
     df = scaling_table(read_csv(args.scores, "chain-scaling scores table",
                                 columns=("algo", "n_states")), args.ci, args.min_fit,
@@ -28,10 +29,14 @@ def _cmd_table(args) -> None:
 
 
 def _cmd_plot(args) -> None:
+    from obe.analysis.scaling import figure_chain_scaling
+
     figure_chain_scaling(_read_table(args.table), args.out, args.ci)
 
 
-def _read_table(path) -> pd.DataFrame:
+def _read_table(path):
+    from obe.results.inputs import read_csv
+
     # `not_reached` is a list of lengths or empty; everything else numeric or NaN
     return read_csv(path, "chain-scaling table", columns=("algo", "not_reached"),
                     dtype={"not_reached": str}, keep_default_na=False,
@@ -51,7 +56,9 @@ def _cmd_section(args) -> None:
     import os
     from pathlib import Path
 
+    from obe.analysis.scaling import section_markdown
     from obe.results import atomic_write_text
+    from obe.results.inputs import read_csv
 
     if (args.gamma_table is None) != (args.gamma_table_md is None) \
             or (args.gamma_table is not None and args.main_gamma is None):
