@@ -71,8 +71,19 @@ def _restore(rel: str) -> pd.DataFrame:
     return pd.read_csv(io.BytesIO(unpack((DATA / rel).read_bytes(), rel)), compression="gzip")
 
 
+@pytest.fixture(scope="module")
+def published_tree(tmp_path_factory):
+    """One results tree made from data/ alone (``source=published``), shared by the two checks
+    below: each asks Snakemake for its own targets there, and Snakemake makes what is missing.
+    The grid selection that table_grid_search needs (every grid run restored, grid_select)
+    is then made once, not once per check; a check run alone still builds all it asks for."""
+    root = tmp_path_factory.mktemp("published")
+    return root, ["--config", f"output_root={root}", f"figures_dir={root}/figures",
+                  f"report_dir={root}/paper", "source=published"]
+
+
 @pytest.mark.full_scale
-def test_published_tables_regenerate_the_committed_ones(tmp_path):
+def test_published_tables_regenerate_the_committed_ones(published_tree):
     """Every committed table and Fig. 3 (OBE_FULL_CHECKS=1), or a seeded sample of two tables
     (the suite), regenerate from data/ alone, byte for byte."""
     tables = sorted(p.name for p in FIGURES.iterdir() if p.suffix in (".md", ".csv"))
@@ -80,14 +91,13 @@ def test_published_tables_regenerate_the_committed_ones(tmp_path):
     assert {Path(p).name for p in sums} >= set(tables)
     assert len(TABLE_STEMS) * 2 == len(tables)  # every table is an md + csv pair of one rule
     names = _table_sample() + (["fig3.png"] if FULL else [])
-    over = ["--config", f"output_root={tmp_path}", f"figures_dir={tmp_path}/figures",
-            f"report_dir={tmp_path}/paper", "source=published"]
-    targets = [str(tmp_path / "figures" / n) for n in names]
+    root, over = published_tree
+    targets = [str(root / "figures" / n) for n in names]
     plan = smk("-n", *targets, *over, "--quiet", "rules")
     assert "restore_published" in plan and "train_" not in plan and "theory_trace" not in plan
     smk("--cores", "2", *targets, *over)
     for name in names:
-        assert (tmp_path / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
+        assert (root / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
 
 
 def test_restored_data_tree_plans_no_training(tmp_path):
@@ -110,17 +120,17 @@ def test_restored_data_tree_plans_no_training(tmp_path):
 
 
 @pytest.mark.full_scale
-def test_published_grid_selection_is_the_recomputed_one(tmp_path):
+def test_published_grid_selection_is_the_recomputed_one(published_tree):
     """The published choice files are what grid_select computes from the published grid
     tables (published mode recomputes them and never reads the published ones)."""
-    over = ["--config", f"output_root={tmp_path}", "source=published"]
-    targets = [str(tmp_path / "grid" / f"{e}_{k}") for e in ("taxi", "acrobot")
+    root, over = published_tree
+    targets = [str(root / "grid" / f"{e}_{k}") for e in ("taxi", "acrobot")
                for k in ("choice.json", "scores.csv.gz")]
     smk("--cores", "2", *targets, *over)
     for env in ("taxi", "acrobot"):
         rel = f"grid/{env}_choice.json"
-        assert (tmp_path / rel).read_bytes() == (DATA / rel).read_bytes(), rel
-        assert (tmp_path / "grid" / f"{env}_scores.csv.gz").read_bytes() == \
+        assert (root / rel).read_bytes() == (DATA / rel).read_bytes(), rel
+        assert (root / "grid" / f"{env}_scores.csv.gz").read_bytes() == \
             unpack((DATA / "grid" / f"{env}_scores.csv.xz").read_bytes(), env)
 
 

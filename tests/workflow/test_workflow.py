@@ -1,5 +1,5 @@
 """The Snakemake DAG: dry runs, the whole smoke DAG end to end, idempotence, single-figure
-rebuilds, and config errors caught before any job runs."""
+rebuilds (config errors caught before any job runs: tests/results/test_reliability.py)."""
 import os
 import shutil
 import subprocess
@@ -97,20 +97,12 @@ def test_single_figure_rebuild_touches_only_its_rule(smoke_root):
     smk("--cores", "1", "figures", *over)
 
 
-@pytest.mark.parametrize("patch, key", [
-    ({"tabular": {"hyper": {"etaa": 1.0}}}, "etaa"),
-    ({"tabular": {"block_size": "big"}}, "tabular/block_size"),
-    ({"tabular": {"seeds": {"first": 0, "count": 0}}}, "tabular/seeds/count"),
-    ({"tabular": {"algorithms": ["ql", "sarsa"]}}, "sarsa"),
-])
-def test_bad_config_fails_before_any_job(tmp_path, patch, key):
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(yaml.safe_dump(patch))
-    proc = smk("-n", "figures", "--configfile", "config/smoke.yaml", str(bad), check=False)
-    assert proc.returncode != 0
-    text = proc.stdout + proc.stderr
-    assert key in text
-    assert "train_tabular" not in text.split("Error")[0] or "Job stats" not in text
+# Config errors caught before any job: tests/results/test_reliability.py::test_bad_input runs
+# `snakemake -n figures --configfile config/smoke.yaml <overlay>` for every config case, these
+# four overlays among them (config-unknown-key, -wrong-type, -empty-seed-set, -unknown-algorithm;
+# seeds/first is 0 already), and asserts more of each (exit != 0, no "Job stats": no job was
+# built, exactly one error line naming the key path, no traceback). The copy that stood here
+# asserted a subset of that on the same four commands; it went to save four Snakemake starts.
 
 
 def _figure_files(figures: Path) -> dict[str, bytes]:
