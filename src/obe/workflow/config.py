@@ -49,9 +49,27 @@ def _describe(err) -> str:
     return f"{where}: {err.message}"
 
 
+#: The validator of each schema file read so far, by (path, modification time, size): reading
+#: schema.yaml (pure-Python YAML) was ~90% of a validate() call, and the suite calls it
+#: thousands of times; an edited or other schema file gets its own entry.
+_VALIDATORS: dict[tuple, object] = {}
+
+
+def _validator(schema_path: Path):
+    path = Path(schema_path)
+    try:
+        stat = path.stat()
+    except OSError:
+        return strict_validator(read_yaml(path))  # read_yaml names the file in its error
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _VALIDATORS:
+        _VALIDATORS[key] = strict_validator(read_yaml(path))
+    return _VALIDATORS[key]
+
+
 def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
     """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
-    validator = strict_validator(read_yaml(schema_path))
+    validator = _validator(schema_path)
     errors = sorted(validator.iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
     if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
         raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
