@@ -4,7 +4,7 @@ naming the key path, or is a valid value that reaches the run specs as written.
 
 The bulk goes through ``obe.workflow.config.validate``, the function the Snakefile calls before any job;
 ``test_snakemake_prints_the_same_line`` links a sample of cases to the real console. Seeded
-(``derandomize``) and bounded, so a failure is reproducible and the test costs ~a minute.
+(``derandomize``) and bounded, so a failure is reproducible and the test costs seconds.
 """
 from __future__ import annotations
 
