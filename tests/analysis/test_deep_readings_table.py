@@ -127,3 +127,39 @@ def test_each_reading_against_its_control():
     with pytest.raises(ValueError, match="itself"):
         dr.readings_table(runs, bad, "bdqn_baseline", 0.95)
     assert "odqn_same: " in dr.table_markdown(t.reset_index(), 0.95, 200, 15.0, "bdqn_baseline")
+
+
+def test_an_odqn_reading_beats_bdqn_only_above_bdqn_with_the_same_change():
+    """A change that lifts both ensembles (the head drawn every step) puts the ODQN reading
+    above the baseline; it beats BDQN only if it is also above the BDQN reading with the same
+    overrides."""
+    meta = {"bdqn_baseline": {"algo": "bdqn", "source": "paper", "reason": "grid", "common": False,
+                              "hyper": {}},
+            "bdqn_step": {"algo": "bdqn", "source": "authors", "reason": "step", "common": True,
+                          "hyper": {"head_draw": "step"}},
+            "odqn_step": {"algo": "odqn", "source": "ours", "reason": "step", "common": True,
+                          "hyper": {"head_draw": "step"}},
+            "odqn_chi": {"algo": "odqn", "source": "ours", "reason": "chi", "common": True,
+                         "hyper": {"chi": 1.0}}}
+    rng = np.random.default_rng(1)
+    noise = {s: rng.normal(0, 1.0) for s in SEEDS}
+    base = lambda s, t: noise[s] + t / 100  # noqa: E731
+    runs = {"bdqn_baseline": _run("bdqn", base, lambda s: False),
+            "bdqn_step": _run("bdqn", lambda s, t: base(s, t) + 5 + 0.1 * (s % 2), lambda s: True),
+            "odqn_step": _run("odqn", lambda s, t: base(s, t) + 4 + 0.1 * (s % 3), lambda s: True),
+            "odqn_chi": _run("odqn", lambda s, t: base(s, t) + (0.01 if s % 2 else -0.01),
+                             lambda s: False)}
+    t = dr.readings_table(runs, meta, "bdqn_baseline", 0.95).set_index("reading")
+    assert t.loc["odqn_step", "bdqn_same"] == "bdqn_step" and t.loc["odqn_chi", "bdqn_same"] == ""
+    assert t.loc["odqn_step", "verdict"] == dr.ABOVE
+    assert t.loc["odqn_step", "verdict_same"] == dr.BELOW
+    assert t.loc["bdqn_step", "bdqn_same"] == ""  # only ODQN readings have one
+    sec = dr.section_markdown(t.reset_index(), 0.95, "bdqn_baseline", None)
+    assert sec.startswith("**No.**") and "but none above BDQN with the same change" in sec
+    assert "against bdqn_step (below)" in sec
+    assert "Of the ODQN readings, 1 are above the baseline, 0 below and 1 show no" in sec
+    # without the BDQN reading of that change, being above the baseline is enough
+    alone = {k: v for k, v in runs.items() if k != "bdqn_step"}
+    sec2 = dr.section_markdown(dr.readings_table(alone, meta, "bdqn_baseline", 0.95), 0.95,
+                               "bdqn_baseline", None)
+    assert sec2.startswith("**Yes.**") and "odqn_step" in sec2

@@ -24,7 +24,12 @@ ABOVE, BELOW, NO_DIFFERENCE, BASELINE_WORD = "above", "below", "no difference", 
 COLUMNS = ["reading", "algo", "source", "reason", "n", "final", "final_low", "final_high",
            "curve", "curve_low", "curve_high", "saw_max", "delta", "delta_low", "delta_high",
            "verdict", "control", "delta_control", "delta_control_low", "delta_control_high",
-           "verdict_control"]
+           "verdict_control", "bdqn_same", "delta_same", "delta_same_low", "delta_same_high",
+           "verdict_same"]
+#: ``bdqn_same``: for an ODQN reading, the BDQN reading with the same change (the same
+#: ``hyper`` overrides and ``common``), and the paired difference against it: the paper's claim
+#: (ODQN beats BDQN) under that change. An ODQN reading beats BDQN only if it is above the
+#: baseline and, where BDQN ran with the same change, above that too.
 
 
 def reading_scores(run: pd.DataFrame) -> pd.DataFrame:
@@ -62,9 +67,28 @@ def readings_table(runs: dict[str, pd.DataFrame], readings: dict, baseline: str,
             vc = _verdict(dc)
         else:
             control, dc, vc = "", (np.nan, np.nan, np.nan), ""
+        same = _same_change_bdqn(name, readings, scores)
+        if same:
+            ds = t_interval((s.auc - scores[same].auc.reindex(s.index)).to_numpy(), ci)
+            vs = _verdict(ds)
+        else:
+            ds, vs = (np.nan, np.nan, np.nan), ""
         rows.append([name, r["algo"], r["source"], r["reason"], len(s), *f, *c,
-                     float(s.reached.mean()), *d, verdict, control, *dc, vc])
+                     float(s.reached.mean()), *d, verdict, control, *dc, vc, same, *ds, vs])
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def _same_change_bdqn(name: str, readings: dict, scores: dict) -> str:
+    """The BDQN reading run with ``name``'s change (same ``hyper`` and ``common``), for an ODQN
+    reading; ``""`` when it is not ODQN or none was run."""
+    r = readings[name]
+    if r["algo"] != "odqn":
+        return ""
+    for other, o in readings.items():
+        if other in scores and o["algo"] == "bdqn" and o.get("hyper", {}) == r.get("hyper", {}) \
+                and o.get("common") == r.get("common"):
+            return other
+    return ""
 
 
 def _verdict(d) -> str:
@@ -95,14 +119,15 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
     lines = [f"| reading | algo | source | n | final return [{pct}% CI] "
              f"| curve mean [{pct}% CI] | saw {max_reward:g} "
              f"| curve mean - {baseline} [{pct}% CI] | verdict "
-             f"| control: curve mean - control [{pct}% CI], verdict |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"| control: curve mean - control [{pct}% CI], verdict "
+             f"| BDQN, same change: curve mean - it [{pct}% CI], verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         diff = "—" if r.verdict == BASELINE_WORD else _ci(r.delta, r.delta_low, r.delta_high)
         lines.append(f"| {r.reading} | {r.algo.upper()} | {r.source} | {r.n} "
                      f"| {_ci(r.final, r.final_low, r.final_high)} "
                      f"| {_ci(r.curve, r.curve_low, r.curve_high)} | {r.saw_max:.0%} "
-                     f"| {diff} | {r.verdict} | {_control_cell(r)} |")
+                     f"| {diff} | {r.verdict} | {_control_cell(r)} | {_same_cell(r)} |")
     caption = (
         f"\n*Deep readings on Taxi (config `deep_readings:`): each reading is one job of the n "
         f"grid seeds at the grid's budget ({budget:,} steps) on BDQN's grid choice (ODQN takes "
@@ -114,7 +139,9 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
         f"the seeds every reading shares (Student-t {pct}% CI); verdict: {ABOVE} / {BELOW} when "
         f"the CI excludes 0, else {NO_DIFFERENCE}. Control: the reading this one differs from "
         f"by its own overrides only (config `control:`), the difference paired and judged the "
-        f"same way: what the reading's change itself does. Reasons: the report's "
+        f"same way: what the reading's change itself does. BDQN, same change: for an ODQN "
+        f"reading, the BDQN reading with the same overrides, the paper's claim under that "
+        f"change. Reasons: the report's "
         f"deep-readings section.*\n")
     return "\n".join(lines) + "\n" + caption
 
@@ -138,9 +165,17 @@ def _control_sentences(table, pct, baseline, beat, odqn) -> list[str]:
     tested = [r for r in odqn.reading if r in set(ctl.reading)]
     if tested and not len(beat):
         out.append(f"What no reading explains: none of the single changes tested on ODQN "
-                   f"({', '.join(tested)}) makes it beat {baseline}, so ODQN's deficit on Taxi "
-                   f"is not explained by any one of them alone.")
+                   f"({', '.join(tested)}) makes it beat BDQN ({baseline}, or BDQN with the "
+                   f"same change where it ran): the advantage the paper reports for ODQN on "
+                   f"Taxi is produced by none of them.")
     return out
+
+
+def _same_cell(r) -> str:
+    if not isinstance(r.bdqn_same, str) or not r.bdqn_same:
+        return "—"
+    return (f"{r.bdqn_same}: {_ci(r.delta_same, r.delta_same_low, r.delta_same_high)}, "
+            f"{r.verdict_same}")
 
 
 def _control_cell(r) -> str:
@@ -162,7 +197,10 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
     odqn = _rows(table, "odqn", baseline)
     others = table[(table.reading != baseline) & (table.algo != "odqn")]
     out = []
-    beat = odqn[odqn.verdict == ABOVE]
+    above = odqn[odqn.verdict == ABOVE]
+    # above the baseline, and above BDQN with the same change where that was run
+    beat = above[above.bdqn_same.map(lambda b: not (isinstance(b, str) and b))
+                 | (above.verdict_same == ABOVE)]
     n_seeds = int(base.n)
     lead = (f"**{'Yes' if len(beat) else 'No'}.** Against BDQN's baseline ({baseline}: the "
             f"grid's run at its chosen point, curve mean {_ci(base.curve, base.curve_low, base.curve_high)}, "
@@ -172,9 +210,18 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
         lead += "no ODQN reading is selected."
     elif len(beat):
         lead += (f"{len(beat)} of {len(odqn)} ODQN readings have a curve mean above it with "
-                 f"{pct}% confidence: " + ", ".join(
-                     f"{r.reading} ({r.reason}; difference {_ci(r.delta, r.delta_low, r.delta_high)})"
-                     for r in beat.itertuples()) + ".")
+                 f"{pct}% confidence (and above BDQN with the same change, where it ran): "
+                 + ", ".join(f"{r.reading} ({r.reason}; difference "
+                             f"{_ci(r.delta, r.delta_low, r.delta_high)})"
+                             for r in beat.itertuples()) + ".")
+    elif len(above):
+        lead += (f"{len(above)} of {len(odqn)} ODQN readings have a curve mean above it with "
+                 f"{pct}% confidence, but none above BDQN with the same change: " + "; ".join(
+                     f"{r.reading} is {_ci(r.delta, r.delta_low, r.delta_high)} above "
+                     f"{baseline} and {_ci(r.delta_same, r.delta_same_low, r.delta_same_high)} "
+                     f"against {r.bdqn_same} ({r.verdict_same})" for r in above.itertuples())
+                 + ": under the same change BDQN does as well or better, so the change, not "
+                 "optimism, makes the difference.")
     else:
         best = odqn.sort_values("delta", ascending=False).iloc[0]
         lead += (f"none of the {len(odqn)} ODQN readings has a curve mean above it with {pct}% "
@@ -190,8 +237,8 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
     out.append("")
     if len(odqn):
         below = odqn[odqn.verdict == BELOW]
-        out.append(f"Of the ODQN readings, {len(beat)} are above the baseline, {len(below)} "
-                   f"below and {len(odqn) - len(beat) - len(below)} show no difference at "
+        out.append(f"Of the ODQN readings, {len(above)} are above the baseline, {len(below)} "
+                   f"below and {len(odqn) - len(above) - len(below)} show no difference at "
                    f"{pct}%; their fraction of seeds that saw the maximum reward ranges "
                    f"{odqn.saw_max.min():.0%}-{odqn.saw_max.max():.0%} "
                    f"(baseline {base.saw_max:.0%}).")
