@@ -383,11 +383,8 @@ deep:
 # readings against odqn_baseline, the BDQN ones and odqn_baseline (the paper's claim on one
 # engine) against bdqn_baseline_common, that one against bdqn_baseline (the engine).
 deep_readings:
-  selected: [bdqn_baseline, bdqn_baseline_common, odqn_baseline, bdqn_head_per_step,
-             odqn_head_per_step, odqn_qe_continuing, odqn_qe_own_torso, odqn_chi_1]
-                           # [ours] the readings to run: `all` or a list of names. Eight of the
-                           #        nine are trained and published (issue 23, by parts);
-                           #        odqn_chi_0.5 is next (~1,000 CPU-s on the fast engine): then `all`
+  selected: all            # [ours] the readings to run: `all` or a list of names (all nine are
+                           #        trained and published, issue 23, by parts)
   common:                  # [ours] hyper applied to every reading with common: true: the fast
     conv_engine: fused     #        conv engine and flush-to-zero of issue 22 (docs/deep_speed.md;
     flush_denormals: true  #        ~2x cheaper); bdqn_baseline_common checks on the grid's own
