@@ -76,7 +76,7 @@ set-resources:
     mem_mb: 1000
     runtime: 70
     cpus_per_task: 1
-  train_deep_reading:  # 5 job(s): <= 3065 s wall, <= 590 MB (slowest: odqn_baseline_block0.tsv)
+  train_deep_reading:  # 8 job(s): <= 3065 s wall, <= 590 MB (slowest: odqn_baseline_block0.tsv)
     mem_mb: 1000
     runtime: 80
     cpus_per_task: 1
