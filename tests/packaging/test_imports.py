@@ -102,3 +102,39 @@ def test_a_wrong_import_makes_a_circle(broken_copy):
     path = broken_copy / "obe" / "errors.py"
     path.write_text(path.read_text() + "\nfrom obe.results import table  # noqa: E402\n")
     assert ["obe.errors", "obe.results.table"] in _circles("obe", broken_copy)
+
+
+#: What a ``snakemake`` start imports (the Snakefile's and the rule files' imports) and what it
+#: runs at parse time (the config check): issue 21, suite time. torch (~1 s) and numba belong to
+#: the jobs, not to the DAG.
+WORKFLOW_IMPORTS = """
+import sys
+import obe.workflow.config, obe.workflow.dag, obe.workflow.parts, obe.workflow.specs
+import obe.results.published
+obe.workflow.config.load_config("config/config.yaml")
+print(sorted(m for m in ("torch", "numba") if m in sys.modules))
+"""
+
+
+def test_the_workflow_imports_neither_torch_nor_numba():
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    res = subprocess.run([sys.executable, "-c", WORKFLOW_IMPORTS], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split("\n")[-2] == "[]", res.stdout
+
+
+@pytest.mark.parametrize("package", ["obe.algorithms.deep", "obe.algorithms.tabular"])
+def test_a_lazy_package_reexports_every_name(package):
+    """The two learner packages load their submodules on first access (PEP 562): every name of
+    ``__all__`` still resolves (``from ... import *`` too), and an unknown one is an error."""
+    import importlib
+
+    pkg = importlib.import_module(package)
+    star = {}
+    exec(f"from {package} import *", star)
+    for name in pkg.__all__:
+        assert star[name] is getattr(pkg, name), name
+    assert set(pkg.__all__) <= set(dir(pkg))
+    with pytest.raises(AttributeError, match="no attribute"):
+        getattr(pkg, "no_such_name")

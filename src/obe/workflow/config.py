@@ -87,7 +87,7 @@ def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -
 
 def _validate_sensitivity(config: dict, source: str) -> None:
     """What the schema cannot say about the readings: names, and overrides that are read."""
-    from obe.algorithms.tabular import RELEVANT
+    from obe.algorithms.tabular.hyper import RELEVANT
 
     sens = config["sensitivity"]
     readings = sens["readings"]
@@ -125,7 +125,7 @@ def _validate_deep_readings(config: dict, source: str) -> None:
     sec = config.get("deep_readings")
     if not sec:
         return
-    from obe.training.deep import check_options, validate_hyper
+    from obe.training.deep_hyper import check_options, validate_hyper
 
     readings = sec["readings"]
     where = f"{source}: deep_readings"

@@ -74,7 +74,7 @@ def tabular_spec(config: dict, env: str, algo: str, block: int) -> dict:
     _require("tabular algorithm", algo, tab["algorithms"])
     seeds = _seed_block(tab["seeds"], tab["block_size"], block, "seed block")
     e = tab["envs"][env]
-    from obe.algorithms.tabular import OPTIONAL, RELEVANT
+    from obe.algorithms.tabular.hyper import OPTIONAL, RELEVANT
 
     available = dict(OPTIONAL, **tab["hyper"], init_value=float(e["oiql_init"]))
     # only what this algorithm reads: an unrelated change (say BQL's mask) reruns nothing else;

@@ -58,17 +58,57 @@ Package layout (one concept per module; every name is re-exported here, so
 """
 from __future__ import annotations
 
-from . import kernels
-from .agents import AGENTS, BDQN, DQN, ODQN, PopulationAgent, make_agent
-from .evaluation import (VOTE_TIE_TOL, finite_horizon_return, vote_actions, vote_counts,
-                         vote_policy)
-from .hyper import ALGOS, DeepHyper
-from .networks import TAXI_NETWORKS, ConvHeads, MLPEnsemble, OneHotHeads, taxi_images
-from .optim import SQRT_FLOOR, PopulationAdam
-from .reference import ReferenceConvHeads, ReferenceMLP, ReferenceOneHotHeads
-from .replay import Batch, PopulationReplay
-from .streams import NOISE_CHUNK, STREAMS, UniformStream, seed_streams
-from .targets import bootstrap_target, eta_update, optimistic_qe_target
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the same names, for type checkers and the import graph (grimp,
+    # lint-imports: the layers see the edges they saw before)
+    from . import kernels
+    from .agents import AGENTS, BDQN, DQN, ODQN, PopulationAgent, make_agent
+    from .evaluation import (VOTE_TIE_TOL, finite_horizon_return, vote_actions, vote_counts,
+                             vote_policy)
+    from .networks import TAXI_NETWORKS, ConvHeads, MLPEnsemble, OneHotHeads, taxi_images
+    from .optim import SQRT_FLOOR, PopulationAdam
+    from .reference import ReferenceConvHeads, ReferenceMLP, ReferenceOneHotHeads
+    from .replay import Batch, PopulationReplay
+    from .streams import NOISE_CHUNK, STREAMS, UniformStream, seed_streams
+    from .targets import bootstrap_target, eta_update, optimistic_qe_target
+
+#: Where each re-exported name lives. The package is lazy (PEP 562): a name's submodule is
+#: imported on the name's first access, so importing a torch-free piece (say
+#: :mod:`.hyper`, which the workflow's specs and config check read) does not import torch
+#: and numba. ``from obe.algorithms.deep import X`` works as before.
+_SOURCES = {
+    "kernels": None,  # the submodule itself
+    **dict.fromkeys(("AGENTS", "BDQN", "DQN", "ODQN", "PopulationAgent", "make_agent"),
+                    "agents"),
+    **dict.fromkeys(("VOTE_TIE_TOL", "finite_horizon_return", "vote_actions", "vote_counts",
+                     "vote_policy"), "evaluation"),
+    **dict.fromkeys(("ALGOS", "DeepHyper"), "hyper"),
+    **dict.fromkeys(("TAXI_NETWORKS", "ConvHeads", "MLPEnsemble", "OneHotHeads",
+                     "taxi_images"), "networks"),
+    **dict.fromkeys(("SQRT_FLOOR", "PopulationAdam"), "optim"),
+    **dict.fromkeys(("ReferenceConvHeads", "ReferenceMLP", "ReferenceOneHotHeads"),
+                    "reference"),
+    **dict.fromkeys(("Batch", "PopulationReplay"), "replay"),
+    **dict.fromkeys(("NOISE_CHUNK", "STREAMS", "UniformStream", "seed_streams"), "streams"),
+    **dict.fromkeys(("bootstrap_target", "eta_update", "optimistic_qe_target"), "targets"),
+}
+
+
+def __getattr__(name: str):
+    source = _SOURCES.get(name)
+    if source is None and name != "kernels":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = importlib.import_module(f".{source or name}", __name__)
+    value = module if source is None else getattr(module, name)
+    globals()[name] = value  # later accesses skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SOURCES))
+
 
 __all__ = [
     "ALGOS",

@@ -4,9 +4,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ALGOS", "DeepHyper", "OPTIONAL", "OPTION_VALUES", "OPTION_ALGOS"]
+__all__ = ["ALGOS", "DeepHyper", "OPTIONAL", "OPTION_VALUES", "OPTION_ALGOS", "CONV_ENGINES"]
 
 ALGOS = ("dqn", "bdqn", "odqn")
+
+#: How :class:`~obe.algorithms.deep.networks.ConvHeads` computes its training gradient:
+#: "autograd" (the default, every committed table) or "fused"
+#: (:mod:`obe.algorithms.deep.conv_fused`; the run spec's ``conv_engine``, config/config.yaml).
+#: Defined here, torch-free, so the config check reads it without torch (:mod:`.networks`
+#: re-exports it).
+CONV_ENGINES = ("autograd", "fused")
 
 #: The deep readings' options (issue 23, config ``deep_readings:``), each at the value that is
 #: today's behaviour: a run spec or a run table holds one only off this default, so every

@@ -9,15 +9,12 @@ import torch.nn.functional as F
 
 from . import kernels
 from .conv_fused import conv_loss_grad
+from .hyper import CONV_ENGINES
 from ...environments.tabular import TabularMDP
 
 __all__ = ["MLPEnsemble", "taxi_images", "ConvHeads", "OneHotHeads", "TAXI_NETWORKS",
            "CONV_ENGINES", "QE_TORSOS"]
 
-#: How :class:`ConvHeads` computes its training gradient: "autograd" (the default, every
-#: committed table) or "fused" (:mod:`obe.algorithms.deep.conv_fused`; the run spec's
-#: ``conv_engine``, config/config.yaml).
-CONV_ENGINES = ("autograd", "fused")
 #: Where :class:`ConvHeads` puts member 0 (ODQN's Q_E): on the shared torso ("shared", the
 #: paper) or on a conv layer of its own ("own"; the run spec's ``qe_torso``, issue 23).
 QE_TORSOS = ("shared", "own")

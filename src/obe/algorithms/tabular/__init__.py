@@ -21,12 +21,44 @@ re-exported here; the kernel's private pieces are imported from :mod:`.kernel`.
 from obe.algorithms.tabular.hyper import (ALGORITHMS, BQL, INERT, N_FIXED_SLOTS, OIQL, OPTIONAL,
                                           OPTIONS, OQL, QL, RELEVANT, U_EPS, U_HEAD, U_RAND,
                                           U_START, U_TIE, U_TRANS, TabularHyper)
-from obe.algorithms.tabular.kernel import (BlockState, draw_uniforms, init_block, init_tables,
-                                           qe_restart_state, run_chunk, seed_streams)
-from obe.algorithms.tabular.evaluation import (evaluate_block, greedy_policy, mean_greedy_policy,
-                                               policy_return)
-from obe.algorithms.tabular.targets import definition1_target, oql_targets
-from obe.algorithms.tabular.reference import ReferenceStep, reference_run
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the same names, for type checkers and the import graph (grimp,
+    # lint-imports: the layers see the edges they saw before)
+    from obe.algorithms.tabular.kernel import (BlockState, draw_uniforms, init_block,
+                                               init_tables, qe_restart_state, run_chunk,
+                                               seed_streams)
+    from obe.algorithms.tabular.evaluation import (evaluate_block, greedy_policy,
+                                                   mean_greedy_policy, policy_return)
+    from obe.algorithms.tabular.targets import definition1_target, oql_targets
+    from obe.algorithms.tabular.reference import ReferenceStep, reference_run
+
+#: Where each re-exported name outside :mod:`.hyper` lives. Those are lazy (PEP 562): a name's
+#: submodule (the numba kernel among them) is imported on the name's first access, so the
+#: workflow's specs and config check, which read :mod:`.hyper` only, do not import numba.
+#: ``from obe.algorithms.tabular import X`` works as before.
+_SOURCES = {
+    **dict.fromkeys(("BlockState", "draw_uniforms", "init_block", "init_tables",
+                     "qe_restart_state", "run_chunk", "seed_streams"), "kernel"),
+    **dict.fromkeys(("evaluate_block", "greedy_policy", "mean_greedy_policy", "policy_return"),
+                    "evaluation"),
+    **dict.fromkeys(("definition1_target", "oql_targets"), "targets"),
+    **dict.fromkeys(("ReferenceStep", "reference_run"), "reference"),
+}
+
+
+def __getattr__(name: str):
+    if name not in _SOURCES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_SOURCES[name]}", __name__), name)
+    globals()[name] = value  # later accesses skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SOURCES))
+
 
 __all__ = [
     "ALGORITHMS", "BQL", "INERT", "N_FIXED_SLOTS", "OIQL", "OPTIONAL", "OPTIONS", "OQL", "QL",
