@@ -60,8 +60,8 @@ def path_for(out: str | os.PathLike) -> Path:
 #: maths: every module :mod:`obe.training.deep` imports, directly or not, except the error
 #: types and the run-table writer (tests/training/test_deep_checkpoint.py checks it against the
 #: import graph). Not the tabular kernel: a change there must not void a deep checkpoint.
-CODE = ("algorithms/deep", "training/deep.py", "training/guards.py", "environments",
-        "operators.py", "torch_ops.py", "catalog.py")
+CODE = ("algorithms/deep", "training/deep.py", "training/deep_hyper.py", "training/guards.py",
+        "environments", "operators.py", "torch_ops.py", "catalog.py")
 
 
 @functools.lru_cache(maxsize=1)
