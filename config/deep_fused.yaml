@@ -34,11 +34,11 @@ deep:
         - {algo: dqn, network: onehot, hidden: 128}   # round 1: picked
         - {algo: bdqn, network: conv, hidden: 256}    # round 2
         - {algo: dqn, network: onehot, hidden: 256}   # round 2
-        # round 3: both round-2 extensions were picked again (provisional, from the round-2
-        # tables against the committed round-1 ones, /tmp-free: see data/partial/deep_fused/
-        # STATUS.md and the closing note of 2026-12-16: BDQN conv 256 noboot 1.153 [0.014,
-        # 2.291] and boot 0.554 over conv 128 boot 0.343; DQN one-hot 256 5.231 over 128 3.808):
-        # 512, the rule's last width
+        # round 3: both round-2 extensions were picked again (provisional: the round-2 tables
+        # of data/partial/deep_fused/ scored with the committed round-1 ones,
+        # `python benchmarks/grid_provisional.py --env taxi --widths 256`: BDQN conv 256 noboot
+        # 1.153 [0.014, 2.291] and boot 0.554 over conv 128 boot 0.343; DQN one-hot 256 5.231
+        # over 128 3.808): 512, the rule's last width
         - {algo: bdqn, network: conv, hidden: 512}    # round 3
         - {algo: dqn, network: onehot, hidden: 512}   # round 3
       acrobot:
