@@ -46,3 +46,9 @@ deep:
         - {algo: dqn, network: mlp, hidden: 128}      # round 1: picked
         - {algo: bdqn, network: mlp, hidden: 256}     # round 2
         - {algo: dqn, network: mlp, hidden: 256}      # round 2
+        # round 3: both round-2 extensions were picked again (`python
+        # benchmarks/grid_provisional.py --env acrobot --widths 256`: BDQN 256 boot -207.6
+        # [-250.0, -165.2] over 128 boot -211.1, CIs overlapping; DQN 256 -163.3 over 128
+        # -211.6): 512, the rule's last width
+        - {algo: bdqn, network: mlp, hidden: 512}     # round 3
+        - {algo: dqn, network: mlp, hidden: 512}      # round 3

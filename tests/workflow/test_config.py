@@ -67,5 +67,5 @@ def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
                 assert spec == deep_grid_spec(base, *key)
     new = {(e, p["hidden"]) for e in ("taxi", "acrobot") for p in grid_points(fused, e)} - {
         (k[0], k[3]) for k in old}
-    # the second width round, and the third where the second was picked again (Taxi)
-    assert new == {("taxi", 256), ("acrobot", 256), ("taxi", 512)}
+    # the second width round, and the third where the second was picked again
+    assert new == {("taxi", 256), ("acrobot", 256), ("taxi", 512), ("acrobot", 512)}
