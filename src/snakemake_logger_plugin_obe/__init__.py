@@ -36,8 +36,9 @@ FIELD = re.compile(r"^(\s*)(input|output|log|benchmark|reason|shell|params|wildc
 SHELL = re.compile(r"^\s*(shell|Shell command)\s*:")
 
 
-#: A line that is a list (Snakemake's dry-run summary of rules per reason): wrapped, not cut.
-LIST = re.compile(r"^(\s*)\S+(, \S+){3,}$")
+#: A line that is a list (Snakemake's dry-run summary of rules per reason), or the start
+#: banner's echo of the command line: wrapped, not cut.
+LIST = re.compile(r"^(\s*)(\S+(, \S+){3,}|Command: .*)$")
 
 
 def shorten(line: str, limit: int = LIMIT, keep_shell: bool = False) -> str:
@@ -59,8 +60,10 @@ def shorten(line: str, limit: int = LIMIT, keep_shell: bool = False) -> str:
         return f"{head} ... (+{items} items, {len(rest)} chars more)"
     listed = LIST.match(line)
     if listed:
-        return textwrap.fill(line.strip(), width=limit, initial_indent=listed.group(1),
-                             subsequent_indent=listed.group(1), break_long_words=False,
+        indent = listed.group(1)
+        more = indent + ("    " if listed.group(2).startswith("Command: ") else "")
+        return textwrap.fill(line.strip(), width=limit, initial_indent=indent,
+                             subsequent_indent=more, break_long_words=False,
                              break_on_hyphens=False)
     return line
 

@@ -41,3 +41,12 @@ def test_obe_console_full_turns_it_off(monkeypatch, full):
     else:
         monkeypatch.delenv("OBE_CONSOLE_FULL", raising=False)
     assert (shorten_text(text) == text) == bool(full)
+
+
+def test_the_banners_command_line_is_wrapped_whole():
+    line = "  Command: snakemake --cores 2 figures --config " + " ".join(
+        f"key{i}=/tmp/pytest-of-root/pytest-1/smoke0/x{i}" for i in range(12))
+    wrapped = shorten(line).split("\n")
+    assert len(wrapped) > 1 and all(len(w) <= LIMIT for w in wrapped)
+    assert wrapped[0].startswith("  Command: ") and wrapped[1].startswith("      ")
+    assert " ".join(w.strip() for w in wrapped) == line.strip()
