@@ -127,7 +127,8 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
         lines.append(f"| {r.reading} | {r.algo.upper()} | {r.source} | {r.n} "
                      f"| {_ci(r.final, r.final_low, r.final_high)} "
                      f"| {_ci(r.curve, r.curve_low, r.curve_high)} | {r.saw_max:.0%} "
-                     f"| {diff} | {r.verdict} | {_control_cell(r)} | {_same_cell(r)} |")
+                     f"| {diff} | {r.verdict} | {_pair_cell(r, 'control', 'control')} "
+                     f"| {_pair_cell(r, 'bdqn_same', 'same')} |")
     caption = (
         f"\n*Deep readings on Taxi (config `deep_readings:`): each reading is one job of the n "
         f"grid seeds at the grid's budget ({budget:,} steps) on BDQN's grid choice (ODQN takes "
@@ -171,18 +172,15 @@ def _control_sentences(table, pct, baseline, beat, odqn) -> list[str]:
     return out
 
 
-def _same_cell(r) -> str:
-    if not isinstance(r.bdqn_same, str) or not r.bdqn_same:
+def _pair_cell(r, column: str, suffix: str) -> str:
+    """The cell ``<other>: difference [CI], verdict`` of row ``r``'s comparison with the reading
+    in ``column``, whose numbers are ``delta_<suffix>``, its CI and ``verdict_<suffix>``; a dash
+    where there is none."""
+    other = getattr(r, column)
+    if not isinstance(other, str) or not other:
         return "—"
-    return (f"{r.bdqn_same}: {_ci(r.delta_same, r.delta_same_low, r.delta_same_high)}, "
-            f"{r.verdict_same}")
-
-
-def _control_cell(r) -> str:
-    if not isinstance(r.control, str) or not r.control:
-        return "—"
-    return (f"{r.control}: {_ci(r.delta_control, r.delta_control_low, r.delta_control_high)}, "
-            f"{r.verdict_control}")
+    d = [getattr(r, f"delta_{suffix}{end}") for end in ("", "_low", "_high")]
+    return f"{other}: {_ci(*d)}, {getattr(r, f'verdict_{suffix}')}"
 
 
 def _rows(table: pd.DataFrame, algo: str, baseline: str) -> pd.DataFrame:
