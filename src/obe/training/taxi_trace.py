@@ -24,10 +24,10 @@ import numba
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (BQL, OIQL, QL, U_HEAD, U_START, U_TRANS, TabularHyper,
+from obe.algorithms.tabular import (BQL, OIQL, QL, U_TRANS, TabularHyper,
                                     draw_uniforms, evaluate_block, init_block, qe_restart_state)
-from obe.algorithms.tabular.kernel import (_act, _learning_rates, _update_bql, _update_ql,
-                                           _update_oql)
+from obe.algorithms.tabular.kernel import (_act, _begin_step, _learning_rates, _update_bql,
+                                           _update_ql, _update_oql)
 from obe.catalog import TRACE_PHASES as PHASES
 from obe.catalog import TRACE_SNAPSHOT as SNAPSHOT
 from obe.catalog import TRACE_WINDOW as WINDOW
@@ -81,17 +81,7 @@ def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, nee
         rates = np.empty(M + 1)
         for t in range(T):
             u = uniforms[b, t]
-            if need_reset[b]:
-                s0 = 0
-                while s0 < S - 1 and start_cum[s0] <= u[U_START]:
-                    s0 += 1
-                s_cur[b] = s0
-                head[b] = min(int(u[U_HEAD] * M), M - 1)
-                t_ep[b] = 0
-                ep_ret[b] = 0.0
-                need_reset[b] = False
-            elif head_step:
-                head[b] = min(int(u[U_HEAD] * M), M - 1)
+            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step)
             s = s_cur[b]
             a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
                      scratch)

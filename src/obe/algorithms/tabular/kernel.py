@@ -221,6 +221,24 @@ def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch, restart):
     q_e[s, a] += rates[M] * (y_e - q_e[s, a])
 
 
+@numba.njit(cache=True)
+def _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step):
+    """Seed ``b``'s step start: a new episode (start state, head) after a reset, else the head
+    drawn again when it is drawn every step (``head_step``)."""
+    if need_reset[b]:
+        S = start_cum.shape[0]
+        s0 = 0
+        while s0 < S - 1 and start_cum[s0] <= u[U_START]:
+            s0 += 1
+        s_cur[b] = s0
+        head[b] = min(int(u[U_HEAD] * M), M - 1)
+        t_ep[b] = 0
+        ep_ret[b] = 0.0
+        need_reset[b] = False
+    elif head_step:
+        head[b] = min(int(u[U_HEAD] * M), M - 1)
+
+
 @numba.njit(cache=True, parallel=True)
 def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
                step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, horizon,
@@ -234,17 +252,7 @@ def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_r
         rates = np.empty(M + 1)
         for t in range(T):
             u = uniforms[b, t]
-            if need_reset[b]:
-                s0 = 0
-                while s0 < S - 1 and start_cum[s0] <= u[U_START]:
-                    s0 += 1
-                s_cur[b] = s0
-                head[b] = min(int(u[U_HEAD] * M), M - 1)
-                t_ep[b] = 0
-                ep_ret[b] = 0.0
-                need_reset[b] = False
-            elif head_step:
-                head[b] = min(int(u[U_HEAD] * M), M - 1)
+            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step)
             s = s_cur[b]
             a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
                      scratch)
