@@ -7,9 +7,10 @@
   in the rows (two seeds of every tabular (env, algo) at the full budget; two seeds of one deep
   Acrobot block at the full budget), is bit-identical to the committed rows; seeds are
   batch-invariant, so a sub-block reproduces the block's rows. The tabular kernel is IEEE
-  arithmetic without fastmath, so it is checked exactly everywhere; the deep half runs numba
-  and MKL code chosen for the host CPU, so it is checked exactly on the CPU model recorded in
-  ``data/run_info.json`` (the machine type that made the data) and to a tolerance elsewhere.
+  arithmetic without fastmath, so it is checked exactly everywhere; the deep kernels' sums are
+  reassociated for numba's target CPU, which obe pins on every AVX-512 host (Intel or AMD,
+  ``obe.numba_target``), so they are checked exactly there and against the block's range
+  elsewhere.
 
 Scale: the suite (`python -m pytest -q`) checks a seeded sample (two of the ten tables, one
 fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); `.ci/run`
@@ -32,6 +33,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from obe import numba_target
 from obe.results.published import read_sums, unpack
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -191,21 +193,29 @@ def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
 def test_retrained_deep_seeds_match(tmp_path):
     """Seeds 0 and 1 of the committed Acrobot DQN block (OBE_FULL_CHECKS=1), or seed 0 alone
     (the suite; a sub-block of one is as batch-invariant as one of two), retrained at the full
-    budget, give the committed rows."""
+    budget, give the committed rows: bit for bit wherever numba compiles for the pinned target
+    (every AVX-512 host, Intel or AMD: ``obe.numba_target``), in the block's range elsewhere."""
     seeds = [0, 1] if FULL else [0]
     committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
     again = _retrain(dict(_spec(committed), seeds=seeds), tmp_path)
     cols = ["seed", "step", "metric", "value"]
     mine = committed[committed.seed.isin(seeds)][cols].reset_index(drop=True)
     got = again[cols].reset_index(drop=True)
-    recorded = json.loads((DATA / "run_info.json").read_text())["cpu"]
-    here = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
-                 .splitlines() if ln.startswith("model name")), "")
-    if here == recorded:
+    if numba_target.pin() == numba_target.TARGET:  # the target that reproduces data/'s bits
         pd.testing.assert_frame_equal(got, mine, check_exact=True)
-    else:  # another vector unit may round differently: same rows, close returns
-        assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
-        assert np.allclose(got.value, mine.value, rtol=0.05, atol=5.0, equal_nan=True)
+        return
+    # A host without AVX-512 (obe.numba_target): numba's own target sums the kernels' reductions
+    # in another order, the last bits of the first updates differ, and 50k steps of RL amplify
+    # them (as on an AMD EPYC before the pin: the retrained seed 0 equals the committed one up
+    # to step 14,000, then its curve is another draw). What holds there: the same rows, and
+    # each retrained seed's final results inside the committed block's range over its 50 seeds.
+    assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
+    last = committed[committed.step == committed.step.max()]
+    for metric in ("eval_return", "steps_to_max_reward"):
+        block = last[last.metric == metric].value
+        mine_final = got[(got.step == got.step.max()) & (got.metric == metric)].value
+        assert mine_final.between(block.min(), block.max()).all(), (metric, list(mine_final),
+                                                                   block.min(), block.max())
 
 
 @pytest.mark.parametrize("env", ["taxi", "acrobot"])

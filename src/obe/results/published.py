@@ -168,7 +168,8 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
 
 def run_info(source: str) -> dict:
     """Provenance of a results tree: where its tables came from, Python, the pinned packages,
-    the CPU (numba and MKL results are bit-identical per machine type), the git commit."""
+    the CPU and numba's target (the deep bits depend on the target: ``obe.numba_target``), the
+    git commit."""
     import platform
     import subprocess
     from importlib import metadata
@@ -188,8 +189,9 @@ def run_info(source: str) -> dict:
         commit = ""
     names = ("numpy", "torch", "numba", "scipy", "pandas", "matplotlib", "rliable", "snakemake")
     return {"source": source, "python": platform.python_version(),
-            "platform": platform.platform(), "cpu": cpu, "git_commit": commit,
-            "packages": {n: metadata.version(n) for n in names}}
+            "platform": platform.platform(), "cpu": cpu,
+            "numba_target": os.environ.get("NUMBA_CPU_NAME") or "host",  # obe.numba_target
+            "git_commit": commit, "packages": {n: metadata.version(n) for n in names}}
 
 
 # --------------------------------------------------------------------------- checksums
