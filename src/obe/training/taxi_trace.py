@@ -24,10 +24,9 @@ import numba
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (BQL, OIQL, QL, U_TRANS, TabularHyper,
-                                    draw_uniforms, evaluate_block, init_block, qe_restart_state)
-from obe.algorithms.tabular.kernel import (_act, _begin_step, _learning_rates, _update_bql,
-                                           _update_ql, _update_oql)
+from obe.algorithms.tabular import (TabularHyper, draw_uniforms, evaluate_block, init_block,
+                                    qe_restart_state)
+from obe.algorithms.tabular.kernel import _act, _begin_step, _end_step, _transition_update
 from obe.catalog import TRACE_PHASES as PHASES
 from obe.catalog import TRACE_SNAPSHOT as SNAPSHOT
 from obe.catalog import TRACE_WINDOW as WINDOW
@@ -74,8 +73,7 @@ def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, nee
                   first_try3, last_entry, window):
     """``_run_chunk``'s loop (one seed after the other) with the mechanism's counters."""
     B, T, _ = uniforms.shape
-    M, S, A = q.shape[1], q.shape[2], q.shape[3]
-    K = next_state.shape[2]
+    M, A = q.shape[1], q.shape[3]
     for b in range(B):
         scratch = np.empty(max(2 * M, A))
         rates = np.empty(M + 1)
@@ -95,34 +93,17 @@ def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, nee
                     tries[b, j] += 1
                     if n_pass[s] == 3 and first_try3[b] < 0:
                         first_try3[b] = now
-            k = 0
-            while k < K - 1 and cum_prob[s, a, k] <= u[U_TRANS]:
-                k += 1
-            s2 = next_state[s, a, k]
-            r = reward[s, a, k]
-            done = terminal[s2]
-            _learning_rates(code, n_sa[b], n_upd[b], s, a, u, boot_p, alpha_init, alpha_exp,
-                            alpha_offset, per_member, rates)
-            if code == QL or code == OIQL:
-                _update_ql(q[b], s, a, r, s2, done, rates[0], gamma)
-            elif code == BQL:
-                _update_bql(q[b], s, a, r, s2, done, rates, gamma, u, boot_p)
-            else:
-                _update_oql(q[b], q_e[b], s, a, r, s2, done, rates, gamma, eta, scratch,
-                            qe_restart)
+            s2, r, done = _transition_update(code, q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
+                                             next_state, cum_prob, reward, terminal, gamma, eta,
+                                             alpha_init, alpha_exp, alpha_offset, per_member,
+                                             boot_p, scratch, rates, qe_restart)
             if done:
                 entries[b, min((now - 1) // window, entries.shape[1] - 1), n_pass[s]] += 1
                 last_entry[b] = now
             if n_pass[s2] == 3 and first_hold3[b] < 0:
                 first_hold3[b] = now
-            ep_ret[b] += r
-            t_ep[b] += 1
-            if first_max[b] < 0 and r >= max_reward:
-                first_max[b] = now
-            if done or t_ep[b] >= horizon:
-                ret_sum[b] += ep_ret[b]
-                ret_count[b] += 1
-                need_reset[b] = True
+            _end_step(b, r, done, now, ep_ret, t_ep, first_max, max_reward, horizon, ret_sum,
+                      ret_count, need_reset)
             s_cur[b] = s2
 
 

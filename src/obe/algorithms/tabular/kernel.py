@@ -239,14 +239,52 @@ def _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_
         head[b] = min(int(u[U_HEAD] * M), M - 1)
 
 
+@numba.njit(cache=True)
+def _transition_update(code, q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob, reward,
+                       terminal, gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member,
+                       boot_p, scratch, rates, qe_restart):
+    """One seed's transition from (s, a) drawn from ``u`` and its algorithm's update (``q``,
+    ``q_e``, ``n_sa``, ``n_upd`` are the seed's own slices). Returns (s2, r, done)."""
+    K = next_state.shape[2]
+    k = 0
+    while k < K - 1 and cum_prob[s, a, k] <= u[U_TRANS]:
+        k += 1
+    s2 = next_state[s, a, k]
+    r = reward[s, a, k]
+    done = terminal[s2]
+    _learning_rates(code, n_sa, n_upd, s, a, u, boot_p, alpha_init, alpha_exp, alpha_offset,
+                    per_member, rates)
+    if code == QL or code == OIQL:
+        _update_ql(q, s, a, r, s2, done, rates[0], gamma)
+    elif code == BQL:
+        _update_bql(q, s, a, r, s2, done, rates, gamma, u, boot_p)
+    else:
+        _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch, qe_restart)
+    return s2, r, done
+
+
+@numba.njit(cache=True)
+def _end_step(b, r, done, now, ep_ret, t_ep, first_max, max_reward, horizon, ret_sum,
+              ret_count, need_reset):
+    """Seed ``b``'s step end at global step ``now``: the episode's return and length, the
+    first step the maximal reward was seen, and the episode's end (done or the horizon)."""
+    ep_ret[b] += r
+    t_ep[b] += 1
+    if first_max[b] < 0 and r >= max_reward:
+        first_max[b] = now
+    if done or t_ep[b] >= horizon:
+        ret_sum[b] += ep_ret[b]
+        ret_count[b] += 1
+        need_reset[b] = True
+
+
 @numba.njit(cache=True, parallel=True)
 def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
                step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, horizon,
                gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member, head_step, oql_mean,
                eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count, qe_restart):
     B, T, _ = uniforms.shape
-    M, S, A = q.shape[1], q.shape[2], q.shape[3]
-    K = next_state.shape[2]
+    M, A = q.shape[1], q.shape[3]
     for b in numba.prange(B):
         scratch = np.empty(max(2 * M, A))
         rates = np.empty(M + 1)
@@ -256,29 +294,12 @@ def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_r
             s = s_cur[b]
             a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
                      scratch)
-            k = 0
-            while k < K - 1 and cum_prob[s, a, k] <= u[U_TRANS]:
-                k += 1
-            s2 = next_state[s, a, k]
-            r = reward[s, a, k]
-            done = terminal[s2]
-            _learning_rates(code, n_sa[b], n_upd[b], s, a, u, boot_p, alpha_init, alpha_exp,
-                            alpha_offset, per_member, rates)
-            if code == QL or code == OIQL:
-                _update_ql(q[b], s, a, r, s2, done, rates[0], gamma)
-            elif code == BQL:
-                _update_bql(q[b], s, a, r, s2, done, rates, gamma, u, boot_p)
-            else:
-                _update_oql(q[b], q_e[b], s, a, r, s2, done, rates, gamma, eta, scratch,
-                            qe_restart)
-            ep_ret[b] += r
-            t_ep[b] += 1
-            if first_max[b] < 0 and r >= max_reward:
-                first_max[b] = step0 + t + 1
-            if done or t_ep[b] >= horizon:
-                ret_sum[b] += ep_ret[b]
-                ret_count[b] += 1
-                need_reset[b] = True
+            s2, r, done = _transition_update(code, q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
+                                             next_state, cum_prob, reward, terminal, gamma, eta,
+                                             alpha_init, alpha_exp, alpha_offset, per_member,
+                                             boot_p, scratch, rates, qe_restart)
+            _end_step(b, r, done, step0 + t + 1, ep_ret, t_ep, first_max, max_reward, horizon,
+                      ret_sum, ret_count, need_reset)
             s_cur[b] = s2
 
 
