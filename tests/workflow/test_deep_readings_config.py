@@ -125,15 +125,24 @@ def test_publish_part_waits_for_the_grid_and_lists_the_readings(paper, tmp_path)
 
 
 def test_published_mode_leaves_unpublished_readings_out(tmp_path):
-    """The committed data/ holds no readings yet: `figures` from published data plans neither
-    their training nor their table (and still builds), instead of failing on missing data."""
+    """A data/ that holds no readings' tables (the committed one before they were published):
+    `figures` from published data plans neither their training nor their table (and still
+    builds), instead of failing on missing data. The data/ here is the committed one, linked
+    entry by entry, without ``runs/deep_readings``."""
+    data = tmp_path / "data"
+    (data / "runs").mkdir(parents=True)
+    for entry in (ROOT / "data").iterdir():
+        if entry.name != "runs":
+            (data / entry.name).symlink_to(entry)
+    for entry in (ROOT / "data" / "runs").iterdir():
+        if entry.name != "deep_readings":
+            (data / "runs" / entry.name).symlink_to(entry)
     snakemake = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
     proc = subprocess.run([snakemake, "-n", "figures", "--config", "source=published",
-                           f"output_root={tmp_path}/r", "--quiet", "rules"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=600)
+                           f"data_dir={data}", f"output_root={tmp_path}/r", "--quiet", "rules"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     text = proc.stdout + proc.stderr
-    if (ROOT / "data" / "runs" / "deep_readings").exists():
-        pytest.skip("the readings are published: they are part of `figures`")
     assert "deep readings' tables are not published" in text
     assert "train_deep_reading" not in proc.stdout and "table_deep_readings" not in proc.stdout
+    assert "table_deep_summary" in proc.stdout      # the rest of `figures` is still planned
