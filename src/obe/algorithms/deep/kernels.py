@@ -33,9 +33,10 @@ seed's arithmetic). ``fastmath`` is restricted to ``reassoc`` and ``contract``
 propagate as IEEE says). The summation order differs from the ``bmm`` path
 (kept for CUDA devices), so the two paths agree to float32 rounding, not bit
 for bit (``tests/test_deep.py`` checks both against autograd and per-seed
-``nn.Module``s). numba compiles for the host CPU, so a machine with other
-vector units (e.g. AVX2 instead of AVX-512) may round differently; like MKL's
-kernels, the results are reproducible per machine type and thread count.
+``nn.Module``s). The reassociated sums' lanes follow numba's target CPU, which
+``obe.numba_target`` pins on every AVX-512 host (Intel or AMD alike give the
+same bits); a CPU without AVX-512 compiles for its own target and may round
+differently.
 """
 from __future__ import annotations
 
