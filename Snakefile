@@ -174,8 +174,10 @@ onstart:
     )
 
 
-# Cheap drawing/report rules run where Snakemake runs (on a cluster: the login node), which
-# saves a queue wait per figure.
+# Cheap drawing/table/report rules (each reads an aggregated file: a summary, a curve table,
+# the theory checks' data; seconds, no training) run where Snakemake runs (on a cluster: the
+# login node), which saves a queue wait and a job's Snakemake start per figure. The rules
+# that train, aggregate run tables or resample (bootstrap) stay cluster jobs.
 localrules:
     figures,
     fig1_entropic_map,
@@ -188,6 +190,19 @@ localrules:
     run_info,
     reproduction_check,
     publish,
+    table_tabular_summary,
+    table_deep_summary,
+    table_summary,
+    table_grid_search,
+    table_sensitivity,
+    fig_sensitivity,
+    fig_deep_readings,
+    theory_moment_table,
+    theory_moment_figure,
+    theory_visits_table,
+    theory_visits_figure,
+    theory_taylor_table,
+    theory_taylor_figure,
 
 
 rule figures:

@@ -124,7 +124,7 @@ drop_stale_locks() {
   local out
   for out in .snakemake/locks/*.output.lock; do
     [ -e "$out" ] || continue
-    grep -qv -e "^$SLURM_ROOT/" -e "^$LOCAL_ROOT/" "$out" && continue
+    grep -qv -e "^$SLURM_ROOT/" -e "^$LOCAL_ROOT/" -e "^$PWD/$LOCAL_ROOT/" "$out" && continue
     echo "removing stale lock ${out%.output.lock}.{input,output}.lock"
     rm -f "$out" "${out%.output.lock}.input.lock"
   done
@@ -231,7 +231,7 @@ mkdir -p "$LOGDIR"
 phase_start slurm_run
 rm -rf "$SLURM_ROOT"
 mapfile -t SLURM_CFG < <(root_config "$SLURM_ROOT")
-mapfile -t LOCAL_CFG < <(root_config "$LOCAL_ROOT")
+mapfile -t LOCAL_CFG < <(root_config "$PWD/$LOCAL_ROOT")  # absolute: as the suite's tree
 echo "output overrides: ${SLURM_CFG[*]}"
 # CI-only overrides: this cluster has no accounting (squeue, not sacct), and a short first
 # status check instead of the profile's 30 s keeps CI short (each DAG level waits for one).
@@ -262,9 +262,16 @@ phase_end
 
 # ------------------------------------------------------------------ 6. same DAG locally
 phase_start local_run
-rm -rf "$LOCAL_ROOT"
-smk local_run "${SMOKE[@]}" --profile profiles/local --config "${LOCAL_CFG[@]}" \
-  || fail "local smoke run failed"
+# .ci/run's test suite ran the smoke DAG locally into $LOCAL_ROOT (OBE_SMOKE_ROOT, the same
+# paths): where that tree is complete and up to date, it is the local run; else run it here.
+if [ -d "$LOCAL_ROOT" ] && snakemake -n "${SMOKE[@]}" --config "${LOCAL_CFG[@]}" 2>&1 \
+     | grep -q "Nothing to be done"; then
+  echo "local run: the test suite's smoke tree $LOCAL_ROOT (complete, up to date)"
+else
+  rm -rf "$LOCAL_ROOT"
+  smk local_run "${SMOKE[@]}" --profile profiles/local --config "${LOCAL_CFG[@]}" \
+    || fail "local smoke run failed"
+fi
 phase_end
 
 # ------------------------------------------------------------------ 7. byte-identical tables

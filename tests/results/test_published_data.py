@@ -13,10 +13,10 @@
   elsewhere.
 
 Scale: the suite (`python -m pytest -q`) checks a seeded sample (two of the ten tables, one
-fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); `.ci/run`
-runs the full-scale checks once more as a step of its own, `OBE_FULL_CHECKS=1 python -m pytest
--q -m full_scale` (every table and Fig. 3, all twelve retrained, two deep seeds), which fails
-CI like any test.
+fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); under
+``OBE_FULL_CHECKS=1`` (`.ci/run` sets it for its one run of the suite; alone:
+`OBE_FULL_CHECKS=1 python -m pytest -q -m full_scale`) they check everything: every table and
+Fig. 3, all twelve retrained, two deep seeds.
 """
 import hashlib
 import io

@@ -34,9 +34,20 @@ def test_dry_run_builds_dag(configfile):
 
 @pytest.fixture(scope="module")
 def smoke_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("smoke")
-    over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={root}",
-            f"figures_dir={root}/figures", f"report_dir={root}/paper", f"data_dir={root}/data"]
+    """The smoke DAG, run once for the module. Under ``OBE_SMOKE_ROOT`` (a path relative to
+    the repository, set by .ci/run) the tree is made there and kept: .ci/slurm_test.sh then
+    compares its SLURM run with it instead of running the smoke DAG locally once more."""
+    keep = os.environ.get("OBE_SMOKE_ROOT")
+    if keep:
+        if Path(keep).is_absolute() or ".." in Path(keep).parts:
+            raise ValueError(f"OBE_SMOKE_ROOT={keep}: give a path inside the repository, "
+                             "relative to it (e.g. results/smoke_local)")
+        shutil.rmtree(ROOT / keep, ignore_errors=True)
+        root = where = ROOT / keep  # absolute, as the tests' targets below
+    else:
+        root = where = tmp_path_factory.mktemp("smoke")
+    over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={where}",
+            f"figures_dir={where}/figures", f"report_dir={where}/paper", f"data_dir={where}/data"]
     proc = smk("--cores", "2", "figures", *over)
     (root / "console.txt").write_text(proc.stdout + proc.stderr)
     return root, over
