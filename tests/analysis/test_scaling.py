@@ -15,7 +15,8 @@ from obe.errors import ConfigError
 from obe.workflow.specs import (scaling_algos, scaling_eval_every, scaling_lengths,
                                 scaling_reuses_main, scaling_spec, scaling_steps, tabular_blocks,
                                 tabular_spec)
-from obe.analysis.scaling import fit_growth, scaling_markdown, scaling_table, section_markdown
+from obe.analysis.scaling import fit_growth, scaling_markdown, scaling_table
+from obe.analysis.scaling_section import section_markdown
 from obe.analysis.statistics import format_steps, km_median
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from obe.analysis import scaling_bootstrap as sb
-from obe.analysis.scaling import scaling_markdown, scaling_table, section_markdown
+from obe.analysis.scaling import scaling_markdown, scaling_table
+from obe.analysis.scaling_section import section_markdown
 from obe.analysis.statistics import km_median
 
 

@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from obe.analysis.scaling import _budget_check, scaling_table
+from obe.analysis.scaling import scaling_table
+from obe.analysis.scaling_section import _budget_check
 from obe.analysis.scaling_gamma import (frontier_reach, gamma_markdown, gamma_sentence,
                                         gamma_table)
 from obe.errors import ConfigError

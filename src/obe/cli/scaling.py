@@ -56,7 +56,7 @@ def _cmd_section(args) -> None:
     import os
     from pathlib import Path
 
-    from obe.analysis.scaling import section_markdown
+    from obe.analysis.scaling_section import section_markdown
     from obe.results import atomic_write_text
     from obe.results.inputs import read_csv
 
