@@ -34,7 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def load_v1(commit: str):
     src = subprocess.run(["git", "show", f"{commit}:src/obe/algorithms/deep/conv_fused.py"],
-                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+                         cwd=ROOT, capture_output=True, text=True, check=True,
+                         timeout=60).stdout
     path = Path(tempfile.mkdtemp()) / "conv_fused_v1.py"
     path.write_text(src)
     spec = importlib.util.spec_from_file_location("conv_fused_v1", path)

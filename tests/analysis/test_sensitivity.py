@@ -83,7 +83,7 @@ def test_bad_reading_fails_before_any_job(tmp_path):
     overlay = _overlay(tmp_path, {"bad": _reading(hyper={"alpha_counter": "shared"})})
     proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "figures", "--configfile",
                            str(overlay), "--config", f"output_root={tmp_path}/r"],
-                          cwd=REPO, capture_output=True, text=True)
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
     assert proc.returncode != 0
     assert "sensitivity/readings/bad/hyper/alpha_counter" in proc.stdout + proc.stderr
     assert not (tmp_path / "r").exists()

@@ -132,7 +132,8 @@ def test_snakemake_rerun_after_sigkill_resumes_byte_identical(tmp_path):
         assert run.poll() is None and time.time() < deadline, run.stdout.read()
         time.sleep(0.05)
     time.sleep(random.uniform(0.0, 1.0))
-    job = subprocess.run(["pgrep", "-f", "--", f"--out {out}"], capture_output=True, text=True)
+    job = subprocess.run(["pgrep", "-f", "--", f"--out {out}"], capture_output=True, text=True,
+                         timeout=30)
     pids = [int(p) for p in job.stdout.split()]
     assert pids, "the training job was not found"
     for pid in pids:  # the job's processes only (its shell and python), by id

@@ -230,7 +230,7 @@ def test_snakemake_prints_the_same_line(tmp_path, overlay, needle):
     path.write_text(text)
     proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "figures", "--configfile",
                            str(SMOKE_OVERLAY), str(path)], cwd=ROOT, capture_output=True,
-                          text=True)
+                          text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0 and f"error: config: {needle}" in out, out[-2000:]
     assert "Traceback" not in out
@@ -250,7 +250,8 @@ def test_theory_schedule_names_are_unique_before_any_job(index, name, needle):
 def test_source_published_without_data_is_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "figures", "--configfile",
                            str(SMOKE_OVERLAY), "--config", "source=published",
-                           f"data_dir={tmp_path}/none"], cwd=ROOT, capture_output=True, text=True)
+                           f"data_dir={tmp_path}/none"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0 and "Traceback" not in out and "File \"" not in out, out[-2000:]
     assert f"error: config: source: 'published', but" in out and f"{tmp_path}/none" in out

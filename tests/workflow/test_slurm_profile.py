@@ -109,7 +109,7 @@ def test_local_profile(known_options):
 def test_slurm_test_script_is_executable_bash():
     assert SLURM_TEST.is_file(), f"{SLURM_TEST} missing"
     assert os.access(SLURM_TEST, os.X_OK), f"{SLURM_TEST} is not executable"
-    subprocess.run(["bash", "-n", str(SLURM_TEST)], check=True)
+    subprocess.run(["bash", "-n", str(SLURM_TEST)], check=True, timeout=30)
 
 
 @pytest.mark.skipif(os.environ.get("OBE_SLURM_TEST") != "1",

@@ -54,10 +54,19 @@ def running(results: Path, since: float, now: float | None = None) -> list[tuple
     return out
 
 
+#: A dry run of the whole paper DAG takes ~5 s; ten minutes means it hangs.
+PLAN_TIMEOUT = 600
+
+
 def planned_jobs(args: list[str]) -> dict[str, int]:
     """{rule: count} of the jobs ``snakemake -n <args>`` would run."""
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", *args, "--quiet", "rules"],
-                          cwd=ROOT, capture_output=True, text=True)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", *args, "--quiet",
+                               "rules"], cwd=ROOT, capture_output=True, text=True,
+                              timeout=PLAN_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        raise InputError(f"plan: `snakemake -n {' '.join(args)}` gave no plan within "
+                         f"{PLAN_TIMEOUT} s") from None
     if proc.returncode != 0:
         tail = (proc.stdout + proc.stderr).strip().splitlines()[-1:] or ["no output"]
         raise InputError(f"plan: `snakemake -n {' '.join(args)}` failed: {tail[0]}")
