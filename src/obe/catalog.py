@@ -34,6 +34,21 @@ def with_network(hyper: dict, network: str) -> dict:
     return out
 
 
+#: The keys of one grid point's setting (a choice file entry).
+SETTING = ("network", "hidden", "bootstrap")
+
+
+def merge_choice(hyper: dict, choice: dict, algo: str) -> dict:
+    """The final run's hyper dict with (network, hidden, bootstrap) from the grid's choice
+    (the other networks' settings dropped, as in the grid's spec of that point)."""
+    if algo not in choice:
+        raise ValueError(f"grid choice file has no setting for {algo!r}: {sorted(choice)}")
+    if any(k in hyper for k in SETTING):
+        raise ValueError("final-run spec already fixes network/hidden/bootstrap; use_grid must "
+                         "be false")
+    return with_network({**hyper, **choice[algo]}, choice[algo]["network"])
+
+
 # --------------------------------------------------------------------------- rules every stage checks
 def whole_periods(steps: int, every: int) -> bool:
     """A run's budget is a positive number of whole evaluation periods (``every`` >= 1)."""

@@ -8,7 +8,8 @@ from obe.workflow.config import check_config
 from obe.workflow.config import REPO, load_config, load_smoke
 from obe.errors import ConfigError
 from obe.workflow.specs import deep_final_spec, deep_grid_spec, grid_points
-from obe.analysis.grid import choose, merge_choice, score_grid
+from obe.analysis.grid import choose, score_grid
+from obe.catalog import merge_choice
 
 
 def _runs(points):

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from obe.analysis.grid import merge_choice
+from obe.catalog import merge_choice
 from obe.errors import ConfigError
 from obe.workflow.config import PAPER_CONFIG, load_config, load_smoke, validate
 from obe.workflow.dag import (deep_reading_grid_runs, deep_reading_run, deep_reading_trained,

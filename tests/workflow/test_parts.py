@@ -10,7 +10,7 @@ from obe import cli, results
 from obe.results.contract import spec_budget
 from obe.workflow.specs import deep_final_spec, deep_grid_spec, grid_points, grid_tag
 from obe.workflow.config import load_smoke
-from obe.analysis.grid import merge_choice
+from obe.catalog import merge_choice
 from obe.workflow.parts import deep_part
 from obe.results.published import restore_tree
 

@@ -16,10 +16,8 @@ import pandas as pd
 
 from obe import results
 from obe.analysis.statistics import t_interval
-from obe.catalog import DEEP_NETWORKS, with_network
+from obe.catalog import DEEP_NETWORKS, SETTING
 
-#: The keys of one grid point's setting (a choice file entry).
-SETTING = ("network", "hidden", "bootstrap")
 
 
 def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
@@ -81,17 +79,6 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
                f"and ODQN in the final runs, DQN's by DQN. Ties: the "
                f"network listed first in the config, smaller width, then bootstrapping off.*\n")
     return "\n".join(lines) + "\n" + caption
-
-
-def merge_choice(hyper: dict, choice: dict, algo: str) -> dict:
-    """The final run's hyper dict with (network, hidden, bootstrap) from the grid's choice
-    (the other networks' settings dropped, as in the grid's spec of that point)."""
-    if algo not in choice:
-        raise ValueError(f"grid choice file has no setting for {algo!r}: {sorted(choice)}")
-    if any(k in hyper for k in SETTING):
-        raise ValueError("final-run spec already fixes network/hidden/bootstrap; use_grid must "
-                         "be false")
-    return with_network({**hyper, **choice[algo]}, choice[algo]["network"])
 
 
 def is_finite_scores(scores: pd.DataFrame) -> bool:

@@ -68,7 +68,7 @@ def _with_choice(spec: dict, choice_path: str | None) -> dict:
         return spec
     if spec.get("kind") != "deep":
         raise InputError("--choice: only deep final runs read a grid choice file")
-    from obe.analysis.grid import merge_choice
+    from obe.catalog import merge_choice
 
     choice = read_choice(choice_path, [spec.get("algo")])
     try:

@@ -22,7 +22,7 @@ from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks,
 from obe.workflow.dag import (deep_reading_benchmark, deep_reading_run, deep_reading_trained,
                               final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
                               grid_scores)
-from obe.analysis.grid import merge_choice
+from obe.catalog import merge_choice
 
 
 @dataclass
