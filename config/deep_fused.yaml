@@ -40,7 +40,9 @@ deep:
         # 1.153 [0.014, 2.291] and boot 0.554 over conv 128 boot 0.343; DQN one-hot 256 5.231
         # over 128 3.808): 512, the rule's last width
         - {algo: bdqn, network: conv, hidden: 512}    # round 3
-        - {algo: dqn, network: onehot, hidden: 512}   # round 3
+        - {algo: dqn, network: onehot, hidden: 512}   # round 3 (trained: provisional score
+                                                      # 3.742 [1.888, 5.597] under 256's 5.231:
+                                                      # the DQN pick is interior at 256)
       acrobot:
         - {algo: bdqn, network: mlp, hidden: 128}     # round 1: picked
         - {algo: dqn, network: mlp, hidden: 128}      # round 1: picked
@@ -51,4 +53,6 @@ deep:
         # [-250.0, -165.2] over 128 boot -211.1, CIs overlapping; DQN 256 -163.3 over 128
         # -211.6): 512, the rule's last width
         - {algo: bdqn, network: mlp, hidden: 512}     # round 3
-        - {algo: dqn, network: mlp, hidden: 512}      # round 3
+        - {algo: dqn, network: mlp, hidden: 512}      # round 3 (trained: provisional -158.0
+                                                      # [-170.3, -145.8] over 256's -163.3: picked
+                                                      # at the rule's last width, where it stops)
