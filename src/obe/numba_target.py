@@ -13,7 +13,7 @@ all 50,000 steps; ``haswell`` (AVX2 only) differs again.
 So every ``obe`` process (a job of the DAG, a test, a benchmark) sets ``NUMBA_CPU_NAME`` to
 :data:`TARGET` before numba loads, on every host whose CPU has the target's AVX-512 subsets
 (Intel from Skylake-SP, AMD from Zen 4); elsewhere numba keeps the host's target and the deep
-tables may differ in the last bits (README, "Determinism"). A ``NUMBA_CPU_NAME`` set by the
+tables may differ in the last bits (README, *Speed*). A ``NUMBA_CPU_NAME`` set by the
 user is left alone. The tabular kernels use no fast-math flag: their bits do not depend on the
 target (the retrained tabular tables are bit-identical on both machines above).
 """
@@ -43,8 +43,9 @@ def host_flags(cpuinfo: str = "/proc/cpuinfo") -> set[str]:
 
 
 def pin(flags: set[str] | None = None) -> str | None:
-    """Set ``NUMBA_CPU_NAME`` to :data:`TARGET` for this process where the host runs it (and
-    numba has compiled nothing yet); return the target in force (None: the host's own)."""
+    """Set ``NUMBA_CPU_NAME`` to :data:`TARGET` for this process where the host runs it; return
+    the target in force (None: the host's own). It must run before numba's first compile, which
+    importing ``obe`` ensures for every ``obe`` process."""
     if "NUMBA_CPU_NAME" in os.environ:
         return os.environ["NUMBA_CPU_NAME"] or None
     if not set(NEEDS) <= (host_flags() if flags is None else flags):
