@@ -100,6 +100,13 @@ TAB_BENCHMARKS = (
 )
 
 
+#: The command of every tabular-kind training rule (train_tabular, train_sensitivity,
+#: train_scaling, train_scaling_gamma): one run spec -> its run table, written once here.
+TRAIN_SHELL = (
+    "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+)
+
+
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
 include: "workflow/rules/deep_readings.smk"

@@ -102,7 +102,7 @@ rule train_scaling:
     params:
         spec=lambda w: canonical_json(scaling_spec(config, int(w.n), w.algo, int(w.block))),
     shell:
-        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        TRAIN_SHELL
 
 
 rule train_scaling_gamma:
@@ -126,7 +126,7 @@ rule train_scaling_gamma:
     params:
         spec=lambda w: canonical_json(gamma_check_spec(config, int(w.n), w.algo, int(w.block))),
     shell:
-        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        TRAIN_SHELL
 
 
 rule table_chain_scaling_gamma:

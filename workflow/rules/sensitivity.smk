@@ -60,7 +60,7 @@ rule train_sensitivity:
     params:
         spec=lambda w: canonical_json(reading_spec(config, w.reading, w.env, w.algo, int(w.block))),
     shell:
-        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        TRAIN_SHELL
 
 
 rule summary_sensitivity:

@@ -21,7 +21,7 @@ rule train_tabular:
     params:
         spec=lambda w: canonical_json(tabular_spec(config, w.env, w.algo, int(w.block))),
     shell:
-        "python -m obe train --spec '{params.spec}' --out {output} --threads {threads} > {log} 2>&1"
+        TRAIN_SHELL
 
 
 # --------------------------------------------------------------------------- aggregation
