@@ -19,7 +19,6 @@ from obe.analysis.statistics import t_interval
 from obe.catalog import DEEP_NETWORKS, SETTING
 
 
-
 def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
     """One row per grid point: mean of the per-seed curve means, with a Student-t CI."""
     ev = runs[runs.metric == results.EVAL_RETURN].copy()
