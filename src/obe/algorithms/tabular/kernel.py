@@ -221,7 +221,7 @@ def _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch, restart):
     q_e[s, a] += rates[M] * (y_e - q_e[s, a])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step):
     """Seed ``b``'s step start: a new episode (start state, head) after a reset, else the head
     drawn again when it is drawn every step (``head_step``)."""
@@ -239,7 +239,7 @@ def _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_
         head[b] = min(int(u[U_HEAD] * M), M - 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _transition_update(code, q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob, reward,
                        terminal, gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member,
                        boot_p, scratch, rates, qe_restart):
@@ -263,7 +263,7 @@ def _transition_update(code, q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob,
     return s2, r, done
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _end_step(b, r, done, now, ep_ret, t_ep, first_max, max_reward, horizon, ret_sum,
               ret_count, need_reset):
     """Seed ``b``'s step end at global step ``now``: the episode's return and length, the
