@@ -41,6 +41,8 @@ in the autograd path). ``torch.unique`` sorts, so the same seed gives the same b
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 
 __all__ = ["conv_loss_grad"]
@@ -52,6 +54,73 @@ _relu_backward = torch.ops.aten.threshold_backward.default
 
 def _relu_bw(grad: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
     return _relu_backward(grad, out, 0.0)
+
+
+class _Blocks(NamedTuple):
+    """The block's distinct states, seed-major: seed p's U_p = ``cnt[p]`` states at rows
+    ``[st[p], st[p] + cnt[p])`` of every per-state buffer."""
+    counts: torch.Tensor  # (P,) U_p
+    starts: torch.Tensor  # (P,) a_p
+    cnt: list[int]
+    st: list[int]
+    n_u: int  # all distinct (seed, state) pairs
+    inv: torch.Tensor  # (P, B) row of each sample's state
+    coef: torch.Tensor  # (Utot, J) the basis coefficients of each distinct state
+
+    def rows(self):
+        return zip(self.st, self.cnt)
+
+
+def _distinct_states(net, states: torch.Tensor) -> _Blocks:
+    P = states.shape[0]
+    S = net.S
+    seed = torch.arange(P, device=states.device)
+    uniq, inv = torch.unique(states + (seed * S).unsqueeze(1), sorted=True, return_inverse=True)
+    counts = torch.bincount(torch.div(uniq, S, rounding_mode="floor"), minlength=P)  # (P,) U_p
+    starts = torch.cumsum(counts, 0) - counts  # (P,) a_p
+    coef = net.phi.index_select(0, uniq - torch.repeat_interleave(seed * S, counts))  # (Utot, J)
+    return _Blocks(counts, starts, counts.tolist(), starts.tolist(), uniq.shape[0], inv, coef)
+
+
+def _features(net, conv: torch.Tensor, blk: _Blocks) -> torch.Tensor:
+    """ReLU features of every distinct state, (Utot, F+1) with the bias input 1 in column F:
+    ``coef @ conv(basis)`` per seed."""
+    P, K1 = conv.shape[0], conv.shape[2]
+    J, L, Fd = net.J, net.L, net.F
+    u_all = torch.bmm(net.basis_patches.expand(P, J * L, K1), conv.transpose(1, 2)).view(P, J, Fd)
+    feat = torch.empty(blk.n_u, Fd + 1, dtype=conv.dtype, device=conv.device)
+    feat[:, Fd] = 1.0
+    coef = blk.coef
+    for p, (a, u) in enumerate(blk.rows()):
+        torch.mm(coef[a:a + u], u_all[p], out=feat[a:a + u, :Fd])
+    feat[:, :Fd].relu_()
+    return feat
+
+
+def _conv_grad(net, dfeat_pre: torch.Tensor, feat: torch.Tensor, blk: _Blocks,
+               g: torch.Tensor) -> None:
+    """ReLU' of the features, then into the conv weights through the fixed basis:
+    ``du = coef^T dfeat`` per seed, then the basis patches (writes ``g``)."""
+    P, K1 = g.shape[0], g.shape[2]
+    J, L, C, Fd = net.J, net.L, net.C, net.F
+    d = _relu_bw(dfeat_pre, feat[:, :Fd])
+    du = torch.empty(P, J, Fd, dtype=g.dtype, device=g.device)
+    coef = blk.coef
+    for p, (a, u) in enumerate(blk.rows()):
+        torch.mm(coef[a:a + u].t(), d[a:a + u], out=du[p])
+    torch.bmm(du.view(P, J * L, C).transpose(1, 2), net.basis_patches.expand(P, J * L, K1), out=g)
+
+
+def _sample_index(net, blk: _Blocks, action: torch.Tensor) -> torch.Tensor:
+    """Flat index of Q_m(s_b, a_b) in the Q buffer (seed blocks (M, A, U_p)):
+    ``M*A*a_p + m*A*U_p + a_b*U_p + u_b``, (P*M*B,)."""
+    P = action.shape[0]
+    M, A = net.M, net.A
+    dev = action.device
+    inv_loc = blk.inv - blk.starts.unsqueeze(1)  # (P, B) seed-local distinct-state index
+    idx = ((M * A) * blk.starts).view(P, 1, 1) + torch.arange(M, device=dev).view(1, M, 1) * (
+        A * blk.counts).view(P, 1, 1) + (action * blk.counts.unsqueeze(1) + inv_loc).unsqueeze(1)
+    return idx.view(-1)
 
 
 @torch.no_grad()
@@ -72,85 +141,53 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
     conv, l1, w2, b2 = (params[k].detach() for k in ("conv", "l1", "w2", "b2"))
     own = "conv_e" in params  # issue 23, qe_torso "own": member 0 (Q_E) on a conv of its own
     P, B = states.shape
-    J, L, C, Fd, S = net.J, net.L, net.C, net.F, net.S
-    M, H, A = net.M, net.H, net.A
-    K1 = conv.shape[2]
+    Fd, M, H, A = net.F, net.M, net.H, net.A
     dev, dt = conv.device, conv.dtype
     if out is None:
         out = {k: torch.empty_like(v) for k, v in (("conv", conv), ("l1", l1), ("w2", w2),
                                                    ("b2", b2))}
     if own and "conv_e" not in out:
         out["conv_e"] = torch.empty_like(conv)
-    g_conv, g_l1, g_w2, g_b2 = out["conv"], out["l1"], out["w2"], out["b2"]
-    # --- the block's distinct states, seed-major
-    seed = torch.arange(P, device=dev)
-    uniq, inv = torch.unique(states + (seed * S).unsqueeze(1), sorted=True, return_inverse=True)
-    counts = torch.bincount(torch.div(uniq, S, rounding_mode="floor"), minlength=P)  # (P,) U_p
-    starts = torch.cumsum(counts, 0) - counts  # (P,) a_p
-    cnt, st = counts.tolist(), starts.tolist()
-    n_u = uniq.shape[0]
-    coef = net.phi.index_select(0, uniq - torch.repeat_interleave(seed * S, counts))  # (Utot, J)
-    basis = net.basis_patches  # (J*L, K+1)
-    u_all = torch.bmm(basis.expand(P, J * L, K1), conv.transpose(1, 2)).view(P, J, Fd)
-    if own:
-        conv_e = params["conv_e"].detach()
-        u_e = torch.bmm(basis.expand(P, J * L, K1), conv_e.transpose(1, 2)).view(P, J, Fd)
-        feat_e = torch.empty(n_u, Fd + 1, dtype=dt, device=dev)
-        feat_e[:, Fd] = 1.0
-    # --- forward: features (Utot, F+1) with the bias input, hidden units (seed blocks (M*H, U_p))
-    feat_aug = torch.empty(n_u, Fd + 1, dtype=dt, device=dev)
-    feat_aug[:, Fd] = 1.0
+    g_l1, g_w2, g_b2 = out["l1"], out["w2"], out["b2"]
+    blk = _distinct_states(net, states)
+    # --- forward: features (Utot, F+1), hidden units (seed blocks (M*H, U_p)), Q (M, A, U_p)
+    feat_aug = _features(net, conv, blk)
+    feat_e = _features(net, params["conv_e"].detach(), blk) if own else None
     w1 = l1.view(P, M * H, Fd + 1)
-    h_buf = torch.empty(M * H * n_u, dtype=dt, device=dev)
-    h_p = [h_buf[M * H * a:M * H * (a + u)].view(M * H, u) for a, u in zip(st, cnt)]
-    for p in range(P):
-        a, u = st[p], cnt[p]
-        torch.mm(coef[a:a + u], u_all[p], out=feat_aug[a:a + u, :Fd])
-        if own:
-            torch.mm(coef[a:a + u], u_e[p], out=feat_e[a:a + u, :Fd])
-    feat_aug[:, :Fd].relu_()
-    if own:
-        feat_e[:, :Fd].relu_()
-    for p in range(P):
-        a, u = st[p], cnt[p]
+    h_buf = torch.empty(M * H * blk.n_u, dtype=dt, device=dev)
+    h_p = [h_buf[M * H * a:M * H * (a + u)].view(M * H, u) for a, u in blk.rows()]
+    for p, (a, u) in enumerate(blk.rows()):
         if own:  # rows [0, H) are member 0's hidden units, on its own features
             torch.mm(w1[p, :H], feat_e[a:a + u].t(), out=h_p[p][:H])
             torch.mm(w1[p, H:], feat_aug[a:a + u].t(), out=h_p[p][H:])
         else:
             torch.mm(w1[p], feat_aug[a:a + u].t(), out=h_p[p])
     h_buf.relu_()
-    # --- Q of every (member, action, distinct state): seed blocks (M, A, U_p)
-    q_buf = torch.empty(M * A * n_u, dtype=dt, device=dev)
-    q_p = [q_buf[M * A * a:M * A * (a + u)].view(M, A, u) for a, u in zip(st, cnt)]
-    for p in range(P):
-        torch.baddbmm(b2[p].unsqueeze(2), w2[p], h_p[p].view(M, H, cnt[p]), out=q_p[p])
-    # flat index of Q_m(s_b, a_b) in q_buf: M*A*a_p + m*A*U_p + a_b*U_p + u_b
-    inv_loc = inv - starts.unsqueeze(1)  # (P, B) seed-local distinct-state index
-    idx = ((M * A) * starts).view(P, 1, 1) + torch.arange(M, device=dev).view(1, M, 1) * (
-        A * counts).view(P, 1, 1) + (action * counts.unsqueeze(1) + inv_loc).unsqueeze(1)
-    idx = idx.view(-1)  # (P*M*B,)
-    g = (q_buf.index_select(0, idx).view(P, M, B) - y).mul_(mask).mul_(2.0 / B)  # dL/dQ
-    G_buf = torch.zeros(M * A * n_u, dtype=dt, device=dev).index_add_(0, idx, g.view(-1))
+    q_buf = torch.empty(M * A * blk.n_u, dtype=dt, device=dev)
+    for p, (a, u) in enumerate(blk.rows()):
+        torch.baddbmm(b2[p].unsqueeze(2), w2[p], h_p[p].view(M, H, u),
+                      out=q_buf[M * A * a:M * A * (a + u)].view(M, A, u))
+    # --- dL/dQ per sample, summed per (member, action, distinct state) in sample order
+    idx = _sample_index(net, blk, action)
+    g = (q_buf.index_select(0, idx).view(P, M, B) - y).mul_(mask).mul_(2.0 / B)
+    G_buf = torch.zeros(M * A * blk.n_u, dtype=dt, device=dev).index_add_(0, idx, g.view(-1))
     # db2[p, m, a] = sum_b g[p, m, b] [a_b = a], in sample order
+    seed = torch.arange(P, device=dev)
     b_idx = (((seed * M).view(P, 1, 1) + torch.arange(M, device=dev).view(1, M, 1)) * A
              + action.unsqueeze(1)).view(-1)
     g_b2.zero_().view(-1).index_add_(0, b_idx, g.view(-1))
     # --- backward through the heads: dW2, dh (seed blocks like h_buf), ReLU'
     w2t = w2.transpose(2, 3).contiguous()  # (P, M, H, A)
     dh_buf = torch.empty_like(h_buf)
-    for p in range(P):
-        a, u = st[p], cnt[p]
+    for p, (a, u) in enumerate(blk.rows()):
         G = G_buf[M * A * a:M * A * (a + u)].view(M, A, u)
-        hp = h_p[p].view(M, H, u)
-        torch.bmm(G, hp.transpose(1, 2), out=g_w2[p])  # (M, A, H)
+        torch.bmm(G, h_p[p].view(M, H, u).transpose(1, 2), out=g_w2[p])  # (M, A, H)
         torch.bmm(w2t[p], G, out=dh_buf[M * H * a:M * H * (a + u)].view(M, H, u))
     dh_buf = _relu_bw(dh_buf, h_buf)
-    # --- first layer and the features: dW1 = dh [feat; 1]^T, dfeat = W1^T dh, ReLU'
-    dfeat = torch.empty(n_u, Fd, dtype=dt, device=dev)
-    if own:
-        dfeat_e = torch.empty(n_u, Fd, dtype=dt, device=dev)
-    for p in range(P):
-        a, u = st[p], cnt[p]
+    # --- first layer and the features: dW1 = dh [feat; 1]^T, dfeat = W1^T dh
+    dfeat = torch.empty(blk.n_u, Fd, dtype=dt, device=dev)
+    dfeat_e = torch.empty(blk.n_u, Fd, dtype=dt, device=dev) if own else None
+    for p, (a, u) in enumerate(blk.rows()):
         dh = dh_buf[M * H * a:M * H * (a + u)].view(M * H, u)
         if own:  # member 0 <- its own features; the others <- the shared torso's
             torch.mm(dh[:H], feat_e[a:a + u], out=g_l1[p, 0])
@@ -160,17 +197,8 @@ def conv_loss_grad(net, params: dict[str, torch.Tensor], states: torch.Tensor,
         else:
             torch.mm(dh, feat_aug[a:a + u], out=g_l1[p].view(M * H, Fd + 1))
             torch.mm(dh.t(), w1[p, :, :Fd], out=dfeat[a:a + u])  # (U_p, F)
-    # --- the conv layer through the fixed basis: du = coef^T dfeat, then the basis patches
-    du = torch.empty(P, J, Fd, dtype=dt, device=dev)
-
-    def conv_grad(dfeat_pre, feat, g):  # ReLU' of the features, then into the conv weights
-        d = _relu_bw(dfeat_pre, feat[:, :Fd])
-        for p in range(P):
-            a, u = st[p], cnt[p]
-            torch.mm(coef[a:a + u].t(), d[a:a + u], out=du[p])
-        torch.bmm(du.view(P, J * L, C).transpose(1, 2), basis.expand(P, J * L, K1), out=g)
-
-    conv_grad(dfeat, feat_aug, g_conv)
+    # --- the conv layer(s) through the fixed basis
+    _conv_grad(net, dfeat, feat_aug, blk, out["conv"])
     if own:
-        conv_grad(dfeat_e, feat_e, out["conv_e"])
+        _conv_grad(net, dfeat_e, feat_e, blk, out["conv_e"])
     return out
