@@ -125,100 +125,127 @@ def table_markdown(table: pd.DataFrame, n_seeds: int, n_steps: int) -> str:
 QT_TRIED, QT_UNTRIED = "Q~ (members' mean), tried pairs", "Q~ (members' mean), untried pairs"
 
 
-def section_markdown(table: pd.DataFrame, n_steps: int, early_step: int = SNAPSHOT) -> str:
-    """The report section, every number read from the table (QL = the control)."""
-    labels = [c for c in table.columns if c not in ("group", "quantity")]
-    early = f"values at {early_step:,}"
+class _Cells:
+    """Reads the mechanism table: ``v(quantity, label[, group])`` one cell as a float, ``n``
+    rounded to a count, ``gap`` Q~ + Q_E of tried minus untried pairs."""
 
-    def v(q, lab, group=None):
-        rows = table[(table.quantity == q) & ((table.group == group) if group else True)]
+    def __init__(self, table: pd.DataFrame):
+        self.table = table
+
+    def v(self, q, lab, group=None):
+        t = self.table
+        rows = t[(t.quantity == q) & ((t.group == group) if group else True)]
         return float(rows[lab].iloc[0])
 
-    def n(q, lab):
-        return int(round(v(q, lab)))
+    def n(self, q, lab):
+        return int(round(self.v(q, lab)))
 
-    def gap(lab, group):  # tried minus untried, of Q~ + Q_E
+    def gap(self, lab, group):  # tried minus untried, of Q~ + Q_E
+        v = self.v
         return (v(QT_TRIED, lab, group) + v("Q_E, tried pairs", lab, group)
                 - v(QT_UNTRIED, lab, group)
                 - v("Q_E, untried pairs", lab, group))
 
-    n_seeds = sum(n(f, labels[0]) for f in FAILURES) + n("seeds that saw 15", labels[0])
+
+def _oql_against_ql(c: _Cells, n_steps: int, early_step: int, n_seeds: int) -> list[str]:
+    """The three mechanism bullets, OQL against the QL control."""
+    v, n, early = c.v, c.n, f"values at {early_step:,}"
+    return [
+        "- **Which actions the optimistic policy ever tries.** After "
+        f"{early_step:,} steps OQL has never tried {v('share of live pairs never tried', 'OQL', early):.0%} "
+        f"of the live state-action pairs (QL {v('share of live pairs never tried', 'QL', early):.0%}), "
+        f"after {n_steps:,} still {v('share of live pairs never tried', 'OQL', 'values at the end'):.0%} "
+        f"(QL {v('share of live pairs never tried', 'QL', 'values at the end'):.0%}). A tried pair's Q~ "
+        "bootstraps from a max over the members' random initial values (mean_m max_a' "
+        "Q~_m(s')), so it sits above an untried one's (few rewards are seen by then): at "
+        f"{early_step:,}, Q~ {v(QT_TRIED, 'OQL', early):.2f} "
+        f"against {v(QT_UNTRIED, 'OQL', early):.2f}, while Q_E, "
+        f"the optimism, is {v('Q_E, tried pairs', 'OQL', early):.2f} on tried pairs and "
+        f"{v('Q_E, untried pairs', 'OQL', early):.2f} on untried ones: greedy on Q~_head + Q_E, "
+        f"an untried action is {c.gap('OQL', early):.2f} less attractive on average, and the "
+        "policy keeps to the pairs it has tried.",
+        "- **Collecting the passengers.** Median first step holding all three: OQL "
+        f"{_cell(v('median first step holding all three (seeds that did)', 'OQL'))} "
+        f"({n('seeds that ever held all three passengers', 'OQL')} of {n_seeds} seeds), QL "
+        f"{_cell(v('median first step holding all three (seeds that did)', 'QL'))} "
+        f"({n('seeds that ever held all three passengers', 'QL')}).",
+        "- **The absorbing goal.** Next to the goal with no passenger OQL tried the goal move "
+        f"on {v('share of visits with 0 aboard that tried the goal move', 'OQL'):.2%} of its "
+        f"visits (QL {v('share of visits with 0 aboard that tried the goal move', 'QL'):.2%}); "
+        "once tried, its Q~ is r = 0 with no future, below the bootstrapped values of the other "
+        "moves. Q_E of the goal move minus the other moves' there: "
+        f"{v('Q_E goal move - other moves, next to the goal, early', 'OQL'):.3f} at "
+        f"{early_step:,}, {v('Q_E goal move - other moves, next to the goal, at the end', 'OQL'):.3f} at the end: "
+        "Q_E is lower on the goal move, as in the deep diagnosis, but by far less than the "
+        "Q~ gap above. With three aboard OQL tried the goal move on "
+        f"{v('share of visits with 3 aboard that tried the goal move', 'OQL'):.0%} of its visits "
+        f"next to the goal (QL {v('share of visits with 3 aboard that tried the goal move', 'QL'):.0%}).",
+    ]
+
+
+def _label_line(c: _Cells, lab: str, n_seeds: int) -> str:
+    """One learner's line: how many seeds saw 15, and where the others stopped."""
+    v, n = c.v, c.n
+    n_fail = sum(n(f, lab) for f in FAILURES)
+    if n_fail == 0:
+        return f"- {lab}: every seed saw 15."
+    top = max(v(f, lab) for f in FAILURES)
+    first = " and ".join(f for f in FAILURES if v(f, lab) == top)
+    parts = "; ".join(f"{f}: {n(f, lab)}" for f in FAILURES)
+    return (
+        f"- {lab}: {n('seeds that saw 15', lab)} of {n_seeds} seeds saw 15; pairs never tried "
+        f"at the end {v('share of live pairs never tried', lab, 'values at the end'):.0%}; "
+        "Q_E of the goal move minus the other moves next to the goal at the end "
+        f"{v('Q_E goal move - other moves, next to the goal, at the end', lab):.2f}, goal "
+        "move tried on "
+        f"{v('share of visits with 3 aboard that tried the goal move', lab):.1%} of the visits "
+        "next to it with three aboard; "
+        f"the {n_fail} that never saw 15 stopped at: {parts}. Most often: **{first}**.")
+
+
+def _reading(c: _Cells, labels: list[str]) -> list[str]:
+    """The conclusions the rows support (each written only when its condition holds)."""
+    v, lines = c.v, []
+    end = "values at the end"
+    oql_first = max(FAILURES, key=lambda f: v(f, "OQL"))
+    if (oql_first == FAILURES[1] and v("share of live pairs never tried", "OQL", end)
+            > v("share of live pairs never tried", "QL", end)):
+        lines += ["", "Reading (from the rows above): in OQL's seeds that never see 15 the "
+                  "first failure is breadth, not the goal: they collect all three "
+                  "passengers, late, and then most never reach a cell next to the goal with "
+                  "them; the greedy optimistic policy keeps to the pairs it has tried, whose "
+                  "bootstrapped Q~ exceeds an untried pair's, and Q_E is too small to change "
+                  "that."]
+    deficit = "Q_E goal move - other moves, next to the goal, at the end"
+    share3 = "share of visits with 3 aboard that tried the goal move"
+    big = [lab for lab in labels if lab.startswith("OQL ") and v(deficit, lab) < -1
+           and v(share3, lab) < v(share3, "OQL")]
+    if big:
+        lines.append(
+            f"Where Q_E is large ({', '.join(big)}), the absorbing goal's forfeit of future "
+            "bonus appears, as in the deep runs: Q_E is lowest on the goal move (by "
+            + ", ".join(f"{-v(deficit, lab):.2f}" for lab in big) + " at the end) and the "
+            "goal move is tried on fewer visits with three aboard ("
+            + ", ".join(f"{v(share3, lab):.1%}" for lab in big)
+            + f" against OQL's {v(share3, 'OQL'):.1%}).")
+    return lines
+
+
+def section_markdown(table: pd.DataFrame, n_steps: int, early_step: int = SNAPSHOT) -> str:
+    """The report section, every number read from the table (QL = the control)."""
+    labels = [c for c in table.columns if c not in ("group", "quantity")]
+    c = _Cells(table)
+    n_seeds = sum(c.n(f, labels[0]) for f in FAILURES) + c.n("seeds that saw 15", labels[0])
     lines = ["The traced runs are the main runs and the sensitivity runs themselves (same specs, "
              "streams and kernel pieces; every seed's steps to 15 (exactly) and final greedy "
              "return (to 1e-12, the CSV round trip) are checked against its run table). "
              "Numbers: `figures/table_taxi_mechanism.md` (`python -m obe.taxi_mechanism`); QL "
              "is the control.", ""]
-    if {"QL", "OQL"} <= set(labels):
-        lines += [
-            "- **Which actions the optimistic policy ever tries.** After "
-            f"{early_step:,} steps OQL has never tried {v('share of live pairs never tried', 'OQL', early):.0%} "
-            f"of the live state-action pairs (QL {v('share of live pairs never tried', 'QL', early):.0%}), "
-            f"after {n_steps:,} still {v('share of live pairs never tried', 'OQL', 'values at the end'):.0%} "
-            f"(QL {v('share of live pairs never tried', 'QL', 'values at the end'):.0%}). A tried pair's Q~ "
-            "bootstraps from a max over the members' random initial values (mean_m max_a' "
-            "Q~_m(s')), so it sits above an untried one's (few rewards are seen by then): at "
-            f"{early_step:,}, Q~ {v(QT_TRIED, 'OQL', early):.2f} "
-            f"against {v(QT_UNTRIED, 'OQL', early):.2f}, while Q_E, "
-            f"the optimism, is {v('Q_E, tried pairs', 'OQL', early):.2f} on tried pairs and "
-            f"{v('Q_E, untried pairs', 'OQL', early):.2f} on untried ones: greedy on Q~_head + Q_E, "
-            f"an untried action is {gap('OQL', early):.2f} less attractive on average, and the "
-            "policy keeps to the pairs it has tried.",
-            "- **Collecting the passengers.** Median first step holding all three: OQL "
-            f"{_cell(v('median first step holding all three (seeds that did)', 'OQL'))} "
-            f"({n('seeds that ever held all three passengers', 'OQL')} of {n_seeds} seeds), QL "
-            f"{_cell(v('median first step holding all three (seeds that did)', 'QL'))} "
-            f"({n('seeds that ever held all three passengers', 'QL')}).",
-            "- **The absorbing goal.** Next to the goal with no passenger OQL tried the goal move "
-            f"on {v('share of visits with 0 aboard that tried the goal move', 'OQL'):.2%} of its "
-            f"visits (QL {v('share of visits with 0 aboard that tried the goal move', 'QL'):.2%}); "
-            "once tried, its Q~ is r = 0 with no future, below the bootstrapped values of the other "
-            "moves. Q_E of the goal move minus the other moves' there: "
-            f"{v('Q_E goal move - other moves, next to the goal, early', 'OQL'):.3f} at "
-            f"{early_step:,}, {v('Q_E goal move - other moves, next to the goal, at the end', 'OQL'):.3f} at the end: "
-            "Q_E is lower on the goal move, as in the deep diagnosis, but by far less than the "
-            "Q~ gap above. With three aboard OQL tried the goal move on "
-            f"{v('share of visits with 3 aboard that tried the goal move', 'OQL'):.0%} of its visits "
-            f"next to the goal (QL {v('share of visits with 3 aboard that tried the goal move', 'QL'):.0%}).",
-        ]
+    both = {"QL", "OQL"} <= set(labels)
+    if both:
+        lines += _oql_against_ql(c, n_steps, early_step, n_seeds)
     lines.append("")
-    for lab in labels:
-        n_fail = sum(n(f, lab) for f in FAILURES)
-        if n_fail == 0:
-            lines.append(f"- {lab}: every seed saw 15.")
-            continue
-        top = max(v(f, lab) for f in FAILURES)
-        first = " and ".join(f for f in FAILURES if v(f, lab) == top)
-        parts = "; ".join(f"{f}: {n(f, lab)}" for f in FAILURES)
-        lines.append(
-            f"- {lab}: {n('seeds that saw 15', lab)} of {n_seeds} seeds saw 15; pairs never tried "
-            f"at the end {v('share of live pairs never tried', lab, 'values at the end'):.0%}; "
-            "Q_E of the goal move minus the other moves next to the goal at the end "
-            f"{v('Q_E goal move - other moves, next to the goal, at the end', lab):.2f}, goal "
-            "move tried on "
-            f"{v('share of visits with 3 aboard that tried the goal move', lab):.1%} of the visits "
-            "next to it with three aboard; "
-            f"the {n_fail} that never saw 15 stopped at: {parts}. Most often: **{first}**.")
-    if {"QL", "OQL"} <= set(labels):
-        end = "values at the end"
-        oql_first = max(FAILURES, key=lambda f: v(f, "OQL"))
-        if (oql_first == FAILURES[1] and v("share of live pairs never tried", "OQL", end)
-                > v("share of live pairs never tried", "QL", end)):
-            lines += ["", "Reading (from the rows above): in OQL's seeds that never see 15 the "
-                      "first failure is breadth, not the goal: they collect all three "
-                      "passengers, late, and then most never reach a cell next to the goal with "
-                      "them; the greedy optimistic policy keeps to the pairs it has tried, whose "
-                      "bootstrapped Q~ exceeds an untried pair's, and Q_E is too small to change "
-                      "that."]
-        deficit = "Q_E goal move - other moves, next to the goal, at the end"
-        share3 = "share of visits with 3 aboard that tried the goal move"
-        big = [lab for lab in labels if lab.startswith("OQL ") and v(deficit, lab) < -1
-               and v(share3, lab) < v(share3, "OQL")]
-        if big:
-            lines.append(
-                f"Where Q_E is large ({', '.join(big)}), the absorbing goal's forfeit of future "
-                "bonus appears, as in the deep runs: Q_E is lowest on the goal move (by "
-                + ", ".join(f"{-v(deficit, lab):.2f}" for lab in big) + " at the end) and the "
-                "goal move is tried on fewer visits with three aboard ("
-                + ", ".join(f"{v(share3, lab):.1%}" for lab in big)
-                + f" against OQL's {v(share3, 'OQL'):.1%}).")
+    lines += [_label_line(c, lab, n_seeds) for lab in labels]
+    if both:
+        lines += _reading(c, labels)
     return "\n".join(lines) + "\n"

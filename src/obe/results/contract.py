@@ -76,6 +76,21 @@ def check_run_table(df: pd.DataFrame, path, spec: dict | None = None) -> dict:
     """
     if list(df.columns) != results.COLUMNS:
         _fail(path, f"columns are {list(df.columns)}, expected {results.COLUMNS}")
+    got = _recorded_spec(df, path, spec)
+    try:
+        steps, every = spec_budget(got)
+        seeds = [int(s) for s in got["seeds"]]
+        env, algo = got["env"], got["algo"]
+    except (KeyError, TypeError, ValueError):
+        _fail(path, "the recorded run spec lacks env, algo, seeds or the step budget")
+    _check_columns(df, path, env, algo)
+    _check_rows(df, path, seeds, steps, every)
+    _check_values(df, path, steps)
+    return got
+
+
+def _recorded_spec(df: pd.DataFrame, path, spec: dict | None) -> dict:
+    """The one run spec the table's config column records (against ``spec`` if given)."""
     configs = df["config"].unique()
     if len(configs) != 1:
         _fail(path, f"rows record {len(configs)} different run specs (config column), "
@@ -92,13 +107,11 @@ def check_run_table(df: pd.DataFrame, path, spec: dict | None = None) -> dict:
         if diffs:
             _fail(path, f"holds a run of another spec than the DAG expects here ("
                         f"{'; '.join(diffs[:4])}{'; ...' if len(diffs) > 4 else ''})")
-    want = got
-    try:
-        steps, every = spec_budget(want)
-        seeds = [int(s) for s in want["seeds"]]
-        env, algo = want["env"], want["algo"]
-    except (KeyError, TypeError, ValueError):
-        _fail(path, "the recorded run spec lacks env, algo, seeds or the step budget")
+    return got
+
+
+def _check_columns(df: pd.DataFrame, path, env: str, algo: str) -> None:
+    """env/algo as the spec says, integer seed/step, numeric value, known metrics."""
     for col, value in (("env", env), ("algo", algo)):
         found = sorted(map(str, df[col].unique()))
         if found != [value]:
@@ -112,6 +125,10 @@ def check_run_table(df: pd.DataFrame, path, spec: dict | None = None) -> dict:
     unknown = sorted(set(df.metric) - set(results.METRICS))
     if unknown:
         _fail(path, f"unknown metric(s) {unknown}; known: {list(results.METRICS)}")
+
+
+def _check_rows(df: pd.DataFrame, path, seeds: list[int], steps: int, every: int) -> None:
+    """The spec's seeds, each metric once per seed at each of its steps."""
     found_seeds = set(df.seed.tolist())
     if found_seeds != set(seeds):
         missing, extra = sorted(set(seeds) - found_seeds), sorted(found_seeds - set(seeds))
@@ -129,6 +146,10 @@ def check_run_table(df: pd.DataFrame, path, spec: dict | None = None) -> dict:
             _fail(path, f"{metric} has {len(m)} rows at steps {_list(sorted(set(m.step)))}, "
                         f"expected {len(seeds) * len(want_steps)}: one per seed at steps "
                         f"{_list(want_steps)} (truncated, or another budget)")
+
+
+def _check_values(df: pd.DataFrame, path, steps: int) -> None:
+    """Each metric's values as :data:`METRIC_CONTRACT` allows; the max-reward pair coherent."""
     for metric, contract in METRIC_CONTRACT.items():
         v = df.value[df.metric == metric].to_numpy(float)
         bad = ~np.isfinite(v) if contract == "finite" else np.isinf(v)
@@ -148,7 +169,6 @@ def check_run_table(df: pd.DataFrame, path, spec: dict | None = None) -> dict:
     if ((hit == 0) & (tmax != steps)).any():
         _fail(path, f"{results.STEPS_TO_MAX} of a seed that never reached the maximum reward "
                     f"must be the budget {steps}")
-    return got
 
 
 #: What identifies a run in a set of tables: one run per (env, algo, seed) for the learning

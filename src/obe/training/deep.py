@@ -195,10 +195,9 @@ def run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
             torch.set_flush_denormal(False)
 
 
-def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
-                    progress: bool = False, *, threads: int = 1, device: str = "cpu",
-                    model: dict | None = None, kernels: bool = True, checkpoint=None,
-                    checkpoint_every: int = 0):
+def _check_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
+                 model: dict | None):
+    """The block's arguments, validated: ``(hp, extra)`` of :func:`validate_hyper`."""
     if algo not in ALGOS:
         raise ValueError(f"unknown deep algorithm {algo!r}; known: {list(ALGOS)}")
     if not seeds:
@@ -206,73 +205,115 @@ def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"train_deep_block: duplicate seeds in {seeds}")
     hp, extra = validate_hyper(env_name, hyper)
-    model_args = model  # the job's identity (checkpoints), before ``model`` is built
     if (algo == "dqn") != (hp.n_members == 1):
         raise ValueError(f"{algo} with n_members={hp.n_members}: dqn needs exactly 1 member, "
                          "bdqn/odqn more (set n_members per algorithm in the config)")
     check_options(algo, hp)
+    if env_name == "acrobot" and model:
+        raise ValueError(f"acrobot takes no model parameters, got {sorted(model)}")
+    return hp, extra
+
+
+def _build_taxi(algo: str, hp: DeepHyper, extra: dict, streams: list, model: dict | None,
+                kernels: bool, dev: torch.device):
+    """Taxi's network, environment, agent and evaluation: ``(agent, env, max_reward,
+    evaluate, eval_rngs)`` (no evaluation stream: Taxi's evaluation is exact).
+
+    ``evaluate(agent, eval_rngs)`` takes the agent and streams as arguments, not from this
+    scope: a resumed job replaces both with the checkpoint's."""
+    model = taxi(**(model or {}))
+    if extra["network"] == "onehot":
+        net = OneHotHeads(model.n_states, model.n_actions, hp.n_members, hp.hidden,
+                          use_kernels=kernels)
+    else:
+        net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
+                        extra["conv_channels"], extra["conv_stride"], dev,
+                        engine=extra.get("conv_engine", "autograd"), qe_torso=hp.qe_torso)
+    env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
+    restart = None
+    if hp.qe_terminal == "continuing":  # as the tabular reading (qe_restart_state)
+        starts = np.flatnonzero(model.start > 0)
+        if len(starts) != 1:
+            raise ValueError(f"qe_terminal continuing needs one start state; taxi has "
+                             f"{len(starts)}")
+        restart = int(starts[0])
+    agent = make_agent(algo, net, hp, streams, (), torch.int64, dev, restart_state=restart)
+    def evaluate(agent, _eval_rngs):
+        return _eval_taxi(agent, model)
+
+    return agent, env, model.max_reward, evaluate, None
+
+
+def _build_acrobot(algo: str, hp: DeepHyper, extra: dict, streams: list, kernels: bool,
+                   dev: torch.device):
+    """Acrobot's, as :func:`_build_taxi` (evaluation episodes from each seed's ``eval``
+    stream, part of the job's state)."""
+    net = MLPEnsemble(OBS_DIM, N_ACTIONS, hp.n_members, hp.hidden, use_kernels=kernels)
+    env = BatchedAcrobot([s["env"] for s in streams], extra["max_episode_steps"])
+    agent = make_agent(algo, net, hp, streams, (OBS_DIM,), torch.float32, dev)
+    eval_rngs = [s["eval"] for s in streams]
+
+    def evaluate(agent, eval_rngs):
+        return _eval_acrobot(agent, eval_rngs, extra["eval_episodes"],
+                             extra["max_episode_steps"])
+
+    return agent, env, ACROBOT_MAX_REWARD, evaluate, eval_rngs
+
+
+class _Rows:
+    """The run table's columns so far (lists, part of a checkpoint's state); ``record`` adds
+    one metric's row per seed at one step."""
+
+    def __init__(self, seeds: list[int], cols: tuple | None = None):
+        self.seeds = list(seeds)
+        self.cols = cols if cols is not None else ([], [], [], [])  # seed, step, metric, value
+
+    def record(self, metric: str, step: int, values: np.ndarray) -> None:
+        seed_col, step_col, metric_col, value_col = self.cols
+        seed_col.extend(self.seeds)
+        step_col.extend([step] * len(self.seeds))
+        metric_col.extend([metric] * len(self.seeds))
+        value_col.extend(np.asarray(values, np.float64).tolist())
+
+    def as_dict(self) -> dict:
+        return dict(zip(("seed", "step", "metric", "value"), self.cols))
+
+
+def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
+                    progress: bool = False, *, threads: int = 1, device: str = "cpu",
+                    model: dict | None = None, kernels: bool = True, checkpoint=None,
+                    checkpoint_every: int = 0):
+    hp, extra = _check_block(env_name, algo, hyper, seeds, model)
     torch.set_num_threads(int(threads))
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     keep_freed_memory()
     dev = torch.device(device)
     streams = [seed_streams(s) for s in seeds]
     P = len(seeds)
-
-    if env_name == "acrobot" and model:
-        raise ValueError(f"acrobot takes no model parameters, got {sorted(model)}")
     if env_name == "taxi":
-        model = taxi(**(model or {}))
-        if extra["network"] == "onehot":
-            net = OneHotHeads(model.n_states, model.n_actions, hp.n_members, hp.hidden,
-                              use_kernels=kernels)
-        else:
-            net = ConvHeads(taxi_images(model), model.n_actions, hp.n_members, hp.hidden,
-                            extra["conv_channels"], extra["conv_stride"], dev,
-                            engine=extra.get("conv_engine", "autograd"),
-                            qe_torso=hp.qe_torso)
-        env = BatchedTabular(model, UniformStream([s["env"] for s in streams], 2))
-        restart = None
-        if hp.qe_terminal == "continuing":  # as the tabular reading (qe_restart_state)
-            starts = np.flatnonzero(model.start > 0)
-            if len(starts) != 1:
-                raise ValueError(f"qe_terminal continuing needs one start state; taxi has "
-                                 f"{len(starts)}")
-            restart = int(starts[0])
-        agent = make_agent(algo, net, hp, streams, (), torch.int64, dev, restart_state=restart)
-        max_reward = model.max_reward
-        evaluate = lambda: _eval_taxi(agent, model)  # noqa: E731
+        agent, env, max_reward, evaluate, eval_rngs = _build_taxi(algo, hp, extra, streams,
+                                                                  model, kernels, dev)
     else:
-        net = MLPEnsemble(OBS_DIM, N_ACTIONS, hp.n_members, hp.hidden, use_kernels=kernels)
-        env = BatchedAcrobot([s["env"] for s in streams], extra["max_episode_steps"])
-        agent = make_agent(algo, net, hp, streams, (OBS_DIM,), torch.float32, dev)
-        max_reward = ACROBOT_MAX_REWARD
-        eval_rngs = [s["eval"] for s in streams]
-        evaluate = lambda: _eval_acrobot(agent, eval_rngs, extra["eval_episodes"],  # noqa: E731
-                                         extra["max_episode_steps"])
+        agent, env, max_reward, evaluate, eval_rngs = _build_acrobot(algo, hp, extra, streams,
+                                                                     kernels, dev)
 
-    seed_col, step_col, metric_col, value_col = [], [], [], []
-    eval_rngs = eval_rngs if env_name == "acrobot" else None
+    rows = _Rows(seeds)
     # ---- issue 22: checkpoints (obe.algorithms.deep.checkpoint) of the whole mutable state
     key = ckpt.job_key({"env": env_name, "algo": algo, "hyper": hyper, "seeds": list(seeds),
-                        "model": model_args, "device": str(device), "threads": int(threads),
+                        "model": model, "device": str(device), "threads": int(threads),
                         "kernels": bool(kernels)}) if checkpoint else None
     restored = ckpt.load(checkpoint, key) if checkpoint else None
     start = 0
     if restored is not None:
-        start, (agent, env, eval_rngs, obs, ep_return, ret_sum, ret_n, first_max, seed_col,
-                step_col, metric_col, value_col) = restored
+        start, (agent, env, eval_rngs, obs, ep_return, ret_sum, ret_n, first_max,
+                *cols) = restored
+        rows = _Rows(seeds, tuple(cols))
         print(f"resumed from {checkpoint} at step {start}", file=sys.stderr)
     # ---- end issue 22
 
-    def record(metric: str, step: int, values: np.ndarray) -> None:
-        seed_col.extend(seeds)
-        step_col.extend([step] * P)
-        metric_col.extend([metric] * P)
-        value_col.extend(np.asarray(values, np.float64).tolist())
-
     if restored is None:
-        values = evaluate()
-        record(EVAL_RETURN, 0, values)
+        values = evaluate(agent, eval_rngs)
+        rows.record(EVAL_RETURN, 0, values)
         check_finite_agent(agent, 0, seeds, values)
         ep_return = np.zeros(P)  # (P,) return of the running training episode
         ret_sum, ret_n = np.zeros(P), np.zeros(P)  # finished episodes this eval interval
@@ -285,11 +326,7 @@ def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
                    mininterval=2.0, initial=start)
     for t in range(start, hp.n_steps):
         action = agent.act(obs)
-        if env_name == "taxi":
-            next_obs, reward, terminated, truncated, obs_after = env.step(action)
-        else:
-            out = env.step(action)
-            next_obs, reward, terminated, truncated, obs_after = out
+        next_obs, reward, terminated, truncated, obs_after = env.step(action)
         done = terminated | truncated
         agent.observe(obs, action, reward, next_obs, terminated, done)
         ep_return += reward
@@ -301,24 +338,22 @@ def _run_deep_block(env_name: str, algo: str, hyper: dict, seeds: list[int],
         obs = obs_after
         if (t + 1) % hp.eval_every == 0:
             with np.errstate(invalid="ignore", divide="ignore"):
-                record(TRAIN_RETURN, t + 1, np.where(ret_n > 0, ret_sum / ret_n, np.nan))
+                rows.record(TRAIN_RETURN, t + 1, np.where(ret_n > 0, ret_sum / ret_n, np.nan))
             ret_sum[:], ret_n[:] = 0.0, 0.0
-            values = evaluate()
-            record(EVAL_RETURN, t + 1, values)
+            values = evaluate(agent, eval_rngs)
+            rows.record(EVAL_RETURN, t + 1, values)
             check_finite_agent(agent, t + 1, seeds, values)  # after each evaluation period
         if checkpoint and checkpoint_every and (t + 1) % checkpoint_every == 0 \
                 and t + 1 < hp.n_steps:  # issue 22: the state after step t + 1
             ckpt.save(checkpoint, key, t + 1, (agent, env, eval_rngs, obs, ep_return, ret_sum,
-                                               ret_n, first_max, seed_col, step_col, metric_col,
-                                               value_col))
+                                               ret_n, first_max, *rows.cols))
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
 
     reached = first_max > 0
-    record(STEPS_TO_MAX, hp.n_steps, np.where(reached, first_max, hp.n_steps))
-    record(MAX_REACHED, hp.n_steps, reached.astype(np.float64))
+    rows.record(STEPS_TO_MAX, hp.n_steps, np.where(reached, first_max, hp.n_steps))
+    rows.record(MAX_REACHED, hp.n_steps, reached.astype(np.float64))
     config = {"env": env_name, "algo": algo, "hyper": table_hyper(hp), **extra}
-    rows = {"seed": seed_col, "step": step_col, "metric": metric_col, "value": value_col}
-    return make_table(env_name, algo, config, rows), agent
+    return make_table(env_name, algo, config, rows.as_dict()), agent
