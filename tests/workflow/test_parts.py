@@ -133,3 +133,54 @@ def test_publish_part_then_restore_tree_resumes(tmp_path, monkeypatch):
     c["data_dir"] = str(data)  # never into the committed figures' data/
     with pytest.raises(SystemExit, match="is the published data of the committed figures"):
         cli.main(args)
+
+
+def test_publish_part_records_the_machine_of_each_file(tmp_path, monkeypatch):
+    """machines.json: the publishing machine for new or changed files, the earlier record for
+    the unchanged ones, nothing for files gone; STATUS.md names it; restore-tree skips it."""
+    root = tmp_path / "results"
+    c = _config(root)
+    _grid(c, root)
+    _select(root)
+    monkeypatch.setattr("obe.workflow.config.load_config", lambda *paths: c)
+    intel = {"cpu": "Intel(R) Xeon(R) Processor", "numba_target": "skylake-avx512"}
+    amd = {"cpu": "AMD EPYC", "numba_target": "skylake-avx512"}
+    monkeypatch.setattr("obe.results.published.machine", lambda: dict(intel))
+    data = tmp_path / "part"
+    args = ["publish-part", "--config", "config/config.yaml", "--data", str(data)]
+    cli.main(args)
+    first = json.loads((data / "machines.json").read_text())
+    grid_file = "grid/acrobot/" + grid_tag(grid_points(c, "acrobot")[0]) + ".csv.xz"
+    assert first[grid_file] == intel and set(map(str, first.values())) == {str(intel)}
+    assert len(first) == len(deep_part(c).done)
+    assert "made on Intel(R) Xeon(R) Processor, numba target skylake-avx512" in \
+        (data / "STATUS.md").read_text()
+
+    monkeypatch.setattr("obe.results.published.machine", lambda: dict(amd))
+    _final(c, root, "dqn")  # a new table, and the old ones republished unchanged
+    cli.main(args)
+    second = json.loads((data / "machines.json").read_text())
+    assert second["runs/deep/acrobot/dqn/block0.csv.xz"] == amd
+    assert second["benchmarks/train_deep/acrobot_dqn_block0.tsv"] == amd
+    assert second[grid_file] == intel  # same bytes: the record stays
+    bench = f"benchmarks/train_deep_grid/acrobot_{grid_tag(grid_points(c, 'acrobot')[0])}.tsv"
+    (root / bench).write_text("s\tcpu_time\n2.0\t1.9\n")  # retrained elsewhere: other bytes
+    cli.main(args)
+    third = json.loads((data / "machines.json").read_text())
+    assert third[bench] == amd and third[grid_file] == intel
+
+    fresh = tmp_path / "fresh"
+    restore_tree(data, fresh)
+    assert not (fresh / "machines.json").exists()
+    cli.main(args + ["--prune"])  # the record is not a stale output
+    assert (data / "machines.json").exists()
+
+
+def test_machines_record_forgets_files_the_part_no_longer_holds():
+    from obe.workflow.parts import machines_record
+
+    here = {"cpu": "B", "numba_target": "host"}
+    rec = machines_record({"a": {"cpu": "A", "numba_target": "host"}, "gone": None},
+                          ["b", "a", "c"], {"b"}, here)
+    assert rec == {"a": {"cpu": "A", "numba_target": "host"}, "b": here, "c": None}
+    assert list(rec) == ["a", "b", "c"]

@@ -2,6 +2,7 @@
 the published data and the committed checksums."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 
@@ -45,10 +46,18 @@ def cmd_publish_part(args) -> None:
                          f"the part first (`python -m obe restore-tree --data {args.data} "
                          f"--results {root}`) if they come from an earlier part, or rerun "
                          "with --prune to delete them (git keeps the old ones)")
+    before = {k: k.read_bytes() if k.exists() else None for k in keep}
     written = published.publish(part.done, root, args.data)
     for p in stale:
         p.unlink()
-    status = parts.status_markdown(part, root, " + ".join(args.config))
+    machines_file = os.path.join(args.data, published.MACHINES_FILE)
+    previous = json.loads(open(machines_file).read()) if os.path.exists(machines_file) else {}
+    names = {k: k.relative_to(args.data).as_posix() for k in keep}
+    machines = parts.machines_record(previous, list(names.values()),
+                                     {names[k] for k in keep if before[k] != k.read_bytes()},
+                                     published.machine())
+    results.atomic_write_text(machines_file, results.canonical_json(machines) + "\n")
+    status = parts.status_markdown(part, root, " + ".join(args.config), machines)
     results.atomic_write_text(os.path.join(args.data, "STATUS.md"), status)
     total = sum(p.stat().st_size for p in written)
     print(f"published {len(written)} files under {args.data} ({total / 1e6:.2f} MB), "

@@ -28,6 +28,10 @@ HEADER = "# obe-published v1 config-field="
 #: Same, for a table without a constant ``config`` column (stored as it is).
 HEADER_PLAIN = "# obe-published v1 plain"
 PACKED_SUFFIX = ".csv.xz"
+#: A part's record of the machine each of its files was made on (``python -m obe publish-part``,
+#: :func:`obe.workflow.parts.machines_record`): provenance, not a table, so
+#: :func:`restore_tree` skips it.
+MACHINES_FILE = "machines.json"
 
 
 class PublishedError(ValueError):
@@ -138,14 +142,14 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
     ``data/partial/<name>``) to its place under ``results_root``, so that Snakemake resumes
     from it. A table already there with the same bytes is kept; one with other bytes is an
     error naming both files (nothing is overwritten). Markdown files (the part's
-    ``README.md`` and ``STATUS.md``) are skipped.
+    ``README.md`` and ``STATUS.md``) and its :data:`MACHINES_FILE` are skipped.
     Returns (restored, kept)."""
     data_root = Path(data_root)
     if not data_root.is_dir():
         raise PublishedError(f"{data_root}: no such published data directory")
     restored, kept = [], []
     for packed_file in sorted(p for p in data_root.rglob("*") if p.is_file()):
-        if packed_file.suffix == ".md":
+        if packed_file.suffix == ".md" or packed_file.name == MACHINES_FILE:
             continue
         out = results_path(packed_file, data_root, results_root)
         data = _read_published(packed_file)
@@ -166,6 +170,25 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
     return restored, kept
 
 
+def cpu_model() -> str:
+    """This machine's CPU, as ``/proc/cpuinfo`` names it (else ``platform.processor()``)."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def machine() -> dict:
+    """What of this machine a deep table's bits and CPU seconds depend on: the CPU and numba's
+    target (``obe.numba_target``; "host": numba compiles for this CPU)."""
+    return {"cpu": cpu_model(), "numba_target": os.environ.get("NUMBA_CPU_NAME") or "host"}
+
+
 def run_info(source: str) -> dict:
     """Provenance of a results tree: where its tables came from, Python, the pinned packages,
     the CPU and numba's target (the deep bits depend on the target: ``obe.numba_target``), the
@@ -174,14 +197,6 @@ def run_info(source: str) -> dict:
     import subprocess
     from importlib import metadata
 
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        cpu = platform.processor()
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=10).stdout.strip()
@@ -189,8 +204,7 @@ def run_info(source: str) -> dict:
         commit = ""
     names = ("numpy", "torch", "numba", "scipy", "pandas", "matplotlib", "rliable", "snakemake")
     return {"source": source, "python": platform.python_version(),
-            "platform": platform.platform(), "cpu": cpu,
-            "numba_target": os.environ.get("NUMBA_CPU_NAME") or "host",  # obe.numba_target
+            "platform": platform.platform(), **machine(),
             "git_commit": commit, "packages": {n: metadata.version(n) for n in names}}
 
 

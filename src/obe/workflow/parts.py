@@ -15,6 +15,7 @@ from pathlib import Path
 
 from obe.errors import InputError
 from obe.results.contract import check_run_table
+from obe.results.published import MACHINES_FILE, PACKED_SUFFIX
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
@@ -124,24 +125,53 @@ def _deep_readings_part(config: dict, part: Part, choice: dict | None) -> None:
 
 
 def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:
-    """Files under ``data_root`` (but its ``*.md``) that are not in ``keep``."""
+    """Files under ``data_root`` (but its ``*.md`` and its machines record) not in ``keep``."""
     data_root = Path(data_root)
     if not data_root.is_dir():
         return []
     keep = {Path(k) for k in keep}
     return sorted(p for p in data_root.rglob("*")
-                  if p.is_file() and p.suffix != ".md" and p not in keep)
+                  if p.is_file() and p.suffix != ".md" and p.name != MACHINES_FILE
+                  and p not in keep)
 
 
-def status_markdown(part: Part, root: str | Path, sources: str) -> str:
-    """``STATUS.md`` of a published part: what it holds and which jobs are still missing."""
+def machines_record(previous: dict, files: list[str], changed: set[str], here: dict) -> dict:
+    """``{file: machine}`` of a part after a publish: ``here`` for the ``changed`` files (new,
+    or other bytes than the part held: made on this machine, since a part is published where
+    it was trained), the ``previous`` record for the others (``None``: not recorded), and
+    nothing for files the part no longer holds. Its CPU seconds and, on a CPU without the
+    pinned numba target, its bits depend on the machine (README *Published data*)."""
+    return {f: (dict(here) if f in changed else previous.get(f)) for f in sorted(files)}
+
+
+def _made_on(m: dict | None) -> str:
+    if not m:
+        return "machine not recorded"
+    return f"made on {m['cpu']}, numba target {m['numba_target']}"
+
+
+def status_markdown(part: Part, root: str | Path, sources: str,
+                    machines: dict | None = None) -> str:
+    """``STATUS.md`` of a published part: what it holds (with the machine each table was made
+    on, from ``machines``: packed path -> machine, see :func:`machines_record`) and which jobs
+    are still missing."""
     tables = [p for p in part.done if p.name.endswith((".csv.gz", ".json"))]
     lines = [
         "# Status of this part (written by `python -m obe publish-part`)", "",
         f"Config: `{sources}`. Done: {len(tables)} tables and selections (with their jobs' "
         f"benchmark files), checked against the specs this config gives their paths.", "",
         "## Done", ""]
-    lines += [f"- `{Path(p).relative_to(root).as_posix()}`" for p in tables] or ["- nothing"]
+    rel = [Path(p).relative_to(root).as_posix() for p in tables]
+    if machines is None:
+        lines += [f"- `{r}`" for r in rel] or ["- nothing"]
+    else:
+        lines += [f"- `{r}` ({_made_on(machines.get(_packed_name(r)))})" for r in rel] \
+            or ["- nothing"]
     lines += ["", "## Missing", ""]
     lines += [f"- {m}" for m in part.missing] or ["- nothing: the part is complete"]
     return "\n".join(lines) + "\n"
+
+
+def _packed_name(rel: str) -> str:
+    """A results-relative table path as the part names it (``.csv.gz`` -> the packed suffix)."""
+    return rel[: -len(".csv.gz")] + PACKED_SUFFIX if rel.endswith(".csv.gz") else rel
