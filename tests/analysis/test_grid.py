@@ -8,7 +8,7 @@ from obe.workflow.config import check_config
 from obe.workflow.config import REPO, load_config, load_smoke
 from obe.errors import ConfigError
 from obe.workflow.specs import deep_final_spec, deep_grid_spec, grid_points
-from obe.analysis.grid import choose, score_grid
+from obe.analysis.grid import choose, grid_markdown, score_grid
 from obe.catalog import merge_choice
 
 
@@ -35,6 +35,25 @@ def test_score_is_mean_over_whole_curve_and_choice_is_best():
     conv = {"network": "conv", "hidden": 16, "bootstrap": False}
     assert choice["bdqn"] == conv == choice["odqn"]
     assert choice["dqn"] == conv
+
+
+def test_grid_table_says_when_a_pick_is_the_widest_searched():
+    """A chosen width that is the largest the grid tried for its (algo, network) is marked: the
+    scores show no peak there (issue 23: the picks sat at the grid's edge)."""
+    runs = _runs({("bdqn", 16, False): [0, 0, 1], ("bdqn", 32, False): [0, 2, 2],
+                  ("bdqn", 64, False): [0, 1, 1],  # interior pick at 32
+                  ("dqn", 16, False): [0, 0, 1], ("dqn", 32, False): [0, 2, 2]})  # edge: 32
+    scores = score_grid(runs, 0.95)
+    md = grid_markdown(scores, {"taxi": choose(scores)}, 0.95)
+    rows = {tuple(c.strip() for c in line.split("|")[2:5]): line for line in md.splitlines()
+            if line.startswith("| taxi")}
+    assert rows[("BDQN", "conv", "32")].endswith("| **yes** |")
+    assert rows[("DQN", "conv", "32")].endswith("| **yes** (widest searched) |")
+    assert '"Widest searched"' in md
+    interior = score_grid(_runs({("dqn", 16, False): [0, 2, 2], ("dqn", 32, False): [0, 0, 1]}),
+                          0.95)
+    md = grid_markdown(interior, {"taxi": choose(interior)}, 0.95)
+    assert "widest searched" not in md.lower()
 
 
 def test_choice_includes_the_network_and_ties_go_to_the_first_listed():

@@ -65,10 +65,14 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
              "| chosen |",
              "|---|---|---|---|---|---|---|---|"]
     order = _ranked(scores).sort_values(["env", "algo", "net_rank", "hidden", "bootstrap"])
+    widest = scores.groupby(["env", "algo", "network"]).hidden.max()
+    edge = False
     for r in order.itertuples():
         ch = choices[r.env].get(r.algo, {})
         point = {"network": r.network, "hidden": r.hidden, "bootstrap": r.bootstrap}
         mark = "**yes**" if ch == point else ""
+        if mark and r.hidden == widest[(r.env, r.algo, r.network)]:
+            mark, edge = "**yes** (widest searched)", True
         lines.append(f"| {r.env} | {r.algo.upper()} | {r.network} | {r.hidden} "
                      f"| {'on' if r.bootstrap else 'off'}"
                      f" | {r.n} | {r.score:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}] | {mark} |")
@@ -76,7 +80,11 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
                f"return over the whole learning curve, averaged over n grid seeds (disjoint from "
                f"the final seeds), Student-t {pct}% CI. The chosen BDQN setting is used by BDQN "
                f"and ODQN in the final runs, DQN's by DQN. Ties: the "
-               f"network listed first in the config, smaller width, then bootstrapping off.*\n")
+               f"network listed first in the config, smaller width, then bootstrapping off."
+               + (' "Widest searched": the chosen width is the largest the grid tried for that '
+                  "algorithm and network, so the scores show no peak there and a wider network "
+                  "might score higher (config `deep.grid.extend`)." if edge else "")
+               + "*\n")
     return "\n".join(lines) + "\n" + caption
 
 
