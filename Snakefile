@@ -324,6 +324,7 @@ rule report:
         sensitivity=SENS_SECTION,
         mechanism=MECH_SECTION if MECH_JOBS else [],
         deep_readings=DR_SECTION if DR_FIGURES else [],
+        deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
         check=CHECK,
         benchmarks=TAB_BENCHMARKS
         + DEEP_BENCHMARKS
@@ -354,7 +355,12 @@ rule report:
         figures_dir=lambda w, input: os.path.dirname(input.tabular_csv),
         sens_title=SENS_TITLE,
         mech=lambda w, input: (f"--section '{MECH_TITLE}={input.mechanism}'" if MECH_JOBS else ""),
-        dr=lambda w, input: (f"--section '{DR_TITLE}={input.deep_readings}'" if DR_FIGURES else ""),
+        dr=lambda w, input: (
+            f"--section '{DR_TITLE}={input.deep_readings}' "
+            f"--deep-readings-csv {input.deep_readings_csv}"
+            if DR_FIGURES
+            else ""
+        ),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
     shell:

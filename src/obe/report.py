@@ -116,8 +116,42 @@ def tabular_claims(summary: pd.DataFrame) -> list[dict]:
 TAXI_LEARNED = 1.0
 
 
-def deep_claims(summary: pd.DataFrame) -> list[dict]:
-    """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table."""
+def _ci3(m, lo, hi) -> str:
+    return f"{m:+.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def readings_note(readings: pd.DataFrame) -> str:
+    """One sentence for the Taxi claim: what the deep readings (figures/table_deep_readings.csv,
+    issue 23) say of it: which ODQN readings beat BDQN (above the baseline, and above BDQN with
+    the same change where that ran) and which changes raise the curve against their control."""
+    base = readings[readings.verdict == "baseline"]
+    others = readings[readings.verdict != "baseline"]
+    odqn = others[others.algo == "odqn"]
+    same = odqn.bdqn_same.map(lambda b: isinstance(b, str) and bool(b))
+    beat = odqn[(odqn.verdict == "above") & (~same | (odqn.verdict_same == "above"))]
+    n = int(base.n.iloc[0]) if len(base) else int(readings.n.max())
+    text = (f"the deep readings on the {n} grid seeds (section \"Does any reading make ODQN beat "
+            f"BDQN on Taxi?\"): ODQN beats BDQN under "
+            + (", ".join(beat.reading) if len(beat) else "none")
+            + f" of its {len(odqn)} readings")
+    raise_ = others[others.verdict_control == "above"]
+    if len(raise_):
+        text += ("; the changes that raise the curve mean at 95% against their control: "
+                 + ", ".join(f"{r.reading} " + _ci3(r.delta_control, r.delta_control_low,
+                                                    r.delta_control_high)
+                             for r in raise_.itertuples()))
+        for r in odqn[same & odqn.reading.isin(raise_.reading)].itertuples():
+            text += (f"; {r.reading} against {r.bdqn_same} "
+                     + _ci3(r.delta_same, r.delta_same_low, r.delta_same_high)
+                     + f" ({r.verdict_same})")
+    else:
+        text += "; no change raises the curve mean at 95% against its control"
+    return text
+
+
+def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None) -> list[dict]:
+    """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table;
+    ``readings`` (the deep readings' table, if run) adds what they say of the Taxi claim."""
     claims = []
     envs = set(summary.env)
     if "taxi_deep" in envs:
@@ -143,6 +177,8 @@ def deep_claims(summary: pd.DataFrame) -> list[dict]:
                          "the budget and the network suffice for a learner, and the ensembles' "
                          "exploration fails on this maze (deviation 28)")
             verdict += " (the ensembles do not learn Taxi)"
+        if readings is not None and len(readings):
+            measured += "; " + readings_note(readings)
         claims.append({
             "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
                      "CIs not overlapping)",
@@ -338,7 +374,7 @@ def resources_table(bench_files, cores: int = 2) -> str:
 
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
-          deep_md=None, grid_md=None) -> None:
+          deep_md=None, grid_md=None, deep_readings_csv=None) -> None:
     summary = read_csv(tabular_csv, "tabular summary table", columns=("env", "algo"))
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     parts = [
@@ -353,8 +389,12 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         if str(p).endswith(".png"):
             parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
     if deep_csv:
+        readings = (read_csv(deep_readings_csv, "deep readings table",
+                             columns=("reading", "algo", "verdict", "verdict_control"))
+                    if deep_readings_csv else None)
         parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
-                      read_csv(deep_csv, "deep summary table", columns=("env", "algo")))),
+                      read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
+                      readings)),
                   "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
         if grid_md:
             parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]

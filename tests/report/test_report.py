@@ -1,6 +1,7 @@
 """The report's generated tables: claims -> commands -> resources, hyper-parameters, verdicts."""
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from obe.report import _verdict, hyper_table, resources_table
@@ -101,6 +102,46 @@ def test_deep_taxi_claim_names_the_ensembles_failure_when_only_dqn_learns():
     assert "none learned" not in taxi["measured"]
     # an ensemble that learns: the plain verdict
     assert deep_claims(_deep_summary(taxi_final=2.0, dqn_final=4.3))[0]["verdict"] == "reproduced"
+
+
+def _readings(over=None):
+    """A deep readings table (figures/table_deep_readings.csv's columns that the note reads)."""
+    nan = float("nan")
+    rows = [dict(reading="bdqn_baseline", algo="bdqn", n=20, verdict="baseline",
+                 verdict_control=nan, bdqn_same=nan),
+            dict(reading="bdqn_step", algo="bdqn", n=20, verdict="above", verdict_control="above",
+                 bdqn_same=nan, delta_control=5.0, delta_control_low=4.0, delta_control_high=6.0),
+            dict(reading="odqn_step", algo="odqn", n=20, verdict="above", verdict_control="above",
+                 bdqn_same="bdqn_step", verdict_same="no difference", delta_same=-1.0,
+                 delta_same_low=-3.0, delta_same_high=1.0, delta_control=4.0,
+                 delta_control_low=3.0, delta_control_high=5.0),
+            dict(reading="odqn_chi", algo="odqn", n=20, verdict="no difference",
+                 verdict_control="no difference", bdqn_same=nan)]
+    df = pd.DataFrame(rows)
+    for (reading, col), v in (over or {}).items():
+        df.loc[df.reading == reading, col] = v
+    return df
+
+
+def test_deep_taxi_claim_cites_the_readings():
+    from obe.report import deep_claims, readings_note
+
+    taxi = deep_claims(_deep_summary(taxi_final=0.05, dqn_final=4.3), _readings())[0]
+    assert "the deep readings on the 20 grid seeds" in taxi["measured"]
+    assert "ODQN beats BDQN under none of its 2 readings" in taxi["measured"]
+    assert "bdqn_step +5.00 [4.00, 6.00], odqn_step +4.00 [3.00, 5.00]" in taxi["measured"]
+    assert "odqn_step against bdqn_step -1.00 [-3.00, 1.00] (no difference)" in taxi["measured"]
+    assert taxi["verdict"] == "reproduced (the ensembles do not learn Taxi)"  # not its input
+    # an ODQN reading above BDQN with the same change is named
+    assert "under odqn_step of its 2" in readings_note(
+        _readings({("odqn_step", "verdict_same"): "above"}))
+    # one with no BDQN counterpart counts by its difference to the baseline alone
+    assert "under odqn_chi of its 2" in readings_note(
+        _readings({("odqn_chi", "verdict"): "above"}))
+    quiet = _readings({("bdqn_step", "verdict_control"): "no difference",
+                         ("odqn_step", "verdict_control"): "no difference"})
+    assert "no change raises the curve mean" in readings_note(quiet)
+    assert "deep readings" not in deep_claims(_deep_summary(taxi_final=0.05))[0]["measured"]
 
 
 def test_resources_table_row_for_the_long_chains(tmp_path):

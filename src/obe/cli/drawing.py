@@ -64,7 +64,8 @@ def cmd_report(args) -> None:
                  figure_paths=args.figures,
                  theory=dict(zip(("moments", "visits", "taylor", "operator"), args.theory))
                  if args.theory else None,
-                 deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md)
+                 deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md,
+                 deep_readings_csv=args.deep_readings_csv)
 
 
 def add_subcommands(sub) -> None:
@@ -95,4 +96,6 @@ def add_subcommands(sub) -> None:
     rp.add_argument("--deep-csv")
     rp.add_argument("--deep-md")
     rp.add_argument("--grid-md")
+    rp.add_argument("--deep-readings-csv",
+                    help="the deep readings' table (.csv): the Taxi claim's row cites it")
     rp.set_defaults(func=cmd_report)
