@@ -39,7 +39,11 @@ deep:
         # `python benchmarks/grid_provisional.py --env taxi --widths 256`: BDQN conv 256 noboot
         # 1.153 [0.014, 2.291] and boot 0.554 over conv 128 boot 0.343; DQN one-hot 256 5.231
         # over 128 3.808): 512, the rule's last width
-        - {algo: bdqn, network: conv, hidden: 512}    # round 3
+        - {algo: bdqn, network: conv, hidden: 512}    # round 3 (trained: provisional scores
+                                                      # boot 1.087 [0.360, 1.814], noboot 1.083
+                                                      # [-0.007, 2.173], both under 256 noboot's
+                                                      # 1.153: the BDQN pick is interior at 256,
+                                                      # CIs overlapping)
         - {algo: dqn, network: onehot, hidden: 512}   # round 3 (trained: provisional score
                                                       # 3.742 [1.888, 5.597] under 256's 5.231:
                                                       # the DQN pick is interior at 256)
