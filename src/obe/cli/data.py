@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from pathlib import Path
 
 
 def cmd_run_info(args) -> None:
@@ -57,7 +58,9 @@ def cmd_publish_part(args) -> None:
                                      {names[k] for k in keep if before[k] != k.read_bytes()},
                                      published.machine())
     results.atomic_write_text(machines_file, results.canonical_json(machines) + "\n")
-    status = parts.status_markdown(part, root, " + ".join(args.config), machines)
+    by_done = {Path(p): machines[names[published.packed_path(p, root, args.data)]]
+               for p in part.done}
+    status = parts.status_markdown(part, root, " + ".join(args.config), by_done)
     results.atomic_write_text(os.path.join(args.data, "STATUS.md"), status)
     total = sum(p.stat().st_size for p in written)
     print(f"published {len(written)} files under {args.data} ({total / 1e6:.2f} MB), "

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from obe.errors import InputError
 from obe.results.contract import check_run_table
-from obe.results.published import MACHINES_FILE, PACKED_SUFFIX
+from obe.results.published import MACHINES_FILE
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
@@ -153,7 +153,7 @@ def _made_on(m: dict | None) -> str:
 def status_markdown(part: Part, root: str | Path, sources: str,
                     machines: dict | None = None) -> str:
     """``STATUS.md`` of a published part: what it holds (with the machine each table was made
-    on, from ``machines``: packed path -> machine, see :func:`machines_record`) and which jobs
+    on, from ``machines``: done path -> machine, see :func:`machines_record`) and which jobs
     are still missing."""
     tables = [p for p in part.done if p.name.endswith((".csv.gz", ".json"))]
     lines = [
@@ -161,17 +161,10 @@ def status_markdown(part: Part, root: str | Path, sources: str,
         f"Config: `{sources}`. Done: {len(tables)} tables and selections (with their jobs' "
         f"benchmark files), checked against the specs this config gives their paths.", "",
         "## Done", ""]
-    rel = [Path(p).relative_to(root).as_posix() for p in tables]
-    if machines is None:
-        lines += [f"- `{r}`" for r in rel] or ["- nothing"]
-    else:
-        lines += [f"- `{r}` ({_made_on(machines.get(_packed_name(r)))})" for r in rel] \
-            or ["- nothing"]
+    lines += [f"- `{Path(p).relative_to(root).as_posix()}`"
+              + ("" if machines is None else f" ({_made_on(machines.get(Path(p)))})")
+              for p in tables] or ["- nothing"]
     lines += ["", "## Missing", ""]
     lines += [f"- {m}" for m in part.missing] or ["- nothing: the part is complete"]
     return "\n".join(lines) + "\n"
 
-
-def _packed_name(rel: str) -> str:
-    """A results-relative table path as the part names it (``.csv.gz`` -> the packed suffix)."""
-    return rel[: -len(".csv.gz")] + PACKED_SUFFIX if rel.endswith(".csv.gz") else rel
