@@ -47,6 +47,8 @@ deep:
         - {algo: dqn, network: onehot, hidden: 512}   # round 3 (trained: provisional score
                                                       # 3.742 [1.888, 5.597] under 256's 5.231:
                                                       # the DQN pick is interior at 256)
+        # The Taxi grid is finished (part 13, the pipeline's grid_select): BDQN/ODQN conv 256
+        # without bootstrap, DQN one-hot 256, both interior
       acrobot:
         - {algo: bdqn, network: mlp, hidden: 128}     # round 1: picked
         - {algo: dqn, network: mlp, hidden: 128}      # round 1: picked
