@@ -116,7 +116,7 @@ def tabular_claims(summary: pd.DataFrame) -> list[dict]:
 TAXI_LEARNED = 1.0
 
 
-def _ci3(m, lo, hi) -> str:
+def _signed_ci(m, lo, hi) -> str:
     return f"{m:+.2f} [{lo:.2f}, {hi:.2f}]"
 
 
@@ -137,12 +137,12 @@ def readings_note(readings: pd.DataFrame) -> str:
     raise_ = others[others.verdict_control == "above"]
     if len(raise_):
         text += ("; the changes that raise the curve mean at 95% against their control: "
-                 + ", ".join(f"{r.reading} " + _ci3(r.delta_control, r.delta_control_low,
+                 + ", ".join(f"{r.reading} " + _signed_ci(r.delta_control, r.delta_control_low,
                                                     r.delta_control_high)
                              for r in raise_.itertuples()))
         for r in odqn[same & odqn.reading.isin(raise_.reading)].itertuples():
             text += (f"; {r.reading} against {r.bdqn_same} "
-                     + _ci3(r.delta_same, r.delta_same_low, r.delta_same_high)
+                     + _signed_ci(r.delta_same, r.delta_same_low, r.delta_same_high)
                      + f" ({r.verdict_same})")
     else:
         text += "; no change raises the curve mean at 95% against its control"
