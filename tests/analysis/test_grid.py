@@ -8,7 +8,7 @@ from obe.workflow.config import check_config
 from obe.workflow.config import REPO, load_config, load_smoke
 from obe.errors import ConfigError
 from obe.workflow.specs import deep_final_spec, deep_grid_spec, grid_points
-from obe.analysis.grid import choose, grid_markdown, score_grid
+from obe.analysis.grid import choose, grid_markdown, pick_shares, score_grid, seed_scores
 from obe.catalog import merge_choice
 
 
@@ -54,6 +54,24 @@ def test_grid_table_says_when_a_pick_is_the_widest_searched():
                           0.95)
     md = grid_markdown(interior, {"taxi": choose(interior)}, 0.95)
     assert "widest searched" not in md.lower()
+
+
+def test_pick_shares_resample_the_seeds_the_points_share():
+    # bdqn 32 beats 16 on every seed: picked in every replicate; dqn 16 and 32 split the
+    # seeds (each best on one), so each is picked in some replicates and never anything else
+    runs = _runs({("bdqn", 16, False): [0, 0, 1], ("bdqn", 32, False): [0, 2, 2],
+                  ("dqn", 16, False): [0, 1, 1], ("dqn", 32, False): [0, 1, 1.1]})
+    runs.loc[(runs.algo == "dqn") & (runs.seed == 1) & (runs.config.str.contains('"hidden": 32')),
+             "value"] -= 0.2
+    per_seed = seed_scores(runs)
+    shares = pick_shares(per_seed, 400, 0)
+    assert shares["bdqn"] == {"conv 32 noboot": 1.0}
+    assert set(shares["dqn"]) == {"conv 16 noboot", "conv 32 noboot"}
+    assert 0.1 < shares["dqn"]["conv 32 noboot"] < 0.9
+    assert sum(shares["dqn"].values()) == pytest.approx(1.0)
+    assert pick_shares(per_seed, 400, 0) == shares  # seeded
+    with pytest.raises(ValueError, match="share their seeds"):
+        pick_shares(per_seed.drop(per_seed.index[0]), 10, 0)  # one point lacks seed 0
 
 
 def test_choice_includes_the_network_and_ties_go_to_the_first_listed():

@@ -19,8 +19,9 @@ from obe.analysis.statistics import t_interval
 from obe.catalog import DEEP_NETWORKS, SETTING
 
 
-def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
-    """One row per grid point: mean of the per-seed curve means, with a Student-t CI."""
+def seed_scores(runs: pd.DataFrame) -> pd.Series:
+    """Each grid seed's score, its mean evaluation return over the curve, indexed by (env,
+    algo, network, hidden, bootstrap, seed)."""
     ev = runs[runs.metric == results.EVAL_RETURN].copy()
     cfg = ev.config.map(json.loads)
     # a deep run table's config: the hyper-parameters under "hyper", the env's settings (the
@@ -28,7 +29,12 @@ def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
     ev["network"] = cfg.map(lambda c: c["network"])
     for key in ("hidden", "bootstrap"):
         ev[key] = cfg.map(lambda c, k=key: c["hyper"][k])
-    per_seed = ev.groupby(["env", "algo", *SETTING, "seed"]).value.mean()
+    return ev.groupby(["env", "algo", *SETTING, "seed"]).value.mean()
+
+
+def score_grid(runs: pd.DataFrame, ci: float) -> pd.DataFrame:
+    """One row per grid point: mean of the per-seed curve means, with a Student-t CI."""
+    per_seed = seed_scores(runs)
     rows = []
     for (env, algo, network, hidden, boot), g in per_seed.groupby(level=[0, 1, 2, 3, 4]):
         m, lo, hi = t_interval(g.to_numpy(), ci)
@@ -90,3 +96,28 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
 
 def is_finite_scores(scores: pd.DataFrame) -> bool:
     return bool(np.isfinite(scores.score).all())
+
+
+def pick_shares(per_seed: pd.Series, reps: int, seed: int) -> dict:
+    """How stable the pick is: :func:`choose` on ``reps`` bootstrap resamples of the grid seeds
+    (one draw of seeds for every point, since the points share them; each point scored as the
+    mean of the drawn seeds' scores). ``per_seed`` as :func:`seed_scores` gives it. Returns
+    ``{algo: {"<network> <hidden> boot|noboot": share of replicates}}``, most picked first."""
+    from collections import Counter
+
+    wide = per_seed.unstack("seed")  # rows: (env, algo, network, hidden, bootstrap)
+    if wide.isna().any().any():
+        raise ValueError("pick_shares: the grid points do not share their seeds")
+    points = wide.index.to_frame(index=False)
+    values = wide.to_numpy()
+    rng = np.random.default_rng(seed)
+    counts = {algo: Counter() for algo in points.algo.unique()}
+    for _ in range(reps):
+        draw = rng.integers(0, values.shape[1], values.shape[1])
+        for algo, c in choose(points.assign(score=values[:, draw].mean(axis=1))).items():
+            if algo in counts:
+                counts[algo][f"{c['network']} {c['hidden']} "
+                             f"{'boot' if c['bootstrap'] else 'noboot'}"] += 1
+    return {algo: {k: round(v / reps, 4) for k, v in c.most_common()}
+            for algo, c in counts.items()}
+
