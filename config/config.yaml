@@ -350,6 +350,11 @@ deep:
                                                       #   picked)
     bootstrap: [true, false]  # [paper] bootstrapping on / off (dqn: off only)
     score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
+    stability: {reps: 2000, seed: 0}  # [ours] the grid table's "picked in" column: the selection
+                           #   rule on this many bootstrap resamples of the grid seeds (one draw
+                           #   for every point, as they share their seeds; seeded, so the table is
+                           #   reproducible). The paper picks by point estimate and says nothing of
+                           #   how stable the pick is (issue 23)
   final:
     seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
     block_size: 50         # [ours] seeds per training job (2 blocks per run keep both cores busy

@@ -341,7 +341,8 @@ properties:
       grid:
         type: object
         additionalProperties: false
-        required: [seeds, n_steps, algorithms, network, hidden, extend, bootstrap, score]
+        required: [seeds, n_steps, algorithms, network, hidden, extend, bootstrap, score,
+                   stability]
         properties:
           seeds: {$ref: "#/$defs/seeds"}
           n_steps: {$ref: "#/$defs/positive_int"}
@@ -374,6 +375,13 @@ properties:
             uniqueItems: true
             items: {type: boolean}
           score: {enum: [mean_eval_return]}
+          stability:
+            type: object
+            additionalProperties: false
+            required: [reps, seed]
+            properties:
+              reps: {$ref: "#/$defs/positive_int"}
+              seed: {type: integer, minimum: 0, maximum: 4294967295}  # numpy seed: uint32
       final:
         type: object
         additionalProperties: false

@@ -74,6 +74,23 @@ def test_pick_shares_resample_the_seeds_the_points_share():
         pick_shares(per_seed.drop(per_seed.index[0]), 10, 0)  # one point lacks seed 0
 
 
+def test_grid_table_picked_in_column():
+    """Each point's share of the seed resamples in which it is picked (the grid-stability
+    file's content), the chosen point's included; without it, no column. (The command and the
+    rule run in the smoke DAG, tests/workflow.)"""
+    runs = _runs({("bdqn", 16, False): [0, 0, 1], ("bdqn", 32, False): [0, 2, 2],
+                  ("dqn", 16, False): [0, 1, 1]})
+    got = {"reps": 50, "seed": 0, "shares": pick_shares(seed_scores(runs), 50, 0)}
+    assert got["shares"] == {"bdqn": {"conv 32 noboot": 1.0}, "dqn": {"conv 16 noboot": 1.0}}
+    scores = score_grid(runs, 0.95)
+    md = grid_markdown(scores, {"taxi": choose(scores)}, 0.95, {"taxi": got})
+    assert "| chosen | picked in (seed resamples) |" in md
+    assert md.count("| **yes** (widest searched) | 100% |") == 2  # bdqn 32, dqn 16
+    assert md.count("|  | |") == 1  # bdqn 16: never picked
+    assert "taxi 50 replicates" in md
+    assert "picked in" not in grid_markdown(scores, {"taxi": choose(scores)}, 0.95).lower()
+
+
 def test_choice_includes_the_network_and_ties_go_to_the_first_listed():
     runs = _runs({("bdqn", 16, False, "onehot"): [0, 0, 3], ("bdqn", 32, True, "conv"): [1, 1, 1],
                   ("dqn", 16, False, "onehot"): [0, 2, 3], ("dqn", 16, False, "conv"): [0, 2, 2]})

@@ -100,11 +100,42 @@ rule grid_select:
         "--choice {output.choice} --expect {params.expect:q} > {log} 2>&1"
 
 
+rule grid_stability:
+    """How often the selection rule picks each point on bootstrap resamples of the grid seeds
+    (the grid table's "picked in" column; config deep.grid.stability)."""
+    input:
+        lambda w: grid_runs(config, w.denv),
+    output:
+        f"{R}/grid/{{denv}}_stability.json",
+    log:
+        f"{R}/logs/grid_stability/{{denv}}.log",
+    wildcard_constraints:
+        denv="|".join(DEEP_ENVS),
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        reps=config["deep"]["grid"]["stability"]["reps"],
+        seed=config["deep"]["grid"]["stability"]["seed"],
+        expect=lambda w: canonical_json(
+            [
+                deep_grid_spec(
+                    config, w.denv, p["algo"], p["network"], p["hidden"], p["bootstrap"]
+                )
+                for p in grid_points(config, w.denv)
+            ]
+        ),
+    shell:
+        "python -m obe grid-stability --runs {input} --reps {params.reps} --seed {params.seed} "
+        "--out {output} --expect {params.expect:q} > {log} 2>&1"
+
+
 rule table_grid_search:
-    """The grid-search table (every point, its score and CI, and the chosen setting)."""
+    """The grid-search table (every point, its score and CI, the chosen setting and how often
+    it is picked on resamples of the grid seeds)."""
     input:
         scores=[grid_scores(config, e) for e in DEEP_ENVS],
         choices=[grid_choice(config, e) for e in DEEP_ENVS],
+        stability=[f"{R}/grid/{e}_stability.json" for e in DEEP_ENVS],
         info=RUN_INFO,
     output:
         md=report(
@@ -127,7 +158,8 @@ rule table_grid_search:
         ci=STATS["ci"],
     shell:
         "python -m obe grid-table --scores {input.scores} --choices {input.choices} "
-        "--ci {params.ci} --csv {output.csv} --md {output.md} > {log} 2>&1"
+        "--stability {input.stability} --ci {params.ci} --csv {output.csv} --md {output.md} "
+        "> {log} 2>&1"
 
 
 rule train_deep:

@@ -65,11 +65,15 @@ def choose(scores: pd.DataFrame) -> dict:
     return choice
 
 
-def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
+def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float,
+                  shares: dict | None = None) -> str:
+    """The grid table; ``shares`` (``{env: pick_shares(...)}``, with its ``reps``) adds how often
+    the rule picks each point on bootstrap resamples of the grid seeds."""
     pct = int(round(ci * 100))
+    extra = " picked in (seed resamples) |" if shares else ""
     lines = [f"| env | algo | network | hidden units | bootstrapping | n | score [{pct}% CI] "
-             "| chosen |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| chosen |" + extra,
+             "|---|---|---|---|---|---|---|---|" + ("---|" if shares else "")]
     order = _ranked(scores).sort_values(["env", "algo", "net_rank", "hidden", "bootstrap"])
     widest = scores.groupby(["env", "algo", "network"]).hidden.max()
     edge = False
@@ -79,9 +83,14 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
         mark = "**yes**" if ch == point else ""
         if mark and r.hidden == widest[(r.env, r.algo, r.network)]:
             mark, edge = "**yes** (widest searched)", True
-        lines.append(f"| {r.env} | {r.algo.upper()} | {r.network} | {r.hidden} "
-                     f"| {'on' if r.bootstrap else 'off'}"
-                     f" | {r.n} | {r.score:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}] | {mark} |")
+        row = (f"| {r.env} | {r.algo.upper()} | {r.network} | {r.hidden} "
+               f"| {'on' if r.bootstrap else 'off'}"
+               f" | {r.n} | {r.score:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}] | {mark} |")
+        if shares:
+            share = shares[r.env]["shares"].get(r.algo, {}).get(
+                setting_label(r.network, r.hidden, r.bootstrap), 0.0)
+            row += f" {share:.0%} |" if share else " |"
+        lines.append(row)
     caption = (f"\n*Grid search of the deep half (the paper's protocol): score = mean evaluation "
                f"return over the whole learning curve, averaged over n grid seeds (disjoint from "
                f"the final seeds), Student-t {pct}% CI. The chosen BDQN setting is used by BDQN "
@@ -90,12 +99,22 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float) -> str:
                + (' "Widest searched": the chosen width is the largest the grid tried for that '
                   "algorithm and network, so the scores show no peak there and a wider network "
                   "might score higher (config `deep.grid.extend`)." if edge else "")
+               + (" Picked in: the share of bootstrap resamples of the grid seeds (" +
+                  ", ".join(f"{e} {v['reps']:,}" for e, v in sorted(shares.items()))
+                  + " replicates, one draw for every point) in which the selection rule picks "
+                  "the point: how much the final runs' setting rests on the grid's noise "
+                  "(config `deep.grid.stability`)." if shares else "")
                + "*\n")
     return "\n".join(lines) + "\n" + caption
 
 
 def is_finite_scores(scores: pd.DataFrame) -> bool:
     return bool(np.isfinite(scores.score).all())
+
+
+def setting_label(network: str, hidden: int, bootstrap: bool) -> str:
+    """A grid point's name in :func:`pick_shares`: ``"<network> <hidden> boot|noboot"``."""
+    return f"{network} {int(hidden)} {'boot' if bootstrap else 'noboot'}"
 
 
 def pick_shares(per_seed: pd.Series, reps: int, seed: int) -> dict:
@@ -116,8 +135,7 @@ def pick_shares(per_seed: pd.Series, reps: int, seed: int) -> dict:
         draw = rng.integers(0, values.shape[1], values.shape[1])
         for algo, c in choose(points.assign(score=values[:, draw].mean(axis=1))).items():
             if algo in counts:
-                counts[algo][f"{c['network']} {c['hidden']} "
-                             f"{'boot' if c['bootstrap'] else 'noboot'}"] += 1
+                counts[algo][setting_label(c["network"], c["hidden"], c["bootstrap"])] += 1
     return {algo: {k: round(v / reps, 4) for k, v in c.most_common()}
             for algo, c in counts.items()}
 

@@ -32,6 +32,18 @@ def cmd_grid(args) -> None:
     results.atomic_write_text(args.choice, results.canonical_json(grid.choose(scores)) + "\n")
 
 
+def cmd_grid_stability(args) -> None:
+    from obe.analysis import grid
+    from obe import results
+    from obe.results.contract import read_run_tables
+
+    runs = read_run_tables(args.runs, _expected_specs(args.runs, args.expect),
+                           unique=("config", "seed"))
+    shares = grid.pick_shares(grid.seed_scores(runs), args.reps, args.seed)
+    results.atomic_write_text(args.out, results.canonical_json(
+        {"reps": args.reps, "seed": args.seed, "shares": shares}) + "\n")
+
+
 def cmd_grid_table(args) -> None:
     import pandas as pd
 
@@ -52,8 +64,22 @@ def cmd_grid_table(args) -> None:
     choices = {}
     for env_scores, c_path in zip(per_env, args.choices):
         choices[env_scores.env.iloc[0]] = read_choice(c_path, sorted(set(env_scores.algo)))
+    shares = None
+    if args.stability:
+        if len(args.stability) != len(per_env):
+            raise InputError(f"--stability ({len(args.stability)} files) must pair up with "
+                             f"--scores ({len(per_env)}), one per env")
+        from obe.results.inputs import read_json
+
+        shares = {}
+        for df, p in zip(per_env, args.stability):
+            sh = read_json(p, "grid stability file")
+            if not isinstance(sh, dict) or set(sh) != {"reps", "seed", "shares"}:
+                raise InputError(f"{p}: not a grid stability file (keys reps, seed, shares; "
+                                 "python -m obe grid-stability writes it)")
+            shares[df.env.iloc[0]] = sh
     results.write_table(scores, args.csv)
-    results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci))
+    results.atomic_write_text(args.md, grid.grid_markdown(scores, choices, args.ci, shares))
 
 
 def cmd_table(args) -> None:
@@ -175,12 +201,24 @@ def add_subcommands(sub) -> None:
     g.add_argument("--choice", required=True, help="output JSON {algo: {network, hidden, bootstrap}}")
     g.set_defaults(func=cmd_grid)
 
+    gs = sub.add_parser("grid-stability", help="grid-search tables -> how often the selection "
+                        "rule picks each point on bootstrap resamples of the grid seeds")
+    gs.add_argument("--runs", nargs="+", required=True)
+    gs.add_argument("--expect", help="JSON list: the run spec the DAG expects in each --runs "
+                                     "file, in order")
+    gs.add_argument("--reps", type=_positive_int, required=True)
+    gs.add_argument("--seed", type=_nonneg_int, required=True)
+    gs.add_argument("--out", required=True, help="output JSON {reps, seed, shares}")
+    gs.set_defaults(func=cmd_grid_stability)
+
     gt = sub.add_parser("grid-table", help="per-env grid scores + choices -> grid table")
     gt.add_argument("--scores", nargs="+", required=True)
     gt.add_argument("--choices", nargs="+", required=True)
     gt.add_argument("--ci", type=_level, required=True)
     gt.add_argument("--csv", required=True)
     gt.add_argument("--md", required=True)
+    gt.add_argument("--stability", nargs="+", help="per-env grid-stability files (JSON), in "
+                                                   "--scores order: the 'picked in' column")
     gt.set_defaults(func=cmd_grid_table)
 
     tb = sub.add_parser("table", help="per-seed scores -> summary table (.csv + .md)")
