@@ -88,6 +88,9 @@ def test_grid_table_picked_in_column():
     assert md.count("| **yes** (widest searched) | 100% |") == 2  # bdqn 32, dqn 16
     assert md.count("|  | |") == 1  # bdqn 16: never picked
     assert "taxi 50 replicates" in md
+    rare = {"taxi": dict(got, shares={"bdqn": {"conv 16 noboot": 0.004}, "dqn": {}})}
+    assert "| BDQN | conv | 16 | off | 2 | 0.383 [-0.252, 1.019] |  | <1% |" in grid_markdown(
+        scores, {"taxi": choose(scores)}, 0.95, rare)  # rare, not "0%"
     assert "picked in" not in grid_markdown(scores, {"taxi": choose(scores)}, 0.95).lower()
 
 

@@ -89,7 +89,7 @@ def grid_markdown(scores: pd.DataFrame, choices: dict, ci: float,
         if shares:
             share = shares[r.env]["shares"].get(r.algo, {}).get(
                 setting_label(r.network, r.hidden, r.bootstrap), 0.0)
-            row += f" {share:.0%} |" if share else " |"
+            row += (f" {share:.0%} |" if share >= 0.005 else " <1% |") if share else " |"
         lines.append(row)
     caption = (f"\n*Grid search of the deep half (the paper's protocol): score = mean evaluation "
                f"return over the whole learning curve, averaged over n grid seeds (disjoint from "
