@@ -6,7 +6,7 @@ from obe.catalog import ALL_NETWORKS, DEEP_ENV_LABEL  # noqa: E402
 from obe.workflow.specs import deep_envs, deep_final_blocks, deep_final_spec  # noqa: E402
 from obe.workflow.specs import deep_grid_spec, grid_points  # noqa: E402
 from obe.workflow.dag import both, final_benchmark, final_run, grid_benchmarks  # noqa: E402
-from obe.workflow.dag import grid_choice, grid_runs, grid_scores  # noqa: E402
+from obe.workflow.dag import grid_choice, grid_expect, grid_runs, grid_scores  # noqa: E402
 
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)
@@ -87,14 +87,7 @@ rule grid_select:
         "../../envs/obe.yaml"
     params:
         ci=STATS["ci"],
-        expect=lambda w: canonical_json(
-            [
-                deep_grid_spec(
-                    config, w.denv, p["algo"], p["network"], p["hidden"], p["bootstrap"]
-                )
-                for p in grid_points(config, w.denv)
-            ]
-        ),
+        expect=lambda w: grid_expect(config, w.denv),
     shell:
         "python -m obe grid --runs {input} --ci {params.ci} --scores {output.scores} "
         "--choice {output.choice} --expect {params.expect:q} > {log} 2>&1"
@@ -116,14 +109,7 @@ rule grid_stability:
     params:
         reps=config["deep"]["grid"]["stability"]["reps"],
         seed=config["deep"]["grid"]["stability"]["seed"],
-        expect=lambda w: canonical_json(
-            [
-                deep_grid_spec(
-                    config, w.denv, p["algo"], p["network"], p["hidden"], p["bootstrap"]
-                )
-                for p in grid_points(config, w.denv)
-            ]
-        ),
+        expect=lambda w: grid_expect(config, w.denv),
     shell:
         "python -m obe grid-stability --runs {input} --reps {params.reps} --seed {params.seed} "
         "--out {output} --expect {params.expect:q} > {log} 2>&1"

@@ -10,6 +10,7 @@ simpler setting), so the choice is deterministic.
 from __future__ import annotations
 
 import json
+from collections import Counter
 
 import numpy as np
 import pandas as pd
@@ -122,8 +123,6 @@ def pick_shares(per_seed: pd.Series, reps: int, seed: int) -> dict:
     (one draw of seeds for every point, since the points share them; each point scored as the
     mean of the drawn seeds' scores). ``per_seed`` as :func:`seed_scores` gives it. Returns
     ``{algo: {"<network> <hidden> boot|noboot": share of replicates}}``, most picked first."""
-    from collections import Counter
-
     wide = per_seed.unstack("seed")  # rows: (env, algo, network, hidden, bootstrap)
     if wide.isna().any().any():
         raise ValueError("pick_shares: the grid points do not share their seeds")

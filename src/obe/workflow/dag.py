@@ -7,9 +7,10 @@ snakefile"). Every path starts at ``config["output_root"]`` (runs, summaries) or
 """
 from __future__ import annotations
 
-from obe.workflow.specs import (DEEP_READINGS_ENV, deep_reading_is_grid_run, deep_readings,
-                                grid_points, grid_tag, reading_spec, scaling_reuses_main,
-                                sensitivity_readings, tabular_blocks, tabular_spec)
+from obe.workflow.specs import (DEEP_READINGS_ENV, deep_grid_spec, deep_reading_is_grid_run,
+                                deep_readings, grid_points, grid_tag, reading_spec,
+                                scaling_reuses_main, sensitivity_readings, tabular_blocks,
+                                tabular_spec)
 
 
 def both(path: str) -> list[str]:
@@ -22,6 +23,15 @@ def grid_runs(config: dict, env: str) -> list[str]:
     """The run table of every grid point of deep ``env`` (rule train_deep_grid's output)."""
     root = config["output_root"]
     return [f"{root}/grid/{env}/{grid_tag(p)}.csv.gz" for p in grid_points(config, env)]
+
+
+def grid_expect(config: dict, env: str) -> str:
+    """The run spec the DAG expects in each of :func:`grid_runs`' tables, in order, as the
+    canonical JSON of ``--expect`` (rules grid_select and grid_stability)."""
+    from obe.results import canonical_json
+
+    return canonical_json([deep_grid_spec(config, env, p["algo"], p["network"], p["hidden"],
+                                          p["bootstrap"]) for p in grid_points(config, env)])
 
 
 def grid_benchmarks(config: dict, env: str) -> list[str]:
