@@ -63,6 +63,10 @@ TREE = tree_mark(R)
 SUMS = f"{F}/SHA256SUMS"
 DATA = config["data_dir"]
 SOURCE = config["source"]
+#: The machine each published training job ran on (written by `python -m obe publish`): in
+#: published mode the report's resources table names them (its local jobs ran here: RUN_INFO).
+MACHINES = f"{DATA}/machines.json"
+PUBLISHED_MACHINES = [MACHINES] if SOURCE == "published" and os.path.exists(MACHINES) else []
 
 
 wildcard_constraints:
@@ -326,6 +330,8 @@ rule report:
         deep_readings=DR_SECTION if DR_FIGURES else [],
         deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
         check=CHECK,
+        info=RUN_INFO,
+        machines=PUBLISHED_MACHINES,
         benchmarks=TAB_BENCHMARKS
         + DEEP_BENCHMARKS
         + THEORY_BENCHMARKS
@@ -363,6 +369,13 @@ rule report:
         ),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
+        # a published tree without data/machines.json (published before machines were
+        # recorded) gets no machine column: its training jobs did not run here
+        machines=lambda w, input: (
+            f"--run-info {input.info} --machines {input.machines}"
+            if input.machines
+            else ("" if SOURCE == "published" else f"--run-info {input.info}")
+        ),
     shell:
         "python -m obe report --out {output.md} --tabular-csv {input.tabular_csv} "
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
@@ -371,4 +384,5 @@ rule report:
         "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
         "{params.mech} {params.dr} "
         "--section 'Reproduction check={input.check}' "
-        "--section '{params.sc_title}={input.scaling}' {params.grid_md} > {log} 2>&1"
+        "--section '{params.sc_title}={input.scaling}' {params.grid_md} "
+        "{params.machines} > {log} 2>&1"

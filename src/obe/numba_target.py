@@ -54,3 +54,23 @@ def pin(flags: set[str] | None = None) -> str | None:
     if "numba" in sys.modules:  # loaded before obe: read the setting again (numba's codegen
         sys.modules["numba"].core.config.reload_config()  # reads it at its first compile)
     return TARGET
+
+
+def host_cpu() -> str:
+    """LLVM's name for this CPU (what numba's "host" target compiles for, e.g. ``znver3`` or
+    ``skylake-avx512``): it tells apart machines that ``/proc/cpuinfo`` names alike (an AMD
+    EPYC with AVX-512 and one without both read "AMD EPYC"), whose bits and CPU seconds differ."""
+    try:
+        import llvmlite.binding as llvm
+
+        return llvm.get_host_cpu_name()
+    except Exception:  # noqa: BLE001 - a record without it, never a failed publish or run
+        return "unknown"
+
+
+def codegen_target() -> str:
+    """The CPU numba compiles for in this process: ``NUMBA_CPU_NAME`` where set (the pin of
+    :func:`pin`, or the user's), else ``host:<LLVM's name for this CPU>``. Two processes with
+    the same value sum the deep kernels in the same order; a deep checkpoint records it, so a
+    job is never resumed on a machine that would continue it in other bits."""
+    return os.environ.get("NUMBA_CPU_NAME") or f"host:{host_cpu()}"

@@ -14,6 +14,7 @@ import pandas as pd
 
 from obe.results import atomic_write_text
 from obe.results.inputs import read_csv
+from obe.results.published import cpu_label, read_machines
 
 #: A claim is "reproduced" when it holds in every environment it is made for, "partly" when
 #: it holds in some, "not reproduced" when in none.
@@ -337,14 +338,47 @@ def _bench_rows(bench_files) -> list[tuple[str, str, float, float, float]]:
     return rows
 
 
-def resources_table(bench_files, cores: int = 2) -> str:
+def _machine_label(m: dict | None) -> str:
+    if not m:
+        return "not recorded"
+    return f"{cpu_label(m)}, numba {m['numba_target']}"
+
+
+def job_machines(bench_files, published: dict | None, here: dict | None) -> list[str]:
+    """The machine each benchmark file's job ran on, as a label: a training job whose file
+    ``data/machines.json`` (``published``, in published mode) records by its path from
+    ``benchmarks/`` on, that record (``None`` there: not recorded); any other job ran here
+    (``here``: this results tree's ``run_info.json``)."""
+    labels = []
+    for f in sorted(map(Path, bench_files)):
+        parts = f.parts
+        key = "/".join(parts[parts.index("benchmarks"):]) if "benchmarks" in parts else f.name
+        labels.append(_machine_label(published[key] if published and key in published
+                                     else here))
+    return labels
+
+
+def _machines_lines(rows, labels) -> list[str]:
+    by: dict[str, list[float]] = {}
+    for r, label in zip(rows, labels):
+        by.setdefault(label, []).append(r[2])
+    lines = ["", "Machines the jobs ran on (a job's CPU seconds depend on its machine; in "
+             "published mode, `data/machines.json` says where each published training job "
+             "ran):", ""]
+    lines += [f"- {label}: {len(c)} jobs, {sum(c):.0f} CPU s"
+              for label, c in sorted(by.items(), key=lambda kv: -sum(kv[1]))]
+    return lines
+
+
+def resources_table(bench_files, cores: int = 2, machines: list[str] | None = None) -> str:
     """Claims -> command -> resources (ACM artifact-evaluation style), from benchmark files.
 
     Per claim group: the target that checks it, its jobs, the sum of their CPU times (each
     job runs on one core), the longest job's, the wall time it needs on ``cores`` idle cores
     at best, ``max(sum / cores, longest)`` (a lower bound: Snakemake may not pack perfectly),
     the measured wall times' sum (inflated by whatever else ran on the machine) and the
-    peak memory.
+    peak memory. ``machines``: each job's machine (:func:`job_machines`, in the order of the
+    sorted files), summed per machine and shown per job where they differ.
     """
     rows = _bench_rows(bench_files)
     if not rows:
@@ -366,15 +400,36 @@ def resources_table(bench_files, cores: int = 2) -> str:
         if group:
             lines.append(row(title, target, group))
     lines.append(row("**everything**", "figures", rows))
-    lines += ["", "Per job:", "", "| rule | job | CPU s | wall s | peak RSS MB |",
-              "|---|---|---|---|---|"]
-    lines += [f"| {r} | {j} | {c:.1f} | {w:.1f} | {m:.0f} |" for r, j, c, w, m in rows]
+    if machines:
+        lines += _machines_lines(rows, machines)
+    # one machine for every job: the summary line says it, the per-job column would repeat it
+    column = bool(machines) and len(set(machines)) > 1
+    made = machines if column else [None] * len(rows)
+    lines += ["", "Per job:", "",
+              "| rule | job | CPU s | wall s | peak RSS MB |" + (" machine |" if column else ""),
+              "|---|---|---|---|---|" + ("---|" if column else "")]
+    lines += [f"| {r} | {j} | {c:.1f} | {w:.1f} | {m:.0f} |" + (f" {on} |" if on else "")
+              for (r, j, c, w, m), on in zip(rows, made)]
     return "\n".join(lines) + "\n"
+
+
+def _machines_for(bench_files, run_info, machines) -> list[str] | None:
+    import json
+
+    if run_info is None and machines is None:
+        return None
+    here = json.loads(Path(run_info).read_text()) if run_info else None
+    published = read_machines(machines) if machines else None
+    return job_machines(bench_files, published, here)
 
 
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
-          deep_md=None, grid_md=None, deep_readings_csv=None) -> None:
+          deep_md=None, grid_md=None, deep_readings_csv=None, run_info=None,
+          machines=None) -> None:
+    """The report (markdown and HTML). ``run_info``: this results tree's ``run_info.json``
+    (the machine its local jobs ran on); ``machines``: ``data/machines.json`` in published
+    mode (the machines of the published training jobs), for the resources table."""
     summary = read_csv(tabular_csv, "tabular summary table", columns=("env", "algo"))
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     parts = [
@@ -412,7 +467,8 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     parts += ["\n", Path(deviations).read_text(), "\n## Hyper-parameters (from `config/config.yaml`)\n",
               hyper_table(config_path),
               "\n## Claims, commands and resources (Snakemake benchmark files)\n",
-              resources_table(bench_files)]
+              resources_table(bench_files, machines=_machines_for(bench_files, run_info,
+                                                                  machines))]
     md = "\n".join(parts)
     atomic_write_text(out_md, md)
     import markdown

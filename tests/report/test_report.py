@@ -4,7 +4,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from obe.report import _verdict, hyper_table, resources_table
+from obe.report import _verdict, hyper_table, job_machines, resources_table
 
 
 def _bench(path: Path, seconds: float, rss: float) -> Path:
@@ -34,6 +34,33 @@ def test_resources_table_groups_jobs_by_claim(tmp_path):
     everything = rows["**everything**"]
     assert everything[2:5] == ["5", "194", "100"] and everything[5] == "100"
     assert "Theory claims" not in md  # no benchmark files, no row
+
+
+def test_resources_table_names_each_jobs_machine(tmp_path):
+    """Published mode: a training job's machine is data/machines.json's record for its
+    benchmark file (None there: not recorded); a job missing there (a local rule) ran here."""
+    b = tmp_path / "results" / "benchmarks"
+    files = [_bench(b / "train_deep" / "taxi_bdqn_block0.tsv", 100.0, 900.0),
+             _bench(b / "train_deep" / "taxi_dqn_block0.tsv", 40.0, 900.0),
+             _bench(b / "train_deep" / "acrobot_dqn_block0.tsv", 30.0, 900.0),
+             _bench(b / "table_tabular_summary.tsv", 4.0, 240.0)]
+    amd = {"cpu": "AMD EPYC", "host_cpu": "znver4", "numba_target": "skylake-avx512"}
+    here = {"cpu": "Laptop", "numba_target": "host"}  # an older record: no host_cpu
+    published = {"benchmarks/train_deep/taxi_bdqn_block0.tsv": amd,
+                 "benchmarks/train_deep/taxi_dqn_block0.tsv": None}
+    labels = job_machines(files, published, here)
+    # sorted files: table_tabular_summary, acrobot_dqn, taxi_bdqn, taxi_dqn
+    assert labels == ["Laptop, numba host", "Laptop, numba host",
+                      "AMD EPYC (znver4), numba skylake-avx512", "not recorded"]
+    md = resources_table(files, cores=2, machines=labels)
+    assert "- AMD EPYC (znver4), numba skylake-avx512: 1 jobs, 100 CPU s" in md
+    assert "- Laptop, numba host: 2 jobs, 34 CPU s" in md
+    assert "- not recorded: 1 jobs, 40 CPU s" in md
+    assert "| train_deep | taxi_bdqn_block0 | 100.0 | 200.0 | 900 | AMD EPYC (znver4), " in md
+    assert "machine |" not in resources_table(files, cores=2)  # no record given: no column
+    one = resources_table(files, cores=2, machines=["Laptop, numba host"] * len(files))
+    assert "- Laptop, numba host: 4 jobs, 174 CPU s" in one
+    assert "machine |" not in one  # one machine for all: the summary line, no column
 
 
 def test_resources_table_without_files():

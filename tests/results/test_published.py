@@ -63,6 +63,11 @@ def test_restore_tree_resumes_a_run_made_by_parts(tmp_path):
     with pytest.raises(PublishedError, match="x.tsv exists and differs"):
         restore_tree(part, fresh)
     assert (fresh / "benchmarks/x.tsv").read_text() == "other"  # nothing overwritten
+    replaced = []  # a part that supersedes the tree's table (an overlay over data/'s tree)
+    restored_again, kept = restore_tree(part, fresh, replace=True, replaced=replaced)
+    assert replaced == restored_again == [fresh / "benchmarks/x.tsv"]
+    assert kept == [fresh / "runs/x/block0.csv.gz"]
+    assert (fresh / "benchmarks/x.tsv").read_bytes() == bench.read_bytes()
     with pytest.raises(PublishedError, match="no such published data directory"):
         restore_tree(tmp_path / "nope", fresh)
 

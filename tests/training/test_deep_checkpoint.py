@@ -162,8 +162,30 @@ def test_checkpoint_of_other_training_code_is_refused(tmp_path, monkeypatch):
     assert ck.load(path, ck.job_key(ident)) == (5, {"x": 1})
     assert ck.job_key(ident) != ck.job_key(ident, code=False)
     monkeypatch.setattr(ck, "code_hash", lambda: "0" * 64)
-    with pytest.raises(ck.CheckpointMismatch, match="another run spec or code version"):
+    with pytest.raises(ck.CheckpointMismatch, match="another run spec, code version or numba"):
         ck.load(path, ck.job_key(ident))
+
+
+def test_checkpoint_of_another_numba_target_is_refused(tmp_path, monkeypatch):
+    """The key holds numba's code-generation target: a job is not resumed on a CPU that would
+    sum the deep kernels in another order (a SLURM requeue on another node type), nor is the
+    host target of one CPU taken for another's."""
+    from obe import numba_target
+    from obe.algorithms.deep import checkpoint as ck
+
+    ident = {"env": "acrobot", "algo": "odqn", "hyper": {"n_steps": 10}, "seeds": [0]}
+    path = tmp_path / "a.csv.gz.ckpt"
+    monkeypatch.setenv("NUMBA_CPU_NAME", "skylake-avx512")
+    ck.save(path, ck.job_key(ident), 5, {"x": 1})
+    assert ck.load(path, ck.job_key(ident)) == (5, {"x": 1})
+    monkeypatch.delenv("NUMBA_CPU_NAME")
+    monkeypatch.setattr(numba_target, "host_cpu", lambda: "znver3")
+    assert numba_target.codegen_target() == "host:znver3"
+    with pytest.raises(ck.CheckpointMismatch, match="numba target"):
+        ck.load(path, ck.job_key(ident))
+    host = ck.job_key(ident)
+    monkeypatch.setattr(numba_target, "host_cpu", lambda: "znver1")
+    assert ck.job_key(ident) != host
 
 
 def test_code_hash_covers_the_training_code():

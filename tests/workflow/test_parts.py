@@ -184,3 +184,37 @@ def test_machines_record_forgets_files_the_part_no_longer_holds():
                           ["b", "a", "c"], {"b"}, here)
     assert rec == {"a": {"cpu": "A", "numba_target": "host"}, "b": here, "c": None}
     assert list(rec) == ["a", "b", "c"]
+
+
+def test_publish_folds_the_parts_machine_records_into_data(tmp_path, monkeypatch):
+    """`python -m obe publish` (the fold of a run made by parts) writes data/machines.json: a
+    table a part holds with the same bytes keeps the part's machine, a table made here gets
+    this machine, an unchanged one keeps data/'s record, and a table whose bytes differ from
+    the part's copy (retrained here after the part) is not credited to the part."""
+    results_root, data = tmp_path / "results", tmp_path / "data"
+    for name, text in (("a.tsv", "s\n1\n"), ("b.tsv", "s\n2\n"), ("c.tsv", "s\n3\n"),
+                       ("d.tsv", "s\n4\n")):
+        (results_root / "benchmarks").mkdir(parents=True, exist_ok=True)
+        (results_root / "benchmarks" / name).write_text(text)
+    runs = [str(results_root / "benchmarks" / n) for n in ("a.tsv", "b.tsv", "c.tsv", "d.tsv")]
+    part = data / "partial" / "p"
+    trained = {"cpu": "AMD EPYC", "host_cpu": "znver4", "numba_target": "skylake-avx512"}
+    (part / "benchmarks").mkdir(parents=True)
+    (part / "benchmarks" / "a.tsv").write_text("s\n1\n")  # the part's copy, same bytes
+    (part / "benchmarks" / "d.tsv").write_text("s\nold\n")  # the part's, retrained since
+    (part / "machines.json").write_text(json.dumps(
+        {"benchmarks/a.tsv": trained, "benchmarks/d.tsv": trained}))
+    (data / "benchmarks").mkdir(parents=True)
+    (data / "benchmarks" / "c.tsv").write_text("s\n3\n")  # published before, unchanged
+    old = {"cpu": "Intel(R) Xeon(R) Processor", "host_cpu": "icelake-server",
+           "numba_target": "skylake-avx512"}
+    (data / "machines.json").write_text(json.dumps({"benchmarks/c.tsv": old}))
+    here = {"cpu": "here", "host_cpu": "znver3", "numba_target": "host"}
+    monkeypatch.setattr("obe.results.published.machine", lambda: dict(here))
+    cli.main(["publish", "--results", str(results_root), "--data", str(data), "--runs", *runs])
+    rec = json.loads((data / "machines.json").read_text())
+    assert rec == {"benchmarks/a.tsv": trained, "benchmarks/b.tsv": here,
+                   "benchmarks/c.tsv": old, "benchmarks/d.tsv": here}
+    (data / "machines.json").unlink()  # no earlier record: an unchanged file is not recorded
+    cli.main(["publish", "--results", str(results_root), "--data", str(data), "--runs", *runs])
+    assert json.loads((data / "machines.json").read_text())["benchmarks/c.tsv"] is None

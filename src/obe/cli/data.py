@@ -2,7 +2,6 @@
 the published data and the committed checksums."""
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path
@@ -18,9 +17,12 @@ def cmd_run_info(args) -> None:
 def cmd_publish(args) -> None:
     from obe.results import published
 
-    written = published.publish(args.runs, args.results, args.data)
+    written, machines = published.publish_recorded(args.runs, args.results, args.data,
+                                                   from_parts=True)
     total = sum(p.stat().st_size for p in written)
-    print(f"published {len(written)} tables under {args.data}: {total / 1e6:.2f} MB",
+    recorded = sum(m is not None for m in machines.values())
+    print(f"published {len(written)} tables under {args.data}: {total / 1e6:.2f} MB "
+          f"({published.MACHINES_FILE}: {recorded} of {len(machines)} with their machine)",
           file=sys.stderr)
 
 
@@ -47,19 +49,11 @@ def cmd_publish_part(args) -> None:
                          f"the part first (`python -m obe restore-tree --data {args.data} "
                          f"--results {root}`) if they come from an earlier part, or rerun "
                          "with --prune to delete them (git keeps the old ones)")
-    before = {k: k.read_bytes() if k.exists() else None for k in keep}
-    written = published.publish(part.done, root, args.data)
+    written, machines = published.publish_recorded(part.done, root, args.data, from_parts=False)
     for p in stale:
         p.unlink()
-    machines_file = os.path.join(args.data, published.MACHINES_FILE)
-    previous = json.loads(open(machines_file).read()) if os.path.exists(machines_file) else {}
-    names = {k: k.relative_to(args.data).as_posix() for k in keep}
-    machines = parts.machines_record(previous, list(names.values()),
-                                     {names[k] for k in keep if before[k] != k.read_bytes()},
-                                     published.machine())
-    results.atomic_write_text(machines_file, results.canonical_json(machines) + "\n")
-    by_done = {Path(p): machines[names[published.packed_path(p, root, args.data)]]
-               for p in part.done}
+    by_done = {Path(p): machines[k.relative_to(args.data).as_posix()]
+               for p, k in zip(part.done, keep)}
     status = parts.status_markdown(part, root, " + ".join(args.config), by_done)
     results.atomic_write_text(os.path.join(args.data, "STATUS.md"), status)
     total = sum(p.stat().st_size for p in written)
@@ -77,9 +71,14 @@ def cmd_restore(args) -> None:
 def cmd_restore_tree(args) -> None:
     from obe.results import published
 
-    restored, kept = published.restore_tree(args.data, args.results)
+    replaced: list = []
+    restored, kept = published.restore_tree(args.data, args.results, replace=args.replace,
+                                            replaced=replaced)
+    for out in replaced:
+        print(f"replaced {out} (other bytes) with the published table", file=sys.stderr)
     print(f"restored {len(restored)} tables from {args.data} under {args.results} "
-          f"({len(kept)} already there, identical)", file=sys.stderr)
+          f"({len(replaced)} of them replacing other bytes; {len(kept)} already there, "
+          "identical)", file=sys.stderr)
 
 
 def cmd_sums(args) -> None:
@@ -132,6 +131,9 @@ def add_subcommands(sub) -> None:
                                              "made by parts)")
     rt.add_argument("--data", required=True, help="e.g. data/partial/<name>")
     rt.add_argument("--results", required=True, help="the output root (results)")
+    rt.add_argument("--replace", action="store_true",
+                    help="overwrite a table under --results that differs from the published "
+                         "one (a part of an overlay restored over data/'s tree), naming each")
     rt.set_defaults(func=cmd_restore_tree)
 
     su = sub.add_parser("sums", help="write a sha256sum-format checksum file")

@@ -65,7 +65,8 @@ def cmd_report(args) -> None:
                  theory=dict(zip(("moments", "visits", "taylor", "operator"), args.theory))
                  if args.theory else None,
                  deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md,
-                 deep_readings_csv=args.deep_readings_csv)
+                 deep_readings_csv=args.deep_readings_csv, run_info=args.run_info,
+                 machines=args.machines)
 
 
 def add_subcommands(sub) -> None:
@@ -96,6 +97,10 @@ def add_subcommands(sub) -> None:
     rp.add_argument("--deep-csv")
     rp.add_argument("--deep-md")
     rp.add_argument("--grid-md")
+    rp.add_argument("--run-info", help="this results tree's run_info.json: the machine its "
+                    "local jobs ran on (the resources table's machine column)")
+    rp.add_argument("--machines", help="data/machines.json (published mode): the machines "
+                    "of the published training jobs")
     rp.add_argument("--deep-readings-csv",
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
     rp.set_defaults(func=cmd_report)

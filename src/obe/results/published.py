@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import gzip
 import hashlib
+import json
 import lzma
 import os
 import time
 from pathlib import Path
 
-from obe.results import atomic_write_bytes, atomic_write_text
+from obe.results import atomic_write_bytes, atomic_write_text, canonical_json
 
 #: First line of a packed table whose rows all ended in the same ``config`` field.
 HEADER = "# obe-published v1 config-field="
@@ -29,7 +30,7 @@ HEADER = "# obe-published v1 config-field="
 HEADER_PLAIN = "# obe-published v1 plain"
 PACKED_SUFFIX = ".csv.xz"
 #: A part's record of the machine each of its files was made on (``python -m obe publish-part``,
-#: :func:`obe.workflow.parts.machines_record`): provenance, not a table, so
+#: :func:`machines_record`): provenance, not a table, so
 #: :func:`restore_tree` skips it.
 MACHINES_FILE = "machines.json"
 
@@ -137,13 +138,17 @@ def results_path(packed_file: str | Path, data_root: str | Path,
     return Path(results_root) / rel
 
 
-def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
+def restore_tree(data_root, results_root, replace=False,
+                 replaced=None) -> tuple[list[Path], list[Path]]:
     """Restore every table published under ``data_root`` (a run made by parts, e.g.
     ``data/partial/<name>``) to its place under ``results_root``, so that Snakemake resumes
     from it. A table already there with the same bytes is kept; one with other bytes is an
-    error naming both files (nothing is overwritten). Markdown files (the part's
-    ``README.md`` and ``STATUS.md``) and its :data:`MACHINES_FILE` are skipped.
-    Returns (restored, kept)."""
+    error naming both files (nothing is overwritten), unless ``replace``: then the published
+    one overwrites it (an overlay's part restored over ``data/``'s tree, whose tables of the
+    overlay's changed jobs it supersedes) and its path is appended to the list ``replaced``.
+    Markdown files (the part's ``README.md`` and ``STATUS.md``) and its
+    :data:`MACHINES_FILE` are skipped. Returns (restored, kept); replaced files count as
+    restored."""
     data_root = Path(data_root)
     if not data_root.is_dir():
         raise PublishedError(f"{data_root}: no such published data directory")
@@ -154,11 +159,15 @@ def restore_tree(data_root, results_root) -> tuple[list[Path], list[Path]]:
         out = results_path(packed_file, data_root, results_root)
         data = _read_published(packed_file)
         if out.exists():
-            if out.read_bytes() != data:
+            if out.read_bytes() == data:
+                kept.append(out)
+                continue
+            if not replace:
                 raise PublishedError(f"{out} exists and differs from {packed_file}; move it "
-                                     "away or delete it to restore the published table")
-            kept.append(out)
-            continue
+                                     "away or delete it to restore the published table, or "
+                                     "pass --replace if this part supersedes it")
+            if replaced is not None:
+                replaced.append(out)
         atomic_write_bytes(out, data)
         restored.append(out)
     # one modification time for every restored file: Snakemake reruns a job whose oldest
@@ -184,9 +193,64 @@ def cpu_model() -> str:
 
 
 def machine() -> dict:
-    """What of this machine a deep table's bits and CPU seconds depend on: the CPU and numba's
-    target (``obe.numba_target``; "host": numba compiles for this CPU)."""
-    return {"cpu": cpu_model(), "numba_target": os.environ.get("NUMBA_CPU_NAME") or "host"}
+    """What of this machine a deep table's bits and CPU seconds depend on: the CPU (its
+    ``/proc/cpuinfo`` name and LLVM's, :func:`obe.numba_target.host_cpu`) and numba's target
+    (``obe.numba_target``; "host": numba compiles for this CPU)."""
+    from obe.numba_target import host_cpu
+
+    return {"cpu": cpu_model(), "host_cpu": host_cpu(),
+            "numba_target": os.environ.get("NUMBA_CPU_NAME") or "host"}
+
+
+def cpu_label(m: dict) -> str:
+    """A machine record's CPU as people read it: its ``/proc/cpuinfo`` name, with LLVM's in
+    brackets where the record has it (e.g. ``AMD EPYC (znver1)``)."""
+    return m["cpu"] + (f" ({m['host_cpu']})" if m.get("host_cpu") else "")
+
+
+def read_machines(path) -> dict:
+    """A machines record (``{file: machine}``, :data:`MACHINES_FILE`), ``{}`` if there is none."""
+    path = Path(path)
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def machines_record(previous: dict, files: list[str], changed: set[str], here: dict) -> dict:
+    """``{file: machine}`` after a publish: ``here`` for the ``changed`` files (new, or other
+    bytes than before: made on this machine, since data are published where they were
+    trained), the ``previous`` record for the others (``None``: not recorded), and nothing for
+    files no longer published. Their CPU seconds and, on a CPU without the pinned numba target,
+    their bits depend on the machine (README *Published data*)."""
+    return {f: (dict(here) if f in changed else previous.get(f)) for f in sorted(files)}
+
+
+def publish_recorded(run_paths, results_root, data_root, *,
+                     from_parts: bool) -> tuple[list[Path], dict]:
+    """:func:`publish`, then ``data_root``'s :data:`MACHINES_FILE` rewritten by
+    :func:`machines_record` for the files just written (``this machine`` for those whose bytes
+    changed). ``from_parts`` (``python -m obe publish``, the fold of a run made by parts): a
+    changed file that a part under ``data_root/partial/*/`` holds with the same bytes keeps
+    that part's record instead (it was trained there). Returns (written, record), the record
+    keyed by path relative to ``data_root``."""
+    data_root = Path(data_root)
+    targets = [packed_path(p, results_root, data_root) for p in run_paths]
+    before = {t: t.read_bytes() if t.exists() else None for t in targets}
+    written = publish(run_paths, results_root, data_root)
+    names = {t: t.relative_to(data_root).as_posix() for t in targets}
+    changed = {names[t] for t in targets if before[t] != t.read_bytes()}
+    record = machines_record(read_machines(data_root / MACHINES_FILE), list(names.values()),
+                             changed, machine())
+    if from_parts:
+        parts = [(m.parent, read_machines(m))
+                 for m in sorted((data_root / "partial").glob(f"*/{MACHINES_FILE}"))]
+        for f in sorted(changed):
+            data = (data_root / f).read_bytes()
+            for part_root, machines in parts:
+                copy = part_root / f
+                if machines.get(f) and copy.is_file() and copy.read_bytes() == data:
+                    record[f] = dict(machines[f])
+                    break
+    atomic_write_text(data_root / MACHINES_FILE, canonical_json(record) + "\n")
+    return written, record
 
 
 def run_info(source: str) -> dict:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from obe.errors import InputError
 from obe.results.contract import check_run_table
-from obe.results.published import MACHINES_FILE
+from obe.results.published import (MACHINES_FILE, cpu_label,  # noqa: F401 - re-exported
+                                    machines_record)
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
@@ -135,19 +136,10 @@ def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:
                   and p not in keep)
 
 
-def machines_record(previous: dict, files: list[str], changed: set[str], here: dict) -> dict:
-    """``{file: machine}`` of a part after a publish: ``here`` for the ``changed`` files (new,
-    or other bytes than the part held: made on this machine, since a part is published where
-    it was trained), the ``previous`` record for the others (``None``: not recorded), and
-    nothing for files the part no longer holds. Its CPU seconds and, on a CPU without the
-    pinned numba target, its bits depend on the machine (README *Published data*)."""
-    return {f: (dict(here) if f in changed else previous.get(f)) for f in sorted(files)}
-
-
 def _made_on(m: dict | None) -> str:
     if not m:
         return "machine not recorded"
-    return f"made on {m['cpu']}, numba target {m['numba_target']}"
+    return f"made on {cpu_label(m)}, numba target {m['numba_target']}"
 
 
 def status_markdown(part: Part, root: str | Path, sources: str,

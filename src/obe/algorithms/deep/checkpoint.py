@@ -18,8 +18,10 @@ Atomicity: written to ``<path>.tmp`` in the same directory, flushed and ``fsync`
 torn one), then the directory is ``fsync``-ed.
 
 Identity: the checkpoint records a key, the SHA-256 of the job's identity (env, algo, hyper,
-seeds, model, device, thread count, kernel switch, torch/numpy/numba versions, this module's
-format and :func:`code_hash`, the training code's source). A checkpoint whose key differs is
+seeds, model, device, thread count, kernel switch, torch/numpy/numba versions, numba's
+code-generation target (:func:`obe.numba_target.codegen_target`: a retry on a node of another
+CPU, e.g. a SLURM requeue, would continue in other bits), this module's format and
+:func:`code_hash`, the training code's source). A checkpoint whose key differs is
 refused with one line naming the file (:class:`CheckpointMismatch`); it is never silently
 used or overwritten. The code hash matters: a pickle restores objects without running their
 constructors, so a checkpoint of older code either breaks on an attribute the new code added
@@ -61,7 +63,7 @@ def path_for(out: str | os.PathLike) -> Path:
 #: types and the run-table writer (tests/training/test_deep_checkpoint.py checks it against the
 #: import graph). Not the tabular kernel: a change there must not void a deep checkpoint.
 CODE = ("algorithms/deep", "training/deep.py", "training/deep_hyper.py", "training/guards.py",
-        "environments", "operators.py", "torch_ops.py", "catalog.py")
+        "environments", "operators.py", "torch_ops.py", "catalog.py", "numba_target.py")
 
 
 @functools.lru_cache(maxsize=1)
@@ -86,8 +88,10 @@ def job_key(identity: dict, code: bool = True) -> str:
     import numpy
     import torch
 
+    from obe.numba_target import codegen_target
+
     full = dict(identity, _format=FORMAT, _torch=torch.__version__, _numpy=numpy.__version__,
-                _numba=numba.__version__)
+                _numba=numba.__version__, _codegen=codegen_target())
     if code:
         full["_code"] = code_hash()
     text = json.dumps(full, sort_keys=True, separators=(",", ":"), default=str)
@@ -129,8 +133,8 @@ def load(path: str | os.PathLike, key: str):
             raise CheckpointMismatch(f"{path}: not a readable checkpoint ({type(err).__name__}); "
                                      "delete it to start the job afresh") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("key") != key:
-        raise CheckpointMismatch(f"{path}: a checkpoint of another run spec or code version; "
-                                 "delete it to start the job afresh")
+        raise CheckpointMismatch(f"{path}: a checkpoint of another run spec, code version or "
+                                 "numba target (CPU); delete it to start the job afresh")
     return data["step"], data["state"]
 
 
