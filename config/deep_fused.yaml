@@ -24,6 +24,16 @@ deep:
                            #        whole loop (docs/deep_speed.md)
       flush_denormals: true  # [ours] issue 22 item 3: flush-to-zero on the job's thread; adopted
                            #        from the late window of a 50k block (docs/deep_speed.md)
+  final:
+    block_size:            # [ours] seeds per final job, per env (config/config.yaml: 50 for both).
+      taxi: 20             #   Taxi: 5 jobs of 20 per algorithm, so that one job fits a session on
+                           #   the slowest machine seen: a 20-seed conv 256 ODQN job took 86 min
+                           #   wall on an AMD EPYC (znver1), ~37 min on a znver3; a 50-seed block
+                           #   ~3.5 h there, longer than a session, and its checkpoint (results/)
+                           #   is lost with the machine. Results do not depend on it (a seed's bits
+                           #   are the same alone or in any block: tests/algorithms/
+                           #   test_conv_fused.py, test_deep.py); only the number of jobs changes
+      acrobot: 50          #   Acrobot: unchanged (its finished blocks keep their paths)
   grid:
     extend:                # [issue 23 item 4] the extension rule applied again where the first
                            #   round's extension was picked (config/config.yaml lists its scores):

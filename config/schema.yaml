@@ -388,7 +388,11 @@ properties:
         required: [seeds, block_size, n_steps, use_grid, pin]
         properties:
           seeds: {$ref: "#/$defs/seeds"}
-          block_size: {$ref: "#/$defs/positive_int"}
+          block_size:        # one size for every deep env, or one per deep env (checked in
+                             # obe.workflow.config: every deep env, no other key)
+            oneOf:
+              - {$ref: "#/$defs/positive_int"}
+              - {type: object, minProperties: 1, additionalProperties: {$ref: "#/$defs/positive_int"}}
           n_steps: {$ref: "#/$defs/positive_int"}
           use_grid: {type: boolean}
           pin:

@@ -69,3 +69,42 @@ def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
         (k[0], k[3]) for k in old}
     # the second width round, and the third where the second was picked again
     assert new == {("taxi", 256), ("acrobot", 256), ("taxi", 512), ("acrobot", 512)}
+
+
+def test_final_block_size_per_env():
+    """deep/final/block_size as one size per deep env (config/deep_fused.yaml: Taxi 20, Acrobot
+    50): each env cuts the final seeds by its own size, every final seed once; an env without a
+    size, or a size for an env that is not a deep env, is one ConfigError naming the key."""
+    import copy
+
+    import pytest
+
+    from obe.errors import ConfigError
+    from obe.workflow.config import validate
+    from obe.workflow.specs import deep_final_blocks, deep_final_spec
+
+    fused = load_config(PAPER_CONFIG, Path(PAPER_CONFIG).with_name("deep_fused.yaml"))
+    sizes = fused["deep"]["final"]["block_size"]
+    assert isinstance(sizes, dict) and sizes["taxi"] != sizes["acrobot"]
+    n = fused["deep"]["final"]["seeds"]["count"]
+    first = fused["deep"]["final"]["seeds"]["first"]
+    for env in ("taxi", "acrobot"):
+        blocks = deep_final_blocks(fused, env)
+        assert len(blocks) == -(-n // sizes[env])
+        seeds = [s for b in blocks for s in deep_final_spec(fused, env, "odqn", b)["seeds"]]
+        assert seeds == list(range(first, first + n))
+        assert deep_final_spec(fused, env, "odqn", 1)["seeds"][0] == first + sizes[env]
+    base = load_config(PAPER_CONFIG)  # one size for both: the same blocks in both envs
+    assert deep_final_blocks(base, "taxi") == deep_final_blocks(base, "acrobot")
+
+    for value, key in (({"taxi": 20}, "deep/final/block_size: no entry for deep env 'acrobot'"),
+                       ({"taxi": 20, "acrobot": 50, "chain": 5},
+                        "deep/final/block_size/chain: 'chain' is not a deep env")):
+        c = copy.deepcopy(base)
+        c["deep"]["final"]["block_size"] = value
+        with pytest.raises(ConfigError, match=key):
+            validate(c, "config")
+    c = copy.deepcopy(base)
+    c["deep"]["final"]["block_size"] = {"taxi": 0, "acrobot": 50}
+    with pytest.raises(ConfigError, match="deep/final/block_size"):
+        validate(c, "config")

@@ -103,7 +103,7 @@ def _specs(config):
             yield deep_grid_spec(config, env, p["algo"], p["network"], p["hidden"],
                                  p["bootstrap"])
         for algo in config["deep"]["algos"]:
-            for block in deep_final_blocks(config):
+            for block in deep_final_blocks(config, env):
                 if config["deep"]["final"]["use_grid"]:
                     yield deep_final_spec(config, env, algo, block)
     for reading in deep_readings(config):

@@ -11,7 +11,6 @@ from obe.workflow.dag import grid_choice, grid_expect, grid_runs, grid_scores  #
 DEEP = config["deep"]
 DEEP_ENVS = deep_envs(config)
 DEEP_ALGOS = list(DEEP["algos"])
-DEEP_BLOCKS = deep_final_blocks(config)
 DEEP_LABELS = [DEEP_ENV_LABEL[e] for e in DEEP_ENVS]
 LABEL_TO_ENV = {DEEP_ENV_LABEL[e]: e for e in DEEP_ENVS}
 USE_GRID = DEEP["final"]["use_grid"]
@@ -19,7 +18,10 @@ USE_GRID = DEEP["final"]["use_grid"]
 
 #: Every deep run table: the grid points and the final blocks.
 DEEP_RUNS = [p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])] + [
-    final_run(config, e, a, b) for e in DEEP_ENVS for a in DEEP_ALGOS for b in DEEP_BLOCKS
+    final_run(config, e, a, b)
+    for e in DEEP_ENVS
+    for a in DEEP_ALGOS
+    for b in deep_final_blocks(config, e)
 ]
 
 DEEP_FIGURES = (
@@ -33,7 +35,12 @@ DEEP_FIGURES = (
 
 DEEP_BENCHMARKS = (
     [p for e in DEEP_ENVS for p in (grid_benchmarks(config, e) if USE_GRID else [])]
-    + [final_benchmark(config, e, a, b) for e in DEEP_ENVS for a in DEEP_ALGOS for b in DEEP_BLOCKS]
+    + [
+        final_benchmark(config, e, a, b)
+        for e in DEEP_ENVS
+        for a in DEEP_ALGOS
+        for b in deep_final_blocks(config, e)
+    ]
     + expand(f"{R}/benchmarks/aggregate_deep/{{dlabel}}.tsv", dlabel=DEEP_LABELS)
 )
 
@@ -184,7 +191,7 @@ rule aggregate_deep:
         runs=lambda w: [
             final_run(config, LABEL_TO_ENV[w.dlabel], a, b)
             for a in DEEP_ALGOS
-            for b in DEEP_BLOCKS
+            for b in deep_final_blocks(config, LABEL_TO_ENV[w.dlabel])
         ],
         choice=(lambda w: grid_choice(config, LABEL_TO_ENV[w.dlabel])) if USE_GRID else [],
     output:
@@ -204,7 +211,7 @@ rule aggregate_deep:
             [
                 deep_final_spec(config, LABEL_TO_ENV[w.dlabel], a, b)
                 for a in DEEP_ALGOS
-                for b in DEEP_BLOCKS
+                for b in deep_final_blocks(config, LABEL_TO_ENV[w.dlabel])
             ]
         ),
         choice=lambda w, input: f"--choice {input.choice}" if USE_GRID else "",

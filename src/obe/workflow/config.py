@@ -29,6 +29,12 @@ def _describe(err) -> str:
         deepest = max(len(e.absolute_path) for e in err.context)
         if deepest > len(err.absolute_path):  # inside the alternative that got furthest
             return _describe(next(e for e in err.context if len(e.absolute_path) == deepest))
+        if not isinstance(err.instance, (dict, list)):  # a number or a string where the one
+            # numeric alternative (a size) is meant: that alternative's line ("write 4")
+            scalar = [e for e in err.context if not (
+                e.validator == "type" and set(_as_list(e.validator_value)) <= {"object", "array"})]
+            if len(scalar) == 1 and scalar[0].validator in ("type", "minimum", "maximum"):
+                return _describe(scalar[0])
         return f"{where}: {err.instance!r} fits none of: " + "; ".join(
             e.message for e in err.context)
     if err.validator == "additionalProperties" and isinstance(err.schema, dict):
@@ -354,6 +360,14 @@ def _check_deep_grid(config: dict, bad) -> None:
                 bad(f"{where}/{i}/hidden", f"{ext['hidden']} is already in "
                                            f"deep/grid/hidden/{env}")
     final = deep["final"]
+    if isinstance(final["block_size"], dict):
+        for env in sorted(set(final["block_size"]) - set(deep["envs"])):
+            bad(f"deep/final/block_size/{env}", f"{env!r} is not a deep env "
+                                                f"({_list(sorted(deep['envs']))})")
+        for env in sorted(set(deep["envs"]) - set(final["block_size"])):
+            bad("deep/final/block_size", f"no entry for deep env {env!r}; add "
+                                         f"deep/final/block_size/{env}: seeds per job (or give "
+                                         "one size for every env)")
     if final["use_grid"]:
         for env in deep["envs"]:
             if env not in grid["hidden"]:

@@ -85,7 +85,7 @@ def deep_part(config: dict) -> Part:
                     "waits for its grid points" if not complete else
                     "not run on these grid tables"))
         for algo in config["deep"]["algos"]:
-            for block in deep_final_blocks(config):
+            for block in deep_final_blocks(config, env):
                 name = f"final {env} {algo} block{block}"
                 if use_grid and choice is None:
                     part.missing.append(f"{name}: waits for the grid selection")

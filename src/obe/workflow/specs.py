@@ -279,9 +279,16 @@ def deep_grid_spec(config: dict, env: str, algo: str, network: str, hidden: int,
             "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
 
 
-def deep_final_blocks(config: dict) -> list[int]:
+def deep_final_block_size(config: dict, env: str) -> int:
+    """Seeds per final job of ``env``: ``deep/final/block_size``, one size or one per env."""
+    size = config["deep"]["final"]["block_size"]
+    return int(size[env]) if isinstance(size, dict) else int(size)
+
+
+def deep_final_blocks(config: dict, env: str) -> list[int]:
+    """The final block numbers of ``env`` (their count depends on the env's block size)."""
     f = config["deep"]["final"]
-    return list(range(len(blocks(seed_list(f["seeds"]), f["block_size"]))))
+    return list(range(len(blocks(seed_list(f["seeds"]), deep_final_block_size(config, env)))))
 
 
 def _with_pin(config: dict, env: str, hyper: dict) -> dict:
@@ -301,7 +308,8 @@ def deep_final_spec(config: dict, env: str, algo: str, block: int) -> dict:
     spec: the job reads them from the grid rule's choice file (its input), so the DAG carries
     "pick on the grid seeds, run on the final seeds"."""
     f = config["deep"]["final"]
-    seeds = _seed_block(f["seeds"], f["block_size"], block, "deep seed block")
+    seeds = _seed_block(f["seeds"], deep_final_block_size(config, env), block,
+                        f"deep seed block of {env}")
     hyper = _with_pin(config, env, deep_hyper(config, env, algo, f["n_steps"]))
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env),
