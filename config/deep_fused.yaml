@@ -32,7 +32,11 @@ deep:
                            #   ~3.5 h there, longer than a session, and its checkpoint (results/)
                            #   is lost with the machine. Results do not depend on it (a seed's bits
                            #   are the same alone or in any block: tests/algorithms/
-                           #   test_conv_fused.py, test_deep.py); only the number of jobs changes
+                           #   test_conv_fused.py, test_deep.py); only the number of jobs changes,
+                           #   and the cost barely: ODQN conv 256 fused, 1.39 against 1.36 CPU-s
+                           #   per 1000 steps per seed at 20 and 50 seeds (`python benchmarks/
+                           #   deep_throughput.py --envs taxi --algos odqn --networks conv
+                           #   --hidden 256 --seeds 20 --steps 1000`, then --seeds 50; znver3)
       acrobot: 50          #   Acrobot: unchanged (its finished blocks keep their paths)
   grid:
     extend:                # [issue 23 item 4] the extension rule applied again where the first
