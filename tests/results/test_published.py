@@ -70,6 +70,12 @@ def test_restore_tree_resumes_a_run_made_by_parts(tmp_path):
     assert (fresh / "benchmarks/x.tsv").read_bytes() == bench.read_bytes()
     with pytest.raises(PublishedError, match="no such published data directory"):
         restore_tree(tmp_path / "nope", fresh)
+    # the committed tree (data/) skips its parts (data/partial/<name>/, restored on their own)
+    publish([path], tmp_path / "results", tmp_path / "data")
+    tree = tmp_path / "tree"
+    restored, _ = restore_tree(tmp_path / "data", tree)
+    assert [p.relative_to(tree).as_posix() for p in restored] == ["runs/x/block0.csv.gz"]
+    assert not (tree / "partial").exists()
 
 
 def test_damaged_or_missing_published_table_names_the_file(tmp_path):

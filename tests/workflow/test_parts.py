@@ -218,3 +218,32 @@ def test_publish_folds_the_parts_machine_records_into_data(tmp_path, monkeypatch
     (data / "machines.json").unlink()  # no earlier record: an unchanged file is not recorded
     cli.main(["publish", "--results", str(results_root), "--data", str(data), "--runs", *runs])
     assert json.loads((data / "machines.json").read_text())["benchmarks/c.tsv"] is None
+
+
+def test_drop_stale_removes_only_the_tables_of_another_run(tmp_path, monkeypatch, capsys):
+    """A table that holds another run than the config expects at its path (with its benchmark
+    file) is stale: `drop-stale` removes it and nothing else, naming it; a done table, a missing
+    one and a table whose job cannot be judged yet (no grid selection) stay."""
+    root = tmp_path / "results"
+    c = _config(root)
+    _grid(c, root)
+    # before the selection the finals cannot be judged: an odd final table is not stale yet
+    _final(c, root, "bdqn", choice=dict(CHOICE, bdqn=dict(CHOICE["bdqn"], hidden=32)))
+    assert deep_part(c).stale == []
+    _select(root)
+    _final(c, root, "dqn")
+    part = deep_part(c)
+    bdqn = root / "runs" / "deep" / "acrobot" / "bdqn" / "block0.csv.gz"
+    bench = root / "benchmarks" / "train_deep" / "acrobot_bdqn_block0.tsv"
+    assert part.stale == [bdqn, bench]
+    done = sorted(part.done)
+    monkeypatch.setattr("obe.workflow.config.load_config", lambda *paths: c)
+    args = ["drop-stale", "--config", "config/config.yaml", "config/smoke.yaml"]
+    cli.main(args + ["--dry-run"])
+    assert bdqn.exists() and "would remove" in capsys.readouterr().err
+    cli.main(args)
+    assert f"removed {bdqn}" in capsys.readouterr().err
+    assert not bdqn.exists() and not bench.exists()
+    after = deep_part(c)
+    assert sorted(after.done) == done and after.stale == []
+    assert "final acrobot bdqn block0: not trained" in after.missing

@@ -1,5 +1,5 @@
-"""``python -m obe run-info|publish|publish-part|restore|restore-tree|sums|check``: provenance,
-the published data and the committed checksums."""
+"""``python -m obe run-info|publish|publish-part|drop-stale|restore|restore-tree|sums|check``:
+provenance, the published data and the committed checksums."""
 from __future__ import annotations
 
 import os
@@ -62,6 +62,24 @@ def cmd_publish_part(args) -> None:
           + "".join(f"\n  {m}" for m in part.missing), file=sys.stderr)
 
 
+def cmd_drop_stale(args) -> None:
+    from obe.workflow.config import load_config
+    from obe.workflow import parts
+
+    config = load_config(*args.config)
+    if args.results:
+        config = dict(config, output_root=args.results)
+    stale = parts.deep_part(config).stale
+    for p in stale:
+        if not args.dry_run:
+            p.unlink()
+        print(f"{'would remove' if args.dry_run else 'removed'} {p}", file=sys.stderr)
+    print(f"{len(stale)} file(s) under {config['output_root']} held another run than "
+          f"{' + '.join(args.config)} expects at their path"
+          + (" (dry run: nothing removed)" if args.dry_run else
+             "; Snakemake trains those jobs again"), file=sys.stderr)
+
+
 def cmd_restore(args) -> None:
     from obe.results import published
 
@@ -98,8 +116,8 @@ def cmd_check(args) -> None:
 
 
 def add_subcommands(sub) -> None:
-    """Register ``run-info``, ``publish``, ``publish-part``, ``restore``, ``restore-tree``,
-    ``sums`` and ``check`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``run-info``, ``publish``, ``publish-part``, ``drop-stale``, ``restore``,
+    ``restore-tree``, ``sums`` and ``check`` on the ``python -m obe`` parser ``sub``."""
     ri = sub.add_parser("run-info", help="provenance of a results tree (Python, packages, CPU)")
     ri.add_argument("--source", choices=["train", "published"], required=True)
     ri.add_argument("--out", required=True)
@@ -120,6 +138,16 @@ def add_subcommands(sub) -> None:
     pp.add_argument("--prune", action="store_true",
                     help="delete files under --data that are not done outputs of this config")
     pp.set_defaults(func=cmd_publish_part)
+
+    ds = sub.add_parser("drop-stale", help="remove the deep tables under the results root that "
+                                           "hold another run than this config expects at their "
+                                           "path (and their benchmark files), so Snakemake "
+                                           "trains those jobs again")
+    ds.add_argument("--config", nargs="+", required=True,
+                    help="config files, merged in order (e.g. config/config.yaml <overlay.yaml>)")
+    ds.add_argument("--results", help="results root (default: the config's output_root)")
+    ds.add_argument("--dry-run", action="store_true", help="only name them")
+    ds.set_defaults(func=cmd_drop_stale)
 
     ro = sub.add_parser("restore", help="unpack one published table to its run-table path")
     ro.add_argument("--packed", required=True)

@@ -138,6 +138,10 @@ def results_path(packed_file: str | Path, data_root: str | Path,
     return Path(results_root) / rel
 
 
+#: The folder of ``data/`` that holds the parts of runs made by parts (``partial/<name>/``).
+PARTS_DIR = "partial"
+
+
 def restore_tree(data_root, results_root, replace=False,
                  replaced=None) -> tuple[list[Path], list[Path]]:
     """Restore every table published under ``data_root`` (a run made by parts, e.g.
@@ -147,14 +151,16 @@ def restore_tree(data_root, results_root, replace=False,
     one overwrites it (an overlay's part restored over ``data/``'s tree, whose tables of the
     overlay's changed jobs it supersedes) and its path is appended to the list ``replaced``.
     Markdown files (the part's ``README.md`` and ``STATUS.md``) and its
-    :data:`MACHINES_FILE` are skipped. Returns (restored, kept); replaced files count as
-    restored."""
+    :data:`MACHINES_FILE` are skipped, and so is a ``partial/`` folder directly under
+    ``data_root`` (the parts under ``data/partial/<name>/`` are restored on their own, onto
+    ``results_root`` itself). Returns (restored, kept); replaced files count as restored."""
     data_root = Path(data_root)
     if not data_root.is_dir():
         raise PublishedError(f"{data_root}: no such published data directory")
     restored, kept = [], []
     for packed_file in sorted(p for p in data_root.rglob("*") if p.is_file()):
-        if packed_file.suffix == ".md" or packed_file.name == MACHINES_FILE:
+        if packed_file.suffix == ".md" or packed_file.name == MACHINES_FILE or \
+                packed_file.relative_to(data_root).parts[0] == PARTS_DIR:
             continue
         out = results_path(packed_file, data_root, results_root)
         data = _read_published(packed_file)

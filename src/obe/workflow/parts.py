@@ -33,20 +33,28 @@ class Part:
     DAG's order; ``missing``: one line per job whose output is absent or not this config's."""
     done: list[Path] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
+    #: tables that exist but hold another run than the DAG expects at their path (and their
+    #: jobs' benchmark files, where present): Snakemake keeps a table that exists, so these
+    #: are what ``python -m obe drop-stale`` removes for the job to be trained again
+    stale: list[Path] = field(default_factory=list)
 
-
-def _why_not(table: Path, bench: Path, spec: dict) -> str | None:
-    """``None`` when ``table`` holds the run of ``spec`` and its job's benchmark file exists,
-    else why not."""
-    if not table.exists():
-        return "not trained"
-    try:
-        check_run_table(read_csv(table, "run table"), table, spec)
-    except InputError as err:
-        return err.problem
-    if not bench.exists():
-        return f"its benchmark file {bench} is missing"
-    return None
+    def judge(self, name: str, table: Path, bench: Path, spec: dict) -> bool:
+        """Record the job ``name`` (its table, benchmark file and expected run ``spec``) as
+        done, missing or stale; True when done."""
+        if not table.exists():
+            self.missing.append(f"{name}: not trained")
+            return False
+        try:
+            check_run_table(read_csv(table, "run table"), table, spec)
+        except InputError as err:
+            self.missing.append(f"{name}: {err.problem}")
+            self.stale += [table] + ([bench] if bench.exists() else [])
+            return False
+        if not bench.exists():
+            self.missing.append(f"{name}: its benchmark file {bench} is missing")
+            return False
+        self.done += [table, bench]
+        return True
 
 
 def deep_part(config: dict) -> Part:
@@ -65,14 +73,10 @@ def deep_part(config: dict) -> Part:
             tables = []
             for p, table, bench in zip(grid_points(config, env), map(Path, grid_runs(config, env)),
                                        map(Path, grid_benchmarks(config, env))):
-                tag = grid_tag(p)
-                why = _why_not(table, bench, deep_grid_spec(config, env, p["algo"], p["network"],
-                                                             p["hidden"], p["bootstrap"]))
-                if why:
-                    part.missing.append(f"grid point {env} {tag}: {why}")
-                    continue
-                part.done += [table, bench]
-                tables.append(table)
+                spec = deep_grid_spec(config, env, p["algo"], p["network"], p["hidden"],
+                                      p["bootstrap"])
+                if part.judge(f"grid point {env} {grid_tag(p)}", table, bench, spec):
+                    tables.append(table)
             scores, choice_file = Path(grid_scores(config, env)), Path(grid_choice(config, env))
             complete = len(tables) == len(grid_points(config, env))
             if complete and scores.exists() and choice_file.exists() and \
@@ -93,13 +97,8 @@ def deep_part(config: dict) -> Part:
                 spec = deep_final_spec(config, env, algo, block)
                 if use_grid:
                     spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, algo))
-                table = Path(final_run(config, env, algo, block))
-                bench = Path(final_benchmark(config, env, algo, block))
-                why = _why_not(table, bench, spec)
-                if why:
-                    part.missing.append(f"{name}: {why}")
-                else:
-                    part.done += [table, bench]
+                part.judge(name, Path(final_run(config, env, algo, block)),
+                           Path(final_benchmark(config, env, algo, block)), spec)
     _deep_readings_part(config, part, choices.get(DEEP_READINGS_ENV))
     return part
 
@@ -116,13 +115,8 @@ def _deep_readings_part(config: dict, part: Part, choice: dict | None) -> None:
         spec = deep_reading_spec(config, reading)
         if use_grid:
             spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, spec["algo"]))
-        table, bench = Path(deep_reading_run(config, reading)), \
-            Path(deep_reading_benchmark(config, reading))
-        why = _why_not(table, bench, spec)
-        if why:
-            part.missing.append(f"{name}: {why}")
-        else:
-            part.done += [table, bench]
+        part.judge(name, Path(deep_reading_run(config, reading)),
+                   Path(deep_reading_benchmark(config, reading)), spec)
 
 
 def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:
