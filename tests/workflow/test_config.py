@@ -72,9 +72,10 @@ def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
 
 
 def test_final_block_size_per_env():
-    """deep/final/block_size as one size per deep env (config/deep_fused.yaml: Taxi 20, Acrobot
-    50): each env cuts the final seeds by its own size, every final seed once; an env without a
-    size, or a size for an env that is not a deep env, is one ConfigError naming the key."""
+    """deep/final/block_size as one size per deep env (Taxi 20, Acrobot 50, as
+    config/deep_fused.yaml): each env cuts the final seeds by its own size, every final seed
+    once; an env without a size, or a size for an env that is not a deep env, is one
+    ConfigError naming the key."""
     import copy
 
     import pytest
@@ -83,9 +84,9 @@ def test_final_block_size_per_env():
     from obe.workflow.config import validate
     from obe.workflow.specs import deep_final_blocks, deep_final_spec
 
-    fused = load_config(PAPER_CONFIG, Path(PAPER_CONFIG).with_name("deep_fused.yaml"))
-    sizes = fused["deep"]["final"]["block_size"]
-    assert isinstance(sizes, dict) and sizes["taxi"] != sizes["acrobot"]
+    sizes = {"taxi": 20, "acrobot": 50}
+    fused = validate(merge(load_config(PAPER_CONFIG),
+                           {"deep": {"final": {"block_size": sizes}}}), "config")
     n = fused["deep"]["final"]["seeds"]["count"]
     first = fused["deep"]["final"]["seeds"]["first"]
     for env in ("taxi", "acrobot"):

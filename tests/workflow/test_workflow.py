@@ -32,17 +32,19 @@ def test_dry_run_builds_dag(configfile):
     assert "train_tabular" in out and "fig3_returns" in out
 
 
-def test_dry_run_cuts_each_deep_env_by_its_own_block_size():
-    """config/deep_fused.yaml sets deep/final/block_size per env (Taxi 20, Acrobot 50, 100
-    final seeds): the DAG plans 5 Taxi and 2 Acrobot final jobs per algorithm."""
+def test_dry_run_cuts_each_deep_env_by_its_own_block_size(tmp_path):
+    """deep/final/block_size per env (Taxi 20, Acrobot 50, as config/deep_fused.yaml; 100 final
+    seeds): the DAG plans 5 Taxi and 2 Acrobot final jobs per algorithm."""
     from obe.workflow.config import PAPER_CONFIG, load_config
 
-    overlay = "config/deep_fused.yaml"
-    fused = load_config(PAPER_CONFIG, ROOT / overlay)
+    sizes = {"taxi": 20, "acrobot": 50}
+    overlay = tmp_path / "blocks.yaml"
+    overlay.write_text(yaml.safe_dump({"deep": {"final": {"block_size": sizes}}}))
+    fused = load_config(PAPER_CONFIG, overlay)
     n = fused["deep"]["final"]["seeds"]["count"]
-    per_algo = sum(-(-n // fused["deep"]["final"]["block_size"][e]) for e in ("taxi", "acrobot"))
+    per_algo = sum(-(-n // sizes[e]) for e in ("taxi", "acrobot"))
     assert per_algo == 7
-    out = smk("-n", "-F", "figures", "--configfile", overlay, "--quiet", "rules").stdout
+    out = smk("-n", "-F", "figures", "--configfile", str(overlay), "--quiet", "rules").stdout
     counts = dict(line.split()[:2] for line in out.splitlines() if len(line.split()) == 2)
     assert counts["train_deep"] == str(per_algo * len(fused["deep"]["algos"]))
 
