@@ -26,15 +26,20 @@ def cmd_publish(args) -> None:
           file=sys.stderr)
 
 
-def cmd_publish_part(args) -> None:
+def _part_config(args) -> dict:
+    """The merged ``--config`` files, on ``--results`` where given (publish-part, drop-stale)."""
     from obe.workflow.config import load_config
+
+    config = load_config(*args.config)
+    return dict(config, output_root=args.results) if args.results else config
+
+
+def cmd_publish_part(args) -> None:
     from obe.workflow import parts
     from obe.results import published
     from obe import results
 
-    config = load_config(*args.config)
-    if args.results:
-        config = dict(config, output_root=args.results)
+    config = _part_config(args)
     root = config["output_root"]
     if os.path.realpath(args.data) == os.path.realpath(config["data_dir"]):
         raise SystemExit(f"error: --data {args.data} is the published data of the committed "
@@ -63,12 +68,9 @@ def cmd_publish_part(args) -> None:
 
 
 def cmd_drop_stale(args) -> None:
-    from obe.workflow.config import load_config
     from obe.workflow import parts
 
-    config = load_config(*args.config)
-    if args.results:
-        config = dict(config, output_root=args.results)
+    config = _part_config(args)
     stale = parts.deep_part(config).stale
     for p in stale:
         if not args.dry_run:
