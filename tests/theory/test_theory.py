@@ -169,6 +169,55 @@ def test_eq8_leading_coefficient_is_one_half_not_one():
     assert (fit.max_abs_err_c2 < 0.05).all()
 
 
+def _bonus_decimal(x, eta, digits=60):
+    """U = (1/eta) log mean exp(eta x) - mean x in 60-digit decimal arithmetic: the reference."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = digits
+        xs, e = [Decimal(t) for t in x], Decimal(eta)
+        mean = sum(xs) / len(xs)
+        lme = (sum((e * t).exp() for t in xs) / len(xs)).ln() / e
+        return float(lme - mean)
+
+
+def test_eq8_bonus_is_exact_to_a_few_ulps_at_every_eta():
+    """The table's U (eq. 7) against 60-digit arithmetic: within 1e-13 relative from eta = 1e-6
+    to 1e3. The direct form LME(x) - mean(x) (obe.operators.bonus) loses ~1/eta of it to
+    cancellation (~1e-7 at eta = 1e-4), and those digits are where hosts differ."""
+    from obe.theory.taylor import _bonus
+
+    rng = np.random.default_rng(3)
+    worst_direct = 0.0
+    for x in rng.normal(0.0, 2.0, size=(20, 10)):
+        for eta in (1e-6, 1e-4, 1e-2, 1.0, 30.0, 1e3):
+            ref = _bonus_decimal(x.tolist(), eta)
+            assert abs(_bonus(x.tolist(), eta) / ref - 1) < 1e-13, (x, eta)
+            worst_direct = max(worst_direct, abs(float(bonus(x, eta)) / ref - 1))
+    assert worst_direct > 1e-10  # the reference can tell the cancellation apart
+
+
+def test_eq8_two_column_fit_matches_lapack():
+    from obe.theory.taylor import _lstsq2
+
+    rng = np.random.default_rng(4)
+    eta = np.logspace(-4, -2, 21)
+    X = np.stack([eta, eta ** 2], 1)
+    for _ in range(20):
+        y = X @ rng.normal(size=2) + rng.normal(scale=1e-3, size=eta.size)
+        want = np.linalg.lstsq(X, y, rcond=None)[0]
+        got = _lstsq2(eta.tolist(), (eta ** 2).tolist(), y.tolist())
+        np.testing.assert_allclose(got, want, rtol=1e-9)
+
+
+def test_eq8_eta_grid_is_the_log_grid_with_exact_ends():
+    from obe.theory.taylor import eta_grid
+
+    grid = eta_grid({"min": 1.0e-4, "max": 100.0, "num": 61})
+    np.testing.assert_allclose(grid, np.logspace(-4, 2, 61), rtol=1e-14)
+    assert grid[0] == 1e-4 and grid[20] == 1e-2 and grid[-1] == 100.0  # the fit's edge is on it
+
+
 # --------------------------------------------------------------------------- OBE operator
 @pytest.fixture(scope="module")
 def small_models():
