@@ -87,21 +87,17 @@ def bonus_taylor(n_members: int, gammas, etas, n_ensembles: int, value_std: floa
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8]))
     v = rng.normal(0.0, value_std, size=(n_ensembles, n_members)).tolist()  # (E, M) V'_m
     moments = [_central_moments(row) for row in v]
-    cols = {k: [] for k in ("ensemble", "n_members", "gamma", "eta", "u", "m2", "m3", "m4",
-                            "paper_pred", "first_order", "second_order")}
+    rows = []
     for gamma in map(float, gammas):
         xs = [[gamma * t for t in row] for row in v]                      # x_m = gamma V'_m
         for eta in map(float, etas):
             for e, (x, (m2, m3, m4)) in enumerate(zip(xs, moments)):
                 first = eta * (gamma * gamma) * m2 / 2
-                for k, val in (("ensemble", e), ("n_members", n_members), ("gamma", gamma),
-                               ("eta", eta), ("u", _bonus(x, eta)),          # eq. 7
-                               ("m2", m2), ("m3", m3), ("m4", m4),
-                               ("paper_pred", eta * gamma * m2), ("first_order", first),
-                               ("second_order",
-                                first + (eta * eta) * (gamma * gamma * gamma) * m3 / 6)):
-                    cols[k].append(val)
-    return pd.DataFrame(cols)
+                rows.append((e, n_members, gamma, eta, _bonus(x, eta), m2, m3, m4,  # eq. 7
+                             eta * gamma * m2, first,
+                             first + (eta * eta) * (gamma * gamma * gamma) * m3 / 6))
+    return pd.DataFrame(rows, columns=["ensemble", "n_members", "gamma", "eta", "u", "m2", "m3",
+                                       "m4", "paper_pred", "first_order", "second_order"])
 
 
 def eta_grid(spec_etas: dict) -> list[float]:
