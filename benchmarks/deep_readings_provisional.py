@@ -1,11 +1,12 @@
-"""Provisional deep readings (issue 23) while they are trained by parts (config/deep_fused.yaml):
+"""Provisional deep readings (issue 23) while they are trained by parts (under config.yaml or an
+overlay on it, as the fast-engine regeneration of issue 22 was):
 the readings whose tables exist under results/ (and the grid's own run, bdqn_baseline, which
 trains nothing), judged exactly as the table_deep_readings rule judges them
 (obe.analysis.deep_readings: same tables, same checks against the config's specs, same CI).
 Provisional because a reading whose control has not run yet is shown without its paired
 comparison; the pipeline's table waits for every selected reading.
 
-    python -m obe restore-tree --data data/partial/deep_fused --results results  # the part
+    python -m obe restore-tree --data data --results results  # or a part's data/partial/<name>
     python benchmarks/deep_readings_provisional.py
 
 Prints the readings' markdown table and the report section's text (nothing is written)."""
@@ -27,9 +28,8 @@ from obe.workflow.specs import (DEEP_READINGS_BASELINE, DEEP_READINGS_ENV,
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    overlay = Path(PAPER_CONFIG).with_name("deep_fused.yaml")
-    ap.add_argument("--config", nargs="+", default=[str(PAPER_CONFIG), str(overlay)],
-                    help="config files, merged in order (default: config.yaml + deep_fused.yaml)")
+    ap.add_argument("--config", nargs="+", default=[str(PAPER_CONFIG)],
+                    help="config files, merged in order (default: config/config.yaml)")
     args = ap.parse_args()
     config = load_config(*args.config)
     ci = float(config["stats"]["ci"])

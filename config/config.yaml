@@ -276,21 +276,21 @@ deep:
                            #        4x6x7 state image -> 3x4x8 = 96 features, then per head
                            #        Linear(96, hidden) + ReLU + Linear(hidden, 4). Sized for CPU
                            #        cost: the heads' first layer is >80% of the compute
-      conv_engine: autograd  # [ours] how the conv heads' training gradient is computed (issue 22):
-                           #        autograd = the path every committed table was made with;
+      conv_engine: fused   # [ours] how the conv heads' training gradient is computed (issue 22):
                            #        fused = obe/algorithms/deep/conv_fused.py (the distinct states of
                            #        a batch, a hand-written backward; same loss, targets and masks,
-                           #        float32 rounding differs, ~2x faster). Kept out of the run spec at
-                           #        autograd (so the committed specs keep their bytes); `fused` enters
-                           #        every conv spec, so Snakemake retrains exactly the conv jobs
-      flush_denormals: false # [ours] flush-to-zero + denormals-are-zero on the job's thread for the
+                           #        float32 rounding differs), ~2x the autograd path over a whole
+                           #        50k block (docs/deep_speed.md); every committed conv table is
+                           #        made with it. autograd = the earlier path (kept out of the run
+                           #        spec, so the tables made with it keep their specs' bytes)
+      flush_denormals: true  # [ours] flush-to-zero + denormals-are-zero on the job's thread for the
                            #        whole run (issue 22, item 3; torch.set_flush_denormal): Adam's
                            #        moments of parameters whose gradient is 0 decay into the
                            #        subnormal range and stay there, and every later Adam pass pays
                            #        for them. It changes results wherever a value would be
-                           #        subnormal, so it is a run-spec key (out of the spec at false,
-                           #        every committed table's setting); decided from a late 50k-block
-                           #        window, see docs/deep_speed.md
+                           #        subnormal, so it is a run-spec key (out of the spec at false).
+                           #        Adopted from the late window of a 50k block: fused 17.7, fused +
+                           #        FTZ 8.4 CPU-s per 1000 steps (docs/deep_speed.md)
     acrobot:
       eval_episodes: 10    # [ours] vote-greedy evaluation episodes per seed at each evaluation,
                            #        run to termination or the limit (the lab code ran 1000 greedy
@@ -331,23 +331,37 @@ deep:
     hidden:
       taxi: [16, 32, 64]   # [ours] head hidden units
       acrobot: [16, 32, 64]  # [ours] hidden units of each member's single hidden layer
-    extend:                # [issue 13] where the grid picks its largest width, the next width for that
-                           #   (algo, network) only, with the grid's bootstrap values: {env: [{algo,
-                           #   network, hidden}]}; the grid table then lists the extra points. The
-                           #   scores (mean return over the curve, 20 seeds) are from the committed
-                           #   grid (figures/table_grid_search.md). Extended once: each extension
-                           #   was picked in its turn, and a second round is not run (deviation 24)
+    extend:                # [issue 13, issue 23 item 4] where the grid picks its largest width for an
+                           #   (algo, network), the next width for that (algo, network) only, with
+                           #   the grid's bootstrap values: {env: [{algo, network, hidden}]}; the
+                           #   rule is applied again to the extended grid until the pick is interior
+                           #   or the width reaches 512 (8x the base grid's widest; a 20-seed conv
+                           #   512 Taxi point costs ~3,430 CPU-s, twice 256's). The scores (mean
+                           #   return over the curve, 20 seeds) are the committed grid's
+                           #   (figures/table_grid_search.md); deviation 24
       taxi:
-        - {algo: bdqn, network: conv, hidden: 128}    # conv h64 boot: score 0.122, best of 12
-                                                      #   (128 boot: 0.343, picked; 128 no-boot
-                                                      #   0.291)
-        - {algo: dqn, network: onehot, hidden: 128}   # onehot h64: 2.862, best of 6 (128: 3.808,
-                                                      #   picked)
+        - {algo: bdqn, network: conv, hidden: 128}    # round 1: conv h64 no-boot 0.134, best of
+                                                      #   12 (128 no-boot 0.269, boot 0.204)
+        - {algo: dqn, network: onehot, hidden: 128}   # round 1: onehot h64 2.862, best of 6
+                                                      #   (128: 3.808)
+        - {algo: bdqn, network: conv, hidden: 256}    # round 2: 128 no-boot picked (256 no-boot
+                                                      #   1.153 [0.014, 2.291], boot 0.554)
+        - {algo: dqn, network: onehot, hidden: 256}   # round 2: 128 picked (256: 5.231)
+        - {algo: bdqn, network: conv, hidden: 512}    # round 3: 256 no-boot picked; 512 boot 1.087,
+                                                      #   no-boot 1.083, under 1.153: the pick is
+                                                      #   interior at 256 (CIs overlapping)
+        - {algo: dqn, network: onehot, hidden: 512}   # round 3: 256 picked; 512 3.742 under 5.231:
+                                                      #   interior at 256
       acrobot:
-        - {algo: bdqn, network: mlp, hidden: 128}     # h64 boot: -213.8, best of 6 (128 boot:
-                                                      #   -211.1, picked; 128 no-boot -235.9)
-        - {algo: dqn, network: mlp, hidden: 128}      # h64: -242.5, best of 3 (128: -211.6,
-                                                      #   picked)
+        - {algo: bdqn, network: mlp, hidden: 128}     # round 1: h64 boot -213.8, best of 6 (128
+                                                      #   boot -211.1)
+        - {algo: dqn, network: mlp, hidden: 128}      # round 1: h64 -242.5, best of 3 (128: -211.6)
+        - {algo: bdqn, network: mlp, hidden: 256}     # round 2: 128 boot picked (256 boot -207.6)
+        - {algo: dqn, network: mlp, hidden: 256}      # round 2: 128 picked (256: -163.3)
+        - {algo: bdqn, network: mlp, hidden: 512}     # round 3: 256 boot picked; 512 no-boot -185.1
+                                                      #   [-212.8, -157.4]: picked at the last width
+        - {algo: dqn, network: mlp, hidden: 512}      # round 3: 256 picked; 512 -158.0 [-170.3,
+                                                      #   -145.8]: picked at the last width
     bootstrap: [true, false]  # [paper] bootstrapping on / off (dqn: off only)
     score: mean_eval_return  # [paper] mean of eval_return over the whole learning curve
     stability: {reps: 2000, seed: 0}  # [ours] the grid table's "picked in" column: the selection
@@ -357,8 +371,18 @@ deep:
                            #   how stable the pick is (issue 23)
   final:
     seeds: {first: 0, count: 100}  # [paper] "100 seeds BDQN and ODQN"
-    block_size: 50         # [ours] seeds per training job (2 blocks per run keep both cores busy
-                           #        to the end); results do not depend on it (tested)
+    block_size:            # [ours] seeds per final job, per env; results do not depend on it (a
+                           #   seed's bits are the same alone or in any block: tests/algorithms/
+                           #   test_conv_fused.py, test_deep.py); only the number of jobs changes
+      taxi: 20             #   Taxi: 5 jobs of 20 per algorithm, so that one job fits a session on
+                           #   the slowest machine seen: a 20-seed conv 256 ODQN job took 86 min
+                           #   wall on an AMD EPYC (znver1), 37-50 min on a znver3; a 50-seed block
+                           #   ~3.5 h there. The cost barely changes: ODQN conv 256 fused, 1.39
+                           #   against 1.36 CPU-s per 1000 steps per seed at 20 and 50 seeds
+                           #   (`python benchmarks/deep_throughput.py --envs taxi --algos odqn
+                           #   --networks conv --hidden 256 --seeds 20 --steps 1000`, then
+                           #   --seeds 50; znver3)
+      acrobot: 50          #   Acrobot: 2 blocks per run keep both cores busy to the end
     n_steps: 50000         # [authors] as the grid, so the selection criterion sees the same curves
     use_grid: true         # [ours] true: hidden/bootstrap come from the grid's result file;
                            #        false: the pin below is used and the grid is skipped
@@ -379,6 +403,8 @@ deep:
 # by obe.training.deep.validate_hyper; the options head_draw, qe_terminal and qe_torso of
 # obe.algorithms.deep.hyper.OPTIONAL). `common` is applied to every reading whose own `common` is
 # true (where it changes nothing, e.g. conv_engine: fused, it may only make the runs cheaper).
+# Overrides are taken against the settings' defaults (obe.workflow.specs.SPEC_DEFAULTS), not against
+# deep.envs, so a `common` equal to the grid's settings still counts as one.
 # A reading of a grid algorithm (bdqn) whose overrides come out empty trains nothing: it is the
 # grid's own run at the chosen point (bdqn_baseline, the baseline every reading is compared to).
 # Fields: source/reason as the tags above (shown in the report's deep-readings section); algo;
@@ -386,14 +412,16 @@ deep:
 # control: the reading this one differs from by its own overrides only (same seeds, same
 # `common`), so that the difference against it is what the change itself does: the ODQN
 # readings against odqn_baseline, the BDQN ones and odqn_baseline (the paper's claim on one
-# engine) against bdqn_baseline_common, that one against bdqn_baseline (the engine).
+# machine) against bdqn_baseline_common, that one against bdqn_baseline (the machine).
 deep_readings:
   selected: all            # [ours] the readings to run: `all` or a list of names (all nine are
                            #        trained and published, issue 23, by parts)
   common:                  # [ours] hyper applied to every reading with common: true: the fast
     conv_engine: fused     #        conv engine and flush-to-zero of issue 22 (docs/deep_speed.md;
-    flush_denormals: true  #        ~2x cheaper); bdqn_baseline_common checks on the grid's own
-                           #        seeds that the engine does not change the outcome
+    flush_denormals: true  #        ~2x cheaper). Since the grid itself runs on them (deep.envs.taxi),
+                           #        they change no spec; they stay here so that bdqn_baseline_common
+                           #        keeps an override and so its own table: the grid's point
+                           #        retrained on the readings' machine
   readings:
     bdqn_baseline:         # the grid's chosen BDQN point itself (trains nothing)
       source: paper
@@ -401,9 +429,11 @@ deep_readings:
       algo: bdqn
       common: false
       hyper: {}
-    bdqn_baseline_common:  # [ours] the baseline with `common` (shows the engine does not change the outcome)
+    bdqn_baseline_common:  # [ours] the baseline's spec retrained on the machine of the readings (the
+                           #   grid's point was made on another CPU, whose float32 sums round
+                           #   differently: the machine spread every reading is judged against)
       source: ours
-      reason: "bdqn_baseline retrained with the common settings (an engine must not change the verdict)"
+      reason: "bdqn_baseline's spec retrained on the readings' machine (another CPU rounds the float32 sums differently: the machine spread)"
       algo: bdqn
       common: true
       hyper: {}

@@ -218,22 +218,41 @@ def test_retrained_deep_seeds_match(tmp_path):
                                                                    block.min(), block.max())
 
 
+#: The extension rule's last width (config deep.grid.extend: "until the pick is interior or the
+#: width reaches 512").
+LAST_WIDTH = 512
+
+
 @pytest.mark.parametrize("env", ["taxi", "acrobot"])
 def test_committed_grid_extensions_follow_the_rule(env):
-    """Issue 13's rule, on the committed grid scores (figures/table_grid_search.csv, which the
-    test above regenerates from data/): an (algo, network) has the next width in config
-    deep.grid.extend exactly when the grid without the extensions picks its largest width for
-    that algo, and the table holds the base widths and those extensions only."""
+    """Issues 13 and 23's rule, on the committed grid scores (figures/table_grid_search.csv,
+    which the test above regenerates from data/): starting from the base widths, an (algo,
+    network) gets its next width exactly when the grid so far picks that (algo, network)'s
+    largest width, round after round until the pick is interior or the width is the last;
+    config deep.grid.extend lists exactly those widths, and the table holds no other point."""
     from obe.workflow.config import PAPER_CONFIG, load_config
     from obe.analysis.grid import choose
 
     cfg = load_config(PAPER_CONFIG)["deep"]["grid"]
     scores = pd.read_csv(FIGURES / "table_grid_search.csv")
     scores = scores[scores.env == env]
-    widths = cfg["hidden"][env]
-    base = choose(scores[scores.hidden.isin(widths)])
-    want = sorted((algo, c["network"], 2 * max(widths)) for algo, c in base.items()
-                  if algo in cfg["algorithms"] and c["hidden"] == max(widths))
-    have = sorted((e["algo"], e["network"], e["hidden"]) for e in cfg["extend"].get(env, []))
-    assert have == want
-    assert set(scores.hidden) == set(widths) | {h for *_, h in have}
+    base = set(cfg["hidden"][env])
+    points = {(a, n, h) for a, n, h in scores[["algo", "network", "hidden"]].itertuples(
+        index=False) if h in base}
+    want = []
+    while True:
+        have_now = scores[[(a, n, h) in points for a, n, h in scores[
+            ["algo", "network", "hidden"]].itertuples(index=False)]]
+        new = []
+        for algo, c in choose(have_now).items():
+            widest = max(h for a, n, h in points if (a, n) == (algo, c["network"]))
+            if algo in cfg["algorithms"] and c["hidden"] == widest and widest < LAST_WIDTH:
+                new.append((algo, c["network"], 2 * widest))
+        if not new:
+            break
+        want += sorted(new)
+        points |= set(new)
+    have = [(e["algo"], e["network"], e["hidden"]) for e in cfg["extend"].get(env, [])]
+    assert sorted(have) == sorted(want)
+    assert set(map(tuple, scores[["algo", "network", "hidden"]].itertuples(index=False))) \
+        == points

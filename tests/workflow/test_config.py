@@ -46,34 +46,36 @@ def test_merge_is_recursive_and_lists_replace():
     assert base == {"a": {"b": 1, "c": [1, 2]}, "d": 0}  # not modified in place
 
 
-def test_the_deep_fused_overlay_changes_only_the_conv_jobs():
-    """config/deep_fused.yaml (issue 22's regeneration, issue 23's grid round, by parts) loads on
-    the paper config, and changes the spec of the conv jobs only: every one-hot and Acrobot
-    grid point keeps its spec, every conv one takes the fast engine and flush-to-zero."""
-    from obe.workflow.specs import deep_grid_spec, grid_points
+def test_the_fast_conv_engine_enters_only_the_conv_specs():
+    """The paper config runs every conv job on the fused engine with flush-to-zero (issue 22),
+    and those keys enter no other spec: the one-hot and Acrobot grid points and finals carry
+    neither, so the tables made before the engine existed keep their specs' bytes."""
+    from obe.workflow.specs import deep_final_blocks, deep_final_spec, deep_grid_spec, grid_points
 
-    base = load_config(PAPER_CONFIG)
-    fused = load_config(PAPER_CONFIG, Path(PAPER_CONFIG).with_name("deep_fused.yaml"))
-    old = {(e, p["algo"], p["network"], p["hidden"], p["bootstrap"])
-           for e in ("taxi", "acrobot") for p in grid_points(base, e)}
+    config = load_config(PAPER_CONFIG)
+    seen = set()
     for env in ("taxi", "acrobot"):
-        for p in grid_points(fused, env):
-            key = (env, p["algo"], p["network"], p["hidden"], p["bootstrap"])
-            spec = deep_grid_spec(fused, env, p["algo"], p["network"], p["hidden"], p["bootstrap"])
-            if p["network"] == "conv":
+        specs = [(p["network"], deep_grid_spec(config, env, p["algo"], p["network"],
+                                               p["hidden"], p["bootstrap"]))
+                 for p in grid_points(config, env)]
+        for network, spec in specs:
+            seen.add(network)
+            if network == "conv":
                 assert spec["hyper"]["conv_engine"] == "fused"
                 assert spec["hyper"]["flush_denormals"] is True
-            elif key in old:
-                assert spec == deep_grid_spec(base, *key)
-    new = {(e, p["hidden"]) for e in ("taxi", "acrobot") for p in grid_points(fused, e)} - {
-        (k[0], k[3]) for k in old}
-    # the second width round, and the third where the second was picked again
-    assert new == {("taxi", 256), ("acrobot", 256), ("taxi", 512), ("acrobot", 512)}
+            else:
+                assert "conv_engine" not in spec["hyper"]
+                assert "flush_denormals" not in spec["hyper"]
+        if env == "acrobot":
+            for algo in ("dqn", "bdqn", "odqn"):
+                spec = deep_final_spec(config, env, algo, deep_final_blocks(config, env)[0])
+                assert "conv_engine" not in spec["hyper"], algo
+    assert seen == {"conv", "onehot", "mlp"}
 
 
 def test_final_block_size_per_env():
     """deep/final/block_size as one size per deep env (Taxi 20, Acrobot 50, as
-    config/deep_fused.yaml): each env cuts the final seeds by its own size, every final seed
+    config/config.yaml): each env cuts the final seeds by its own size, every final seed
     once; an env without a size, or a size for an env that is not a deep env, is one
     ConfigError naming the key."""
     import copy
@@ -85,8 +87,8 @@ def test_final_block_size_per_env():
     from obe.workflow.specs import deep_final_blocks, deep_final_spec
 
     sizes = {"taxi": 20, "acrobot": 50}
-    fused = validate(merge(load_config(PAPER_CONFIG),
-                           {"deep": {"final": {"block_size": sizes}}}), "config")
+    fused = load_config(PAPER_CONFIG)
+    assert fused["deep"]["final"]["block_size"] == sizes  # the paper config's sizes
     n = fused["deep"]["final"]["seeds"]["count"]
     first = fused["deep"]["final"]["seeds"]["first"]
     for env in ("taxi", "acrobot"):
@@ -95,8 +97,9 @@ def test_final_block_size_per_env():
         seeds = [s for b in blocks for s in deep_final_spec(fused, env, "odqn", b)["seeds"]]
         assert seeds == list(range(first, first + n))
         assert deep_final_spec(fused, env, "odqn", 1)["seeds"][0] == first + sizes[env]
-    base = load_config(PAPER_CONFIG)  # one size for both: the same blocks in both envs
-    assert deep_final_blocks(base, "taxi") == deep_final_blocks(base, "acrobot")
+    base = load_config(PAPER_CONFIG)
+    one = validate(merge(base, {"deep": {"final": {"block_size": 50}}}), "config")
+    assert deep_final_blocks(one, "taxi") == deep_final_blocks(one, "acrobot") == [0, 1]
 
     for value, key in (({"taxi": 20}, "deep/final/block_size: no entry for deep env 'acrobot'"),
                        ({"taxi": 20, "acrobot": 50, "chain": 5},

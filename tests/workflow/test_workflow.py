@@ -33,7 +33,7 @@ def test_dry_run_builds_dag(configfile):
 
 
 def test_dry_run_cuts_each_deep_env_by_its_own_block_size(tmp_path):
-    """deep/final/block_size per env (Taxi 20, Acrobot 50, as config/deep_fused.yaml; 100 final
+    """deep/final/block_size per env (Taxi 20, Acrobot 50, as config/config.yaml; 100 final
     seeds): the DAG plans 5 Taxi and 2 Acrobot final jobs per algorithm."""
     from obe.workflow.config import PAPER_CONFIG, load_config
 
