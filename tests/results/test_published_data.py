@@ -245,8 +245,10 @@ def test_committed_grid_extensions_follow_the_rule(env):
             ["algo", "network", "hidden"]].itertuples(index=False)]]
         new = []
         for algo, c in choose(have_now).items():
+            if algo not in cfg["algorithms"]:  # odqn: bdqn's pick
+                continue
             widest = max(h for a, n, h in points if (a, n) == (algo, c["network"]))
-            if algo in cfg["algorithms"] and c["hidden"] == widest and widest < LAST_WIDTH:
+            if c["hidden"] == widest and widest < LAST_WIDTH:
                 new.append((algo, c["network"], 2 * widest))
         if not new:
             break
