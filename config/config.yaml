@@ -307,10 +307,12 @@ deep:
   #   taxi:    dqn 11.5/14.0  bdqn 45/79        odqn 49/89
   # (stable-baselines3 DQN on Acrobot-v1 in the same run: ~610 steps/s, i.e. 1.6 s per 1000).
   # Measured at the 50k budget below (`cpu_time` of the jobs' benchmark files, data/benchmarks/,
-  # the committed runs, made by parts on that VM): grid 33 jobs 16,686 CPU-s (Taxi 14,526,
-  # Acrobot 2,160); finals 12 jobs 26,429 CPU-s, the four Taxi conv 128 ensemble blocks
-  # 5,300-5,650 each (half of the deep half); the whole deep half 43,116 CPU-s, >= 6.0 h on 2
-  # cores (README, Speed; deviation 15). At the earlier 10k budget it was 40 min wall.
+  # the committed runs, made by parts on AMD EPYC and Intel Xeon machines; `python
+  # benchmarks/deep_cost.py`): grid 45 jobs 27,987 CPU-s (Taxi 21,909, Acrobot 6,078); finals
+  # «FIN_JOBS» jobs «FIN_CPU» CPU-s (a 20-seed Taxi conv 256 ensemble block 2,450-2,750 on a
+  # znver3); the whole deep half «DEEP_CPU» CPU-s (README, Speed; deviation 15). Before the
+  # grid was finished (33 points, conv 128 picked; the autograd engine) it was 43,116; at the
+  # earlier 10k budget 40 min wall.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
                            #        and whether to use bootstrapping or not ... maximizing the mean
                            #        return averaged over the whole learning curve, using 20 seeds"

@@ -67,12 +67,18 @@ def test_a_reading_without_overrides_is_exactly_the_grid_point_at_the_choice(pap
         spec = deep_reading_spec(bare, name)
         got = dict(spec, hyper=merge_choice(spec["hyper"], choice, "bdqn"))
         assert got == deep_grid_spec(bare, "taxi", "bdqn", "conv", 128, True)
-    fused = _with(paper, {"deep_readings/common": {"conv_engine": "fused"}})
-    validate(fused)
-    assert not deep_reading_is_grid_run(fused, "bdqn_baseline_common")
-    assert deep_reading_is_grid_run(fused, "bdqn_baseline")
-    assert deep_reading_spec(fused, "odqn_chi_1")["hyper"]["conv_engine"] == "fused"
-    assert "conv_engine" not in deep_reading_spec(fused, "bdqn_baseline")["hyper"]
+    per_step = _with(paper, {"deep_readings/common": {"head_draw": "step"}})
+    validate(per_step)
+    assert not deep_reading_is_grid_run(per_step, "bdqn_baseline_common")
+    assert deep_reading_is_grid_run(per_step, "bdqn_baseline")
+    assert deep_reading_spec(per_step, "odqn_chi_1")["hyper"]["head_draw"] == "step"
+    assert "head_draw" not in deep_reading_spec(per_step, "bdqn_baseline")["hyper"]
+    # the paper config's common (the grid's own engine settings) still counts as an override:
+    # bdqn_baseline_common is its own job, with exactly the grid point's spec
+    assert not deep_reading_is_grid_run(paper, "bdqn_baseline_common")
+    spec = deep_reading_spec(paper, "bdqn_baseline_common")
+    assert dict(spec, hyper=merge_choice(spec["hyper"], choice, "bdqn")) == \
+        deep_grid_spec(paper, "taxi", "bdqn", "conv", 128, True)
     # a default written out is no override: no spec changes, nothing is retrained
     same = _with(paper, {"deep_readings/common": {"conv_engine": "autograd", "head_draw": "episode"}})
     assert deep_reading_is_grid_run(same, "bdqn_baseline_common")
