@@ -341,7 +341,8 @@ def _bench_rows(bench_files) -> list[tuple[str, str, float, float, float]]:
 def _machine_label(m: dict | None) -> str:
     if not m:
         return "not recorded"
-    return f"{cpu_label(m)}, numba {m['numba_target']}"
+    # a run_info.json written before the numba target was recorded (2026-12-22) has none
+    return f"{cpu_label(m)}, numba {m.get('numba_target', 'target not recorded')}"
 
 
 def job_machines(bench_files, published: dict | None, here: dict | None) -> list[str]:
