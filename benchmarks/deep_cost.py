@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-RULES = {"train_deep_grid": "grid", "train_deep": "finals", "train_deep_reading": "readings"}
+RULES = ("train_deep_grid", "train_deep", "train_deep_reading")  # the deep training rules
 
 
 def group_of(rule: str, stem: str) -> str:

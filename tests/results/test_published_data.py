@@ -237,12 +237,11 @@ def test_committed_grid_extensions_follow_the_rule(env):
     scores = pd.read_csv(FIGURES / "table_grid_search.csv")
     scores = scores[scores.env == env]
     base = set(cfg["hidden"][env])
-    points = {(a, n, h) for a, n, h in scores[["algo", "network", "hidden"]].itertuples(
-        index=False) if h in base}
+    keys = list(scores[["algo", "network", "hidden"]].itertuples(index=False, name=None))
+    points = {k for k in keys if k[2] in base}
     want = []
     while True:
-        have_now = scores[[(a, n, h) in points for a, n, h in scores[
-            ["algo", "network", "hidden"]].itertuples(index=False)]]
+        have_now = scores[[k in points for k in keys]]
         new = []
         for algo, c in choose(have_now).items():
             if algo not in cfg["algorithms"]:  # odqn: bdqn's pick
@@ -256,5 +255,4 @@ def test_committed_grid_extensions_follow_the_rule(env):
         points |= set(new)
     have = [(e["algo"], e["network"], e["hidden"]) for e in cfg["extend"].get(env, [])]
     assert sorted(have) == sorted(want)
-    assert set(map(tuple, scores[["algo", "network", "hidden"]].itertuples(index=False))) \
-        == points
+    assert set(keys) == points

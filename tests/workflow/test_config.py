@@ -97,7 +97,7 @@ def test_final_block_size_per_env():
         seeds = [s for b in blocks for s in deep_final_spec(fused, env, "odqn", b)["seeds"]]
         assert seeds == list(range(first, first + n))
         assert deep_final_spec(fused, env, "odqn", 1)["seeds"][0] == first + sizes[env]
-    base = load_config(PAPER_CONFIG)
+    base = fused  # the paper config
     one = validate(merge(base, {"deep": {"final": {"block_size": 50}}}), "config")
     assert deep_final_blocks(one, "taxi") == deep_final_blocks(one, "acrobot") == [0, 1]
 
