@@ -68,17 +68,17 @@ set-resources:
     mem_mb: 1000
     runtime: 10
     cpus_per_task: 1
-  train_deep:  # 12 job(s): <= 5896 s wall, <= 886 MB (slowest: taxi_odqn_block0.tsv)
+  train_deep:  # 21 job(s): <= 7093 s wall, <= 739 MB (slowest: acrobot_odqn_block0.tsv)
+    mem_mb: 1200
+    runtime: 180
+    cpus_per_task: 1
+  train_deep_grid:  # 45 job(s): <= 5221 s wall, <= 903 MB (slowest: taxi_bdqn_conv_h512_noboot.tsv)
     mem_mb: 1400
-    runtime: 150
+    runtime: 140
     cpus_per_task: 1
-  train_deep_grid:  # 33 job(s): <= 2431 s wall, <= 616 MB (slowest: taxi_bdqn_conv_h64_noboot.tsv)
-    mem_mb: 1000
-    runtime: 70
-    cpus_per_task: 1
-  train_deep_reading:  # 8 job(s): <= 3065 s wall, <= 590 MB (slowest: odqn_baseline_block0.tsv)
-    mem_mb: 1000
-    runtime: 80
+  train_deep_reading:  # 8 job(s): <= 5176 s wall, <= 764 MB (slowest: odqn_baseline_block0.tsv)
+    mem_mb: 1200
+    runtime: 130
     cpus_per_task: 1
   train_scaling:  # 44 job(s): <= 2597 s wall, <= 1236 MB (slowest: chain300_oql_block0.tsv)
     mem_mb: 1900
