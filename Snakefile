@@ -63,10 +63,12 @@ TREE = tree_mark(R)
 SUMS = f"{F}/SHA256SUMS"
 DATA = config["data_dir"]
 SOURCE = config["source"]
-#: The machine each published training job ran on (written by `python -m obe publish`): in
-#: published mode the report's resources table names them (its local jobs ran here: RUN_INFO).
+#: The machine each published job ran on (written by `python -m obe publish`): the report's
+#: resources table names it for every benchmark file with the published copy's bytes (in
+#: published mode all training jobs; in train mode the restored or published ones); the other
+#: jobs ran here (RUN_INFO).
 MACHINES = f"{DATA}/machines.json"
-PUBLISHED_MACHINES = [MACHINES] if SOURCE == "published" and os.path.exists(MACHINES) else []
+PUBLISHED_MACHINES = [MACHINES] if os.path.exists(MACHINES) else []
 
 
 wildcard_constraints:

@@ -345,17 +345,24 @@ def _machine_label(m: dict | None) -> str:
     return f"{cpu_label(m)}, numba {m.get('numba_target', 'target not recorded')}"
 
 
-def job_machines(bench_files, published: dict | None, here: dict | None) -> list[str]:
+def job_machines(bench_files, published: dict | None, here: dict | None,
+                 published_root=None) -> list[str]:
     """The machine each benchmark file's job ran on, as a label: a training job whose file
-    ``data/machines.json`` (``published``, in published mode) records by its path from
-    ``benchmarks/`` on, that record (``None`` there: not recorded); any other job ran here
-    (``here``: this results tree's ``run_info.json``)."""
+    ``data/machines.json`` (``published``) records by its path from ``benchmarks/`` on, that
+    record (``None`` there: not recorded); any other job ran here (``here``: this results
+    tree's ``run_info.json``, the machine the tree was started on: a tree does not record
+    where each of its own jobs ran). ``published_root`` (data/, beside machines.json): the
+    record holds only for a file with its published copy's bytes there (a published job, or
+    one restored from data/; a job retrained here has its own timings, so other bytes)."""
     labels = []
     for f in sorted(map(Path, bench_files)):
         parts = f.parts
         key = "/".join(parts[parts.index("benchmarks"):]) if "benchmarks" in parts else f.name
-        labels.append(_machine_label(published[key] if published and key in published
-                                     else here))
+        theirs = bool(published) and key in published
+        if theirs and published_root is not None:
+            copy = Path(published_root) / key
+            theirs = copy.is_file() and copy.read_bytes() == f.read_bytes()
+        labels.append(_machine_label(published[key] if theirs else here))
     return labels
 
 
@@ -363,9 +370,11 @@ def _machines_lines(rows, labels) -> list[str]:
     by: dict[str, list[float]] = {}
     for r, label in zip(rows, labels):
         by.setdefault(label, []).append(r[2])
-    lines = ["", "Machines the jobs ran on (a job's CPU seconds depend on its machine; in "
-             "published mode, `data/machines.json` says where each published training job "
-             "ran):", ""]
+    lines = ["", "Machines the jobs ran on (a job's CPU seconds depend on its machine): "
+             "`data/machines.json` says where each published job ran, for the benchmark "
+             "files that are the published ones byte for byte; every other job is labelled "
+             "with this results tree's `run_info.json`, the machine the tree was started on "
+             "(a tree does not record where each of its own jobs ran):", ""]
     lines += [f"- {label}: {len(c)} jobs, {sum(c):.0f} CPU s"
               for label, c in sorted(by.items(), key=lambda kv: -sum(kv[1]))]
     return lines
@@ -421,7 +430,9 @@ def _machines_for(bench_files, run_info, machines) -> list[str] | None:
         return None
     here = json.loads(Path(run_info).read_text()) if run_info else None
     published = read_machines(machines) if machines else None
-    return job_machines(bench_files, published, here)
+    # the published copies lie beside machines.json (data/benchmarks/...)
+    root = Path(machines).parent if machines else None
+    return job_machines(bench_files, published, here, published_root=root)
 
 
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,

@@ -63,6 +63,30 @@ def test_resources_table_names_each_jobs_machine(tmp_path):
     assert "machine |" not in one  # one machine for all: the summary line, no column
 
 
+def test_a_train_mode_job_takes_the_published_machine_only_with_the_published_bytes(tmp_path):
+    """Train mode: data/machines.json names the machine of a benchmark file that is its
+    published copy byte for byte (restored, or published from this tree); a job retrained
+    here (other timings, other bytes) or never published ran here."""
+    data, b = tmp_path / "data", tmp_path / "results" / "benchmarks"
+    same = _bench(b / "train_deep" / "taxi_bdqn_block0.tsv", 100.0, 900.0)
+    _bench(data / "benchmarks" / "train_deep" / "taxi_bdqn_block0.tsv", 100.0, 900.0)
+    retrained = _bench(b / "train_deep" / "taxi_dqn_block0.tsv", 41.0, 900.0)
+    _bench(data / "benchmarks" / "train_deep" / "taxi_dqn_block0.tsv", 40.0, 900.0)
+    local = _bench(b / "table_tabular_summary.tsv", 4.0, 240.0)
+    amd = {"cpu": "AMD EPYC", "host_cpu": "znver3", "numba_target": "host:znver3"}
+    published = {"benchmarks/train_deep/taxi_bdqn_block0.tsv": amd,
+                 "benchmarks/train_deep/taxi_dqn_block0.tsv": amd}
+    here = {"cpu": "Laptop", "numba_target": "host"}
+    labels = job_machines([same, retrained, local], published, here, published_root=data)
+    # sorted files: table_tabular_summary, taxi_bdqn, taxi_dqn
+    assert labels == ["Laptop, numba host", "AMD EPYC (znver3), numba host:znver3",
+                      "Laptop, numba host"]
+    # without the published copies to compare with, the record is taken by name (published
+    # mode's own files)
+    assert job_machines([same, retrained, local], published, here)[1:] == [
+        "AMD EPYC (znver3), numba host:znver3"] * 2
+
+
 def test_resources_table_without_files():
     assert "no benchmark files" in resources_table([])
 

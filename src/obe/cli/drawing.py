@@ -99,8 +99,9 @@ def add_subcommands(sub) -> None:
     rp.add_argument("--grid-md")
     rp.add_argument("--run-info", help="this results tree's run_info.json: the machine its "
                     "local jobs ran on (the resources table's machine column)")
-    rp.add_argument("--machines", help="data/machines.json (published mode): the machines "
-                    "of the published training jobs")
+    rp.add_argument("--machines", help="data/machines.json: the machines of the published "
+                    "jobs, named for the benchmark files with their published copy's bytes "
+                    "(beside it, under benchmarks/)")
     rp.add_argument("--deep-readings-csv",
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
     rp.set_defaults(func=cmd_report)
