@@ -79,10 +79,21 @@ def test_a_reading_without_overrides_is_exactly_the_grid_point_at_the_choice(pap
     spec = deep_reading_spec(paper, "bdqn_baseline_common")
     assert dict(spec, hyper=merge_choice(spec["hyper"], choice, "bdqn")) == \
         deep_grid_spec(paper, "taxi", "bdqn", "conv", 128, True)
-    # a default written out is no override: no spec changes, nothing is retrained
-    same = _with(paper, {"deep_readings/common": {"conv_engine": "autograd", "head_draw": "episode"}})
+    # a default written out where the grid is at the default too is no override: no spec
+    # changes, nothing is retrained
+    same = _with(paper, {"deep_readings/common": {"head_draw": "episode"}})
     assert deep_reading_is_grid_run(same, "bdqn_baseline_common")
     assert deep_reading_spec(same, "odqn_baseline") == deep_reading_spec(bare, "odqn_baseline")
+    # ... but a default over a grid value off it is a change, not silently the grid's value:
+    # the autograd engine over Taxi's fused one leaves conv_engine (and its bits) to the default
+    assert bare["deep"]["envs"]["taxi"]["conv_engine"] == "fused"
+    assert deep_reading_spec(bare, "odqn_baseline")["hyper"]["conv_engine"] == "fused"
+    slow = _with(paper, {"deep_readings/common": {"conv_engine": "autograd"}})
+    assert not deep_reading_is_grid_run(slow, "bdqn_baseline_common")
+    hyper = deep_reading_spec(slow, "odqn_baseline")["hyper"]
+    assert "conv_engine" not in hyper and hyper["flush_denormals"] is True
+    assert hyper == {k: v for k, v in deep_reading_spec(bare, "odqn_baseline")["hyper"].items()
+                     if k != "conv_engine"}
 
 
 def test_readings_run_on_the_grid_seeds_and_budget(paper):

@@ -346,12 +346,19 @@ def deep_readings(config: dict) -> list[str]:
 
 def deep_reading_overrides(config: dict, reading: str) -> dict:
     """The reading's changes to the grid's run: ``common`` (if the reading takes it), then its
-    own ``hyper``, without the settings at their default (:data:`SPEC_DEFAULTS`)."""
+    own ``hyper``, without a setting at its default (:data:`SPEC_DEFAULTS`) that the grid's
+    run has at the default too (it changes nothing). A setting back at its default over a grid
+    value off it (``conv_engine: autograd`` over the fused engine) stays: it is a change, and
+    :func:`deep_reading_spec` then leaves it out of the spec with the grid's value."""
     sec = config["deep_readings"]
     _require("deep reading", reading, sec["readings"])
     r = sec["readings"][reading]
-    return without_defaults({**(sec["common"] if r["common"] else {}), **r["hyper"]},
-                            SPEC_DEFAULTS)
+    d = config["deep"]
+    grid = {**d["common"], **d["envs"][DEEP_READINGS_ENV], **d["algos"][r["algo"]]}
+    changes = {**(sec["common"] if r["common"] else {}), **r["hyper"]}
+    return {k: v for k, v in changes.items()
+            if not (k in SPEC_DEFAULTS and v == SPEC_DEFAULTS[k]
+                    and grid.get(k, SPEC_DEFAULTS[k]) == v)}
 
 
 def deep_reading_is_grid_run(config: dict, reading: str) -> bool:
