@@ -20,14 +20,3 @@ rerun-incomplete: true
 # src/snakemake_logger_plugin_obe (installed with the package; `--logger` on the command line
 # replaces it).
 logger: obe
-
-# Snakemake's scheduler (9.x): each pass over the ready jobs sets a timer for one more pass a
-# timespan of `max-jobs-per-timespan` later, and each job's end adds a pass, so one more chain
-# of timed passes: the chains grow with the finished jobs, and each pass re-reads every ready
-# job's parameters, resources and input sizes. At the default 100/1s a published tree (~300 jobs, ~260 of them
-# restores ready at once) kept Snakemake's own process at ~41% of a core, taken from the jobs'
-# two. 1000/1m keeps the rate limit far above what 2 cores (or a 100-job SLURM queue) submits
-# and makes the timed passes 60x rarer: `python benchmarks/scheduler_overhead.py` (the
-# published rebuild of every table and Fig. 3, 2 idle cores: Snakemake's own CPU 237 s -> 21 s,
-# wall 578 s -> 507 s, the same bytes).
-max-jobs-per-timespan: 1000/1m

@@ -186,9 +186,3 @@ def test_default_workflow_profile_composes_with_the_others(known_options, slurm)
     for other in (slurm, _load(LOCAL_PROFILE)):
         clash = {k for k in set(default) & set(other) if other[k] != default[k]}
         assert not clash, f"profiles/default overrides {sorted(clash)}"
-    # the scheduler's timed passes at most once a minute per chain (benchmarks/
-    # scheduler_overhead.py), with a rate limit that never holds back a full SLURM queue
-    from snakemake.settings.types import MaxJobsPerTimespan
-
-    limit = MaxJobsPerTimespan.parse_choice(str(default["max-jobs-per-timespan"]))
-    assert limit.timespan >= 60 and limit.max_jobs >= 5 * slurm["jobs"]
