@@ -17,7 +17,7 @@ from obe.errors import ConfigError  # noqa: E402
 from obe.results import canonical_json  # noqa: E402
 from obe.workflow.config import check_yaml_files  # noqa: E402
 from obe.workflow.config import validate as obe_validate  # noqa: E402
-from obe.workflow.dag import both, training_benchmarks, tree_mark  # noqa: E402
+from obe.workflow.dag import both, file_digest, training_benchmarks, tree_mark  # noqa: E402
 from obe.workflow.specs import expected_scores, tabular_blocks, tabular_spec  # noqa: E402
 
 
@@ -269,6 +269,9 @@ rule reproduction_check:
         "envs/obe.yaml"
     params:
         sums=SUMS,
+        # the checksums' digest: rerun the check when `publish` rewrites them (not an input:
+        # that would make every `figures` run publish; obe.workflow.dag.file_digest)
+        sums_digest=file_digest(SUMS),
     shell:
         "python -m obe check --sums {params.sums} --out {output} {input.figures} > {log} 2>&1 "
         "&& cat {log}"

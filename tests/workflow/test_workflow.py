@@ -1,6 +1,7 @@
 """The Snakemake DAG: dry runs, the whole smoke DAG end to end, idempotence, single-figure
 rebuilds (config errors caught before any job runs: tests/results/test_reliability.py)."""
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -160,6 +161,9 @@ def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_pat
     smk("--cores", "1", "figures", *over)  # complete whatever an earlier test left stale
     assert "Nothing to be done" in smk("-n", "figures", *over).stdout
     smk("--cores", "1", "publish", *over)
+    # the checksums publish just wrote make the reproduction check (and the report) stale
+    assert re.search(r"^reproduction_check\s+1$", smk("-n", "figures", *over, "--quiet",
+                                                      "rules").stdout, re.M)
     sums = (root / "figures" / "SHA256SUMS").read_text().splitlines()
     packed = sorted((root / "data").rglob("*.csv.xz"))
     assert packed and len(sums) == len(_figure_files(root / "figures"))

@@ -199,3 +199,17 @@ def tree_mark(root: str) -> str:
             os.utime(tmp, ns=(t, t))
         os.replace(tmp, mark)
     return str(mark)
+
+
+def file_digest(path: str) -> str:
+    """The SHA-256 of a file's bytes (``"absent"`` without the file): a rule's ``params`` value
+    for a file it reads but must not take as an input. Rule ``reproduction_check`` reads the
+    committed checksums, which rule ``publish`` writes: as an input they would make every
+    ``figures`` run publish; as a plain path the check stayed stale after a publish rewrote them.
+    Their digest is a param, so Snakemake reruns the check when they change (rerun trigger
+    ``params``)."""
+    import hashlib
+    from pathlib import Path
+
+    p = Path(path)
+    return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "absent"
