@@ -81,8 +81,7 @@ def test_a_train_mode_job_takes_the_published_machine_only_with_the_published_by
     # sorted files: table_tabular_summary, taxi_bdqn, taxi_dqn
     assert labels == ["Laptop, numba host", "AMD EPYC (znver3), numba host:znver3",
                       "Laptop, numba host"]
-    # without the published copies to compare with, the record is taken by name (published
-    # mode's own files)
+    # with no published copies to compare with (no published_root), the record goes by name
     assert job_machines([same, retrained, local], published, here)[1:] == [
         "AMD EPYC (znver3), numba host:znver3"] * 2
 

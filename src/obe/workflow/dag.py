@@ -208,8 +208,8 @@ def file_digest(path: str) -> str:
     ``figures`` run publish; as a plain path the check stayed stale after a publish rewrote them.
     Their digest is a param, so Snakemake reruns the check when they change (rerun trigger
     ``params``)."""
-    import hashlib
     from pathlib import Path
 
-    p = Path(path)
-    return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "absent"
+    from obe.results.published import sha256
+
+    return sha256(path) if Path(path).is_file() else "absent"
