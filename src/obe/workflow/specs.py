@@ -247,11 +247,16 @@ def deep_hyper(config: dict, env: str, algo: str, n_steps: int) -> dict:
     """The deep hyper dict of (env, algo): common, then env, then algo settings, and the
     budget. Without ``hidden``/``bootstrap``: those come from the grid point, the grid's
     choice file or the final pin."""
+    return without_defaults({**_deep_settings(config, env, algo), "n_steps": int(n_steps)},
+                            SPEC_DEFAULTS)
+
+
+def _deep_settings(config: dict, env: str, algo: str) -> dict:
+    """The configured deep settings of (env, algo): common, then env, then algo, defaults kept."""
     d = config["deep"]
     _require("deep environment", env, d["envs"])
     _require("deep algorithm", algo, d["algos"])
-    return without_defaults({**d["common"], **d["envs"][env], **d["algos"][algo],
-                             "n_steps": int(n_steps)}, SPEC_DEFAULTS)
+    return {**d["common"], **d["envs"][env], **d["algos"][algo]}
 
 
 def deep_model(config: dict, env: str) -> dict:
@@ -353,8 +358,7 @@ def deep_reading_overrides(config: dict, reading: str) -> dict:
     sec = config["deep_readings"]
     _require("deep reading", reading, sec["readings"])
     r = sec["readings"][reading]
-    d = config["deep"]
-    grid = {**d["common"], **d["envs"][DEEP_READINGS_ENV], **d["algos"][r["algo"]]}
+    grid = _deep_settings(config, DEEP_READINGS_ENV, r["algo"])
     changes = {**(sec["common"] if r["common"] else {}), **r["hyper"]}
     return {k: v for k, v in changes.items()
             if not (k in SPEC_DEFAULTS and v == SPEC_DEFAULTS[k]
