@@ -116,6 +116,7 @@ TRAIN_SHELL = (
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/deep.smk"
 include: "workflow/rules/deep_readings.smk"
+include: "workflow/rules/deep_width.smk"
 include: "workflow/rules/sensitivity.smk"
 include: "workflow/rules/scaling.smk"
 
@@ -128,6 +129,7 @@ PUBLISHED_FIGURES = (
     + SENS_FIGURES
     + MECH_FIGURES
     + DR_FIGURES
+    + W_FIGURES
     + SCALING_FIGURES
     + both(f"{F}/fig3.{{ext}}")
 )
@@ -142,6 +144,7 @@ PUBLISHED_RUNS = sorted(
         )
         + DEEP_RUNS
         + DR_RUNS
+        + W_RUNS
         + SENS_RUNS
         + SC_RUNS
         + GC_RUNS
@@ -157,6 +160,7 @@ PUBLISHED_BENCH = training_benchmarks(
     TAB_BENCHMARKS
     + DEEP_BENCHMARKS
     + DR_BENCHMARKS
+    + W_BENCHMARKS
     + THEORY_BENCHMARKS
     + SCALING_BENCHMARKS
     + SENS_BENCHMARKS
@@ -210,6 +214,7 @@ localrules:
     table_sensitivity,
     fig_sensitivity,
     fig_deep_readings,
+    fig_deep_width,
     theory_moment_table,
     theory_moment_figure,
     theory_visits_table,
@@ -227,6 +232,7 @@ rule figures:
         SENS_FIGURES,
         MECH_FIGURES,
         DR_FIGURES,
+        W_FIGURES,
         SCALING_FIGURES,
         both(f"{F}/fig3.{{ext}}"),
         CHECK,
@@ -334,6 +340,8 @@ rule report:
         mechanism=MECH_SECTION if MECH_JOBS else [],
         deep_readings=DR_SECTION if DR_FIGURES else [],
         deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
+        deep_width=W_SECTION if W_FIGURES else [],
+        deep_width_csv=f"{F}/table_deep_width.csv" if W_FIGURES else [],
         check=CHECK,
         info=RUN_INFO,
         machines=PUBLISHED_MACHINES,
@@ -343,7 +351,8 @@ rule report:
         + SCALING_BENCHMARKS
         + SENS_BENCHMARKS
         + MECH_BENCHMARKS
-        + DR_BENCHMARKS,
+        + DR_BENCHMARKS
+        + W_BENCHMARKS,
     output:
         md=report(
             f"{P}/report.md",
@@ -372,6 +381,11 @@ rule report:
             if DR_FIGURES
             else ""
         ),
+        width=lambda w, input: (
+            f"--section '{W_TITLE}={input.deep_width}' --deep-width-csv {input.deep_width_csv}"
+            if W_FIGURES
+            else ""
+        ),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
         # a published tree without data/machines.json (published before machines were
@@ -387,7 +401,7 @@ rule report:
         "--figures-dir {params.figures_dir} --benchmarks {input.benchmarks} "
         "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
         "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
-        "{params.mech} {params.dr} "
+        "{params.mech} {params.dr} {params.width} "
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.grid_md} "
         "{params.machines} > {log} 2>&1"

@@ -1,18 +1,30 @@
 #!/usr/bin/env python3
 """Check that `requires-python` admits exactly the CPython versions for which every pin has a wheel.
 
-Reads every `name==version` pin of pyproject.toml's [project] dependencies and its `test` extra,
-asks PyPI's simple JSON API (PEP 691; the file list only, no downloads) which files each pinned
-release has, and decides for each CPython 3.10 ... 3.14 whether every pin has a wheel that pip
-would install there with `--only-binary=:all:` on linux x86_64 (manylinux up to glibc 2.28, the
-floor torch's wheels need anyway): a cpXY wheel, an abi3 wheel with a lower minimum, or a
-pure-Python (py3-none-any) wheel, whose own `requires-python` admits that version. An sdist-only
-pin counts as not resolvable, except the few named in PURE_SDIST: pure-Python projects that
-publish no wheel, which pip builds locally into a py3-none-any wheel without a compiler (shown as
-"sdist"; tests/packaging/test_check_pins.py checks that the installed copy is such a wheel). Prints a
-table and exits 1 unless the versions on which every pin installs are exactly the ones
-`requires-python` admits, 2 if PyPI cannot be reached (each request has a timeout and three
-tries; a failure is reported, never waited out).
+Reads every `name==version` pin of pyproject.toml's [project] dependencies and its `test` extra
+and asks pip itself, through whatever index pip is configured to use (pip.conf, PIP_INDEX_URL,
+PIP_EXTRA_INDEX_URL, PIP_FIND_LINKS: this script names none), which file it would install for
+each pin on each CPython 3.10 ... 3.14 on linux x86_64 (manylinux up to glibc 2.28, the floor
+torch's wheels need anyway; the default, non-free-threaded build):
+
+    python -m pip install --dry-run --ignore-installed --no-deps --only-binary=:all:
+        --python-version 3.X --implementation cp --abi cp3X --platform manylinux_2_28_x86_64 ...
+        --report REPORT.json name==version ...
+
+`--dry-run` installs nothing; pip reads each wheel's metadata from the index (PEP 658) rather
+than downloading the wheel (torch: about 1 GB a wheel) where the index serves it, as the usual
+public index does. pip applies its own rules: compatible tags (cpXY, abi3 with a lower minimum,
+py3-none-any), the file's and the metadata's Requires-Python, yanked files for an exact pin.
+One pip run asks for all pins of one Python at once; when a pin has nothing there, pip names it,
+it is marked NO, and the rest are asked again. An sdist-only pin counts as not resolvable, except
+the few named in PURE_SDIST: pure-Python projects that publish no wheel, which pip builds locally
+into a py3-none-any wheel without a compiler; they are asked without --only-binary (shown as
+"sdist"; tests/packaging/test_check_pins.py checks that the installed copy is such a wheel).
+
+Prints a table and exits 1 unless the versions on which every pin installs are exactly the ones
+`requires-python` admits, and 2, with one line, if pip cannot answer (no network, no index, an
+error that is not "no such file"): each request has a timeout and three tries, and each pip run
+a time limit, so a failure is reported, never waited out.
 
 Usage: python .ci/check_pins.py [--pyproject pyproject.toml] [--glibc 2.28] [--timeout 30]
 """
@@ -21,29 +33,51 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import subprocess
 import sys
-import time
+import tempfile
 import tomllib
-import urllib.error
-import urllib.request
+import urllib.parse
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from packaging.specifiers import SpecifierSet
-from packaging.tags import compatible_tags, cpython_tags
-from packaging.utils import (InvalidSdistFilename, InvalidWheelFilename, canonicalize_name,
-                             parse_sdist_filename, parse_wheel_filename)
+from packaging.utils import canonicalize_name
 from packaging.version import Version
 
 ROOT = Path(__file__).resolve().parents[1]
-INDEX = "https://pypi.org/simple/"
-ACCEPT = "application/vnd.pypi.simple.v1+json"
 MINORS = range(10, 15)  # CPython 3.10 ... 3.14
+TRIES = 3  # per request: pip's --retries is TRIES - 1
 # Pins that publish only an sdist but are pure Python (no extension modules), so that pip builds
 # them on any CPython without a compiler. Keep this list short and say why for each.
 PURE_SDIST = {
-    "rliable": "1.2.0 is on PyPI as an sdist only; pure Python (pip builds py3-none-any)",
+    "rliable": "1.2.0 is published as an sdist only; pure Python (pip builds py3-none-any)",
 }
 PIN = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._\-]*)\s*==\s*([^\s;,]+)\s*$")
+# What pip prints when it names a pin that has no file for the Python asked about.
+NOT_FOUND = (
+    re.compile(r"No matching distribution found for ([A-Za-z0-9][A-Za-z0-9._\-]*)"),
+    re.compile(r"Package '([^']+)' requires a different Python"),
+    re.compile(r"\(required by ([A-Za-z0-9][A-Za-z0-9._\-]*)"),
+)
+# What pip prints when a request failed (an answer it could not get, not a "no").
+NETWORK = re.compile(
+    r"Retrying \(Retry\(|Could not fetch URL|connection error|NewConnectionError|"
+    r"ConnectTimeout|ReadTimeout|timed out|SSLError|ProxyError|Max retries exceeded|"
+    r"Temporary failure in name resolution|Name or service not known|Network is unreachable|"
+    r"error responses", re.IGNORECASE)
+
+
+class CannotAsk(OSError):
+    """pip gave no answer to rely on (no network, no index, an unexpected error)."""
+
+
+class NotFound(Exception):
+    """pip answered that these pins have no installable file for the Python asked about."""
+
+    def __init__(self, names):
+        super().__init__(", ".join(sorted(names)))
+        self.names = frozenset(names)
 
 
 def read_pins(pyproject: Path, extras=("test",)) -> tuple[dict[str, str], str]:
@@ -72,73 +106,119 @@ def linux_platforms(glibc_minor: int) -> list[str]:
     return out + ["linux_x86_64"]
 
 
-def supported_tags(minor: int, glibc_minor: int = 28) -> frozenset:
-    """The tags CPython 3.`minor` (default, non-free-threaded build) on linux x86_64 installs."""
-    version = (3, minor)
-    platforms = linux_platforms(glibc_minor)
-    tags = set(cpython_tags(version, abis=[f"cp3{minor}"], platforms=platforms))
-    tags |= set(compatible_tags(version, interpreter=f"cp3{minor}", platforms=platforms))
-    return frozenset(tags)
+def pip_args(pins: dict[str, str], minor: int, report: Path, *, sdist_ok: bool = False,
+             glibc_minor: int = 28, timeout: float = 30.0, tries: int = TRIES) -> list[str]:
+    """The `pip install --dry-run` arguments that ask which file each pin has on CPython 3.`minor`.
 
-
-def installable(files: list[dict], name: str, pin: str, minor: int, glibc_minor: int = 28,
-                pure_sdist=PURE_SDIST):
-    """The file of `name==pin` that pip would take on CPython 3.`minor`, else None.
-
-    `files` is a PEP 691 "files" list (dicts with "filename" and optionally "requires-python").
-    A wheel wins; an sdist counts only for a project named in `pure_sdist`. Yanked files are kept:
-    pip still selects a yanked file for an exact `==` pin (PEP 592).
+    Without `sdist_ok`, only wheels count (--only-binary=:all:); with it (PURE_SDIST pins) pip
+    takes a wheel if there is one and else the sdist. No index option: pip's own configuration
+    says where it looks.
     """
-    want, name = Version(pin), canonicalize_name(name)
-    tags = supported_tags(minor, glibc_minor)
-    python = Version(f"3.{minor}.0")
-    sdist = None
-    for f in files:
-        filename = f["filename"]
-        rp = f.get("requires-python")
-        if rp and not SpecifierSet(rp).contains(python, prereleases=True):
-            continue
-        if filename.endswith(".whl"):
-            try:
-                wname, wversion, _build, wtags = parse_wheel_filename(filename)
-            except InvalidWheelFilename:
-                continue
-            if wname == name and wversion == want and wtags & tags:
-                return filename
-        elif name in pure_sdist and sdist is None:
-            try:
-                sname, sversion = parse_sdist_filename(filename)
-            except InvalidSdistFilename:
-                continue  # legacy formats (.tar.bz2, .exe, .egg): pip ignores them
-            if sname == name and sversion == want:
-                sdist = filename
-    return sdist
+    args = ["install", "--dry-run", "--ignore-installed", "--no-deps", "--quiet", "--no-input",
+            "--disable-pip-version-check", "--report", str(report),
+            "--timeout", f"{timeout:g}", "--retries", str(max(tries - 1, 0)),
+            "--python-version", f"3.{minor}", "--implementation", "cp", "--abi", f"cp3{minor}"]
+    for platform in linux_platforms(glibc_minor):
+        args += ["--platform", platform]
+    if not sdist_ok:
+        args.append("--only-binary=:all:")
+    return args + [f"{name}=={version}" for name, version in pins.items()]
 
 
-def fetch_files(name: str, timeout: float, tries: int = 3) -> list[dict]:
-    """PEP 691 file list of project `name` from PyPI; raises OSError after `tries` failed attempts."""
-    req = urllib.request.Request(INDEX + canonicalize_name(name) + "/", headers={"Accept": ACCEPT})
-    last = None
-    for attempt in range(tries):
+def one_line(text: str, limit: int = 300) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def files_of_report(report: dict) -> dict[str, str]:
+    """{canonical name: file name} of what a pip `--report` would install."""
+    out = {}
+    for item in report.get("install", []):
+        url = item["download_info"]["url"]
+        name = urllib.parse.unquote(urllib.parse.urlsplit(url).path.rsplit("/", 1)[-1])
+        out[canonicalize_name(item["metadata"]["name"])] = name
+    return out
+
+
+def interpret(returncode: int, report: dict | None, stderr: str, asked) -> dict[str, str]:
+    """{name: file} for the pins `asked`, from one pip run; raises NotFound or CannotAsk.
+
+    A failed run counts as an answer ("no file for these pins") only if pip named pins that were
+    asked and no request of it failed; anything else is CannotAsk.
+    """
+    asked = {canonicalize_name(n) for n in asked}
+    if returncode == 0:
+        if report is None:
+            raise CannotAsk("pip exited 0 but wrote no report")
+        files = files_of_report(report)
+        if set(files) != asked:
+            raise CannotAsk(f"pip's report names {sorted(files)}, not the pins asked, "
+                            f"{sorted(asked)}")
+        return files
+    trouble = [line for line in stderr.splitlines() if NETWORK.search(line)]
+    if trouble:
+        raise CannotAsk(one_line(trouble[-1]))
+    named = {canonicalize_name(m) for pattern in NOT_FOUND for m in pattern.findall(stderr)}
+    if named and named <= asked:
+        raise NotFound(named)
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    raise CannotAsk(f"pip exited {returncode}: " + one_line(lines[-1] if lines else "(no message)"))
+
+
+def ask_pip(pins: dict[str, str], minor: int, *, sdist_ok: bool = False, glibc_minor: int = 28,
+            timeout: float = 30.0, tries: int = TRIES, python: str = sys.executable,
+            env=None) -> dict[str, str]:
+    """Run pip once for `pins` on CPython 3.`minor`: {name: file}, or NotFound / CannotAsk."""
+    with tempfile.TemporaryDirectory(prefix="check_pins-") as tmp:
+        report = Path(tmp) / "report.json"
+        cmd = [python, "-m", "pip"] + pip_args(pins, minor, report, sdist_ok=sdist_ok,
+                                               glibc_minor=glibc_minor, timeout=timeout,
+                                               tries=tries)
+        # every request of one run may be retried and time out, but one run does not go on
+        # for ever: pins x tries x timeout is the worst a slow index can make it take
+        limit = 60 + 2 * len(pins) * tries * timeout
         try:
-            with urllib.request.urlopen(req, timeout=timeout) as resp:
-                return json.load(resp)["files"]
-        except urllib.error.HTTPError as err:
-            if err.code == 404:
-                raise OSError(f"{name}: no such project on PyPI (HTTP 404)") from err
-            last = err
-        except (urllib.error.URLError, TimeoutError, OSError, ValueError) as err:
-            last = err
-        if attempt + 1 < tries:
-            time.sleep(2 * (attempt + 1))
-    raise OSError(f"{INDEX}{name}/: {last}")
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=limit,
+                                  stdin=subprocess.DEVNULL, env=env, cwd=tmp)
+        except subprocess.TimeoutExpired:
+            raise CannotAsk(f"pip gave no answer within {limit:g} s") from None
+        except OSError as err:
+            raise CannotAsk(f"cannot run pip: {err}") from None
+        data = json.loads(report.read_text()) if report.exists() else None
+        return interpret(done.returncode, data, done.stderr, pins)
 
 
-def resolve_table(pins: dict[str, str], files_of, minors=MINORS, glibc_minor: int = 28):
-    """{minor: {name: wheel filename or None}} for every pin and CPython 3.`minor`."""
-    files = {name: files_of(name) for name in pins}
-    return {m: {n: installable(files[n], n, v, m, glibc_minor) for n, v in pins.items()}
-            for m in minors}
+def resolve_minor(pins: dict[str, str], minor: int, ask, pure_sdist=PURE_SDIST):
+    """{name: file or None} for every pin on CPython 3.`minor`, with `ask(pins, minor, sdist_ok)`.
+
+    Asks for all wheel-only pins at once, then for the `pure_sdist` ones; each NotFound marks
+    the pins it names None and asks again for the rest. CannotAsk goes through.
+    """
+    out = {}
+    for sdist_ok in (False, True):
+        left = {n: v for n, v in pins.items() if (n in pure_sdist) == sdist_ok}
+        while left:
+            try:
+                out.update(ask(left, minor, sdist_ok))
+                break
+            except NotFound as err:
+                for name in err.names:
+                    out[name] = None
+                    del left[name]
+    return {n: out[n] for n in pins}
+
+
+def resolve_table(pins: dict[str, str], ask, minors=MINORS, jobs: int = 1,
+                  pure_sdist=PURE_SDIST):
+    """{minor: {name: file or None}} for every pin and CPython 3.`minor` (minors in parallel)."""
+    with ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool:
+        futures = {m: pool.submit(resolve_minor, pins, m, ask, pure_sdist) for m in minors}
+        try:
+            return {m: futures[m].result() for m in minors}
+        except BaseException:
+            for f in futures.values():
+                f.cancel()
+            raise
 
 
 def admitted(requires_python: str, minors=MINORS) -> set[int]:
@@ -186,20 +266,28 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pyproject", type=Path, default=ROOT / "pyproject.toml")
     ap.add_argument("--glibc", default="2.28", help="glibc version assumed (manylinux tags)")
-    ap.add_argument("--timeout", type=float, default=30.0, help="seconds per HTTP request")
+    ap.add_argument("--timeout", type=float, default=30.0, help="seconds per request of pip")
+    ap.add_argument("--jobs", type=int, default=len(MINORS),
+                    help="Python versions asked about at once (one pip run each)")
     args = ap.parse_args(argv)
     glibc_minor = int(args.glibc.split(".")[1])
     pins, requires_python = read_pins(args.pyproject)
+
+    def ask(some, minor, sdist_ok):
+        return ask_pip(some, minor, sdist_ok=sdist_ok, glibc_minor=glibc_minor,
+                       timeout=args.timeout)
+
     try:
-        table = resolve_table(pins, lambda n: fetch_files(n, args.timeout),
-                              glibc_minor=glibc_minor)
-    except OSError as err:
-        print(f"check_pins: FAILED: cannot read the file lists from {INDEX} ({err}). "
-              "This check needs network access to pypi.org.", file=sys.stderr)
+        table = resolve_table(pins, ask, jobs=args.jobs)
+    except CannotAsk as err:
+        print(f"check_pins: FAILED: pip cannot say which files the pins have ({one_line(str(err))}); "
+              "this check needs the index pip is configured to use (pip.conf, PIP_INDEX_URL) "
+              "to answer", file=sys.stderr)
         return 2
     ok, adm = verdict(table, requires_python)
-    print(f"Pinned files on PyPI for CPython on linux x86_64 (manylinux, glibc {args.glibc}): "
-          "yes = a wheel, sdist = pure-Python sdist (PURE_SDIST), NO = neither")
+    print(f"What pip would install from its configured index for each pin on CPython, linux "
+          f"x86_64 (manylinux, glibc {args.glibc}): yes = a wheel, sdist = pure-Python sdist "
+          "(PURE_SDIST), NO = neither")
     print(render(table, pins, ok, adm))
     if ok != adm:
         print(f"check_pins: FAILED: requires-python = {requires_python!r} admits "

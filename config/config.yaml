@@ -398,6 +398,26 @@ deep:
                            #        a multiple of eval_every; 0 = none. Not in the run spec (results do
                            #        not depend on it: a resumed run is byte-identical)
 
+# ODQN at every BDQN grid point (issue 34, item 1): the deep verdicts as a function of the width,
+# bootstrapping and network instead of at one pick. Each point is one job of all grid seeds
+# (deep.grid.seeds) at the grid's budget (deep.grid.n_steps), with the grid point's spec but the
+# algorithm: ODQN's own settings (chi, iota_max, eta as in the finals, deep.common), the point's
+# (network, hidden, bootstrap). Its comparison is BDQN's grid run at the same point: the same
+# seeds, so the seeds' environment and replay streams start alike (paired by seed, see
+# figures/table_deep_width.md). Runs under results/width/, published under data/width/.
+deep_width:
+  envs: [taxi, acrobot]    # [ours] both deep envs of the paper (issue 34: the two verdicts)
+  algo: odqn               # [paper] the paper's method
+  against: bdqn            # [paper] Sec. III-b: ODQN "using the best hyper-parameter setup found
+                           #        for BDQN"; here at every point BDQN's grid trained, not only
+                           #        its pick, so that a verdict cannot hang on the pick
+  margin:                  # [ours] the equivalence margin on the curve mean (TOST, issue 35 item 1):
+    taxi: 0.75             #   5% of the env's range of episode returns: Taxi 0..15 (the maximum
+    acrobot: 25.0          #   reward), Acrobot -500..0 (-1 a step, 500-step limit). Chosen after
+                           #   the grid's BDQN scores were seen (figures/table_grid_search.md),
+                           #   before any ODQN width run; the table gives each point's smallest
+                           #   margin that shows equivalence, so a reader can apply their own
+
 # Deep readings on Taxi (issue 23, item 3): each reading is ODQN or BDQN on deep Taxi at the grid's
 # seeds (deep.grid.seeds) and budget (deep.grid.n_steps), one job of all 20 seeds, on top of the
 # grid's chosen setting (network, hidden, bootstrap) for BDQN, which ODQN takes as the finals do

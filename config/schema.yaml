@@ -171,6 +171,20 @@ properties:
               additionalProperties: false
               properties: *tabular_hyper
             steps_factor: {type: integer, minimum: 1, maximum: 100}
+  deep_width:               # issue 34: ODQN at every BDQN grid point (obe.workflow.specs.width_points)
+    type: object
+    additionalProperties: false
+    required: [envs, algo, against, margin]
+    properties:
+      envs: {type: array, uniqueItems: true, items: {enum: [taxi, acrobot]}}
+      margin:
+        type: object
+        additionalProperties: false
+        properties:
+          taxi: {type: number, exclusiveMinimum: 0}
+          acrobot: {type: number, exclusiveMinimum: 0}
+      algo: {enum: [odqn, bdqn, dqn]}
+      against: {enum: [bdqn, dqn]}
   deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is
     type: object            # checked by obe.training.deep.validate_hyper, obe.workflow.config)
     additionalProperties: false

@@ -136,6 +136,54 @@ def figure_deep_readings(curves: pd.DataFrame, path) -> None:
     plt.close(fig)
 
 
+def figure_deep_width(table: pd.DataFrame, path) -> None:
+    """ODQN - BDQN on the curve mean against the width (issue 34, the width table): one panel per
+    (env, network), bootstrapping on and off as two series with their paired CIs as bars, the
+    env's equivalence margin as a grey band, BDQN's pick ringed."""
+    _style()
+    panels = list(dict.fromkeys(zip(table.env, table.network)))
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels) + 0.4, 2.9),
+                             squeeze=False)
+    series = {True: ("bootstrap on", "o", "-", PALETTE["odqn"]),
+              False: ("bootstrap off", "s", "--", "0.3")}
+    for ax, (env, network) in zip(axes[0], panels):
+        t = table[(table.env == env) & (table.network == network)]
+        margin = float(t.margin.iloc[0])
+        ax.axhspan(-margin, margin, color="0.88", lw=0, zorder=0,
+                   label="equivalence margin (the env's)")
+        ax.axhline(0.0, color="k", lw=0.6, zorder=1)
+        for k, (boot, (label, marker, ls, color)) in enumerate(series.items()):
+            g = t[t.bootstrap == boot].sort_values("hidden")
+            if not len(g):
+                continue
+            x = g.hidden.to_numpy(float) * (1.06 if k else 1 / 1.06)  # side by side
+            ax.errorbar(x, g.delta, yerr=[g.delta - g.delta_low, g.delta_high - g.delta],
+                        marker=marker, ls=ls, color=color, ms=4, lw=1.1, capsize=2, label=label)
+            pick = g[g.picked]
+            if len(pick):
+                ax.plot(pick.hidden.to_numpy(float) * (1.06 if k else 1 / 1.06), pick.delta,
+                        marker="o", ms=11, mfc="none", mec="k", ls="none", label="BDQN's pick")
+        ax.set_xscale("log", base=2)
+        widths = sorted(set(t.hidden))
+        ax.set_xticks(widths, [str(w) for w in widths])
+        ax.set_xlim(widths[0] / 1.5, widths[-1] * 1.5)
+        ax.minorticks_off()
+        ax.set_title(f"{ENV_TITLE.get(env, env)}, {network}")
+        ax.set_xlabel("hidden units")
+    axes[0][0].set_ylabel("ODQN - BDQN, curve mean")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    for ax in axes[0][1:]:  # a series or the pick may be missing from the first panel
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, frameon=False, fontsize=7, loc="lower center",
+               ncol=len(labels), bbox_to_anchor=(0.5, -0.02))
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    save(fig, path)
+    plt.close(fig)
+
+
 def figure_entropic_map(path, etas=(0.0, 1.0, 3.0, 10.0), n_estimates: int = 5, seed: int = 0):
     """Fig. 1: function estimates (left) and their entropic-map combination (right)."""
     from obe.operators import log_mean_exp

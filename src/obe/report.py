@@ -150,10 +150,35 @@ def readings_note(readings: pd.DataFrame) -> str:
     return text
 
 
-def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None) -> list[dict]:
+def width_note(width: pd.DataFrame, env: str) -> str:
+    """One sentence for a deep claim: what the width table (figures/table_deep_width.csv, issue
+    34) says of ``env``: at how many grid points ODQN beats BDQN, is equivalent, is
+    indistinguishable without equivalence, or is worse, and the verdict at BDQN's pick."""
+    from obe.analysis.width import verdict_class
+
+    t = width[width.env == env]
+    if not len(t):
+        return ""
+    cls = t.verdict.map(verdict_class)
+    text = (f"at every grid point BDQN trained (section \"The deep verdicts at every grid "
+            f"point\", {len(t)} points, {int(t.n.min())}-seed paired curve-mean differences): ODQN beats BDQN "
+            f"at {int((cls == 'beats').sum())}, is equivalent within +-{t.margin.iloc[0]:g} at "
+            f"{int((cls == 'equivalent').sum())}, indistinguishable without equivalence at "
+            f"{int((cls == 'not shown').sum())}, worse at {int((cls == 'worse').sum())}")
+    pick = t[t.picked.astype(str).str.lower() == "true"]
+    if len(pick):
+        r = pick.iloc[0]
+        text += f"; at BDQN's pick: {_signed_ci(r.delta, r.delta_low, r.delta_high)} ({r.verdict})"
+    return text
+
+
+def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
+                width: pd.DataFrame | None = None) -> list[dict]:
     """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table;
-    ``readings`` (the deep readings' table, if run) adds what they say of the Taxi claim."""
+    ``readings`` (the deep readings' table, if run) adds what they say of the Taxi claim,
+    ``width`` (the width table, if run) what every grid point says of each claim."""
     claims = []
+    note = (lambda env: width_note(width, env)) if width is not None else (lambda env: "")
     envs = set(summary.env)
     if "taxi_deep" in envs:
         o, b = _row(summary, "taxi_deep", "odqn"), _row(summary, "taxi_deep", "bdqn")
@@ -180,6 +205,8 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None) -> 
             verdict += " (the ensembles do not learn Taxi)"
         if readings is not None and len(readings):
             measured += "; " + readings_note(readings)
+        if note("taxi"):
+            measured += "; " + note("taxi")
         claims.append({
             "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
                      "CIs not overlapping)",
@@ -193,6 +220,8 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None) -> 
             better, worse = ("ODQN", "BDQN") if o.auc > b.auc else ("BDQN", "ODQN")
             measured += (f"; the intervals do not overlap: {better} learns faster than "
                          f"{worse}")
+        if note("acrobot"):
+            measured += "; " + note("acrobot")
         claims.append({
             "claim": "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
                      "(AUC confidence intervals overlap)",
@@ -304,6 +333,8 @@ CLAIM_TARGETS = (
     ("Deep readings on Taxi (issue 23; the baseline is the grid's own run)",
      "figures/table_deep_readings.md",
      ("train_deep_reading", "table_deep_readings", "fig_deep_readings")),
+    ("ODQN at every BDQN grid point (issue 34; the comparison is the grid's own BDQN runs)",
+     "figures/table_deep_width.md", ("train_deep_width", "table_deep_width", "fig_deep_width")),
     ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",
@@ -438,7 +469,7 @@ def _machines_for(bench_files, run_info, machines) -> list[str] | None:
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
           deep_md=None, grid_md=None, deep_readings_csv=None, run_info=None,
-          machines=None) -> None:
+          machines=None, deep_width_csv=None) -> None:
     """The report (markdown and HTML). ``run_info``: this results tree's ``run_info.json``
     (the machine its local jobs ran on); ``machines``: ``data/machines.json`` in published
     mode (the machines of the published training jobs), for the resources table."""
@@ -459,9 +490,12 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         readings = (read_csv(deep_readings_csv, "deep readings table",
                              columns=("reading", "algo", "verdict", "verdict_control"))
                     if deep_readings_csv else None)
+        width = (read_csv(deep_width_csv, "deep width table",
+                          columns=("env", "picked", "verdict", "delta", "margin"))
+                 if deep_width_csv else None)
         parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
                       read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
-                      readings)),
+                      readings, width)),
                   "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
         if grid_md:
             parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]

@@ -24,6 +24,7 @@ ruleorder: restore_published > train_scaling_gamma
 ruleorder: restore_published > train_deep_grid
 ruleorder: restore_published > train_deep
 ruleorder: restore_published > train_deep_reading
+ruleorder: restore_published > train_deep_width
 ruleorder: restore_published > theory_trace
 ruleorder: restore_published > theory_taylor_data
 

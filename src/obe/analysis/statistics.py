@@ -83,3 +83,64 @@ def km_median(times, reached, ci: float = 0.95) -> KMMedian:
 def format_steps(x: float) -> str:
     """A number of steps, or "not reached" for a Kaplan-Meier quantile that was not (NaN)."""
     return f"{x:,.0f}" if np.isfinite(x) else "not reached"
+
+
+# --------------------------------------------------------------------------- equivalence
+#: The verdict words of a difference (issue 35 item 1; used by the deep width table, issue 34):
+#: DIFFERENT_* when its two-sided CI at the report's level excludes 0; else EQUIVALENT when the
+#: two one-sided tests (TOST, each at 1 - level over 2, i.e. the CI at 2 level - 1 inside
+#: (-margin, margin)) reject a difference of at least the margin; else NOT_SHOWN.
+BETTER, WORSE = "different: better", "different: worse"
+EQUIVALENT = "equivalent within +-{margin:g}"
+NOT_SHOWN = "no difference detected, equivalence not shown"
+
+
+@dataclass(frozen=True)
+class Equivalence:
+    """A paired difference's mean, its two-sided CI at ``ci`` (``low``, ``high``), the TOST
+    interval at ``2 ci - 1`` (``tost_low``, ``tost_high``; 90% for a 95% report), the TOST p
+    value against ``margin`` (the larger of the two one-sided p values), the smallest margin at
+    which equivalence holds at that level (``min_margin``: a reader's own margin m shows
+    equivalence when m > min_margin), and the verdict word."""
+
+    mean: float
+    low: float
+    high: float
+    tost_low: float
+    tost_high: float
+    p_tost: float
+    min_margin: float
+    margin: float
+    verdict: str
+
+
+def equivalence(diff: np.ndarray, margin: float, ci: float = 0.95) -> Equivalence:
+    """The verdict on a paired difference ``diff`` (one value per seed, NaNs dropped) with the
+    equivalence margin ``margin`` > 0: Student-t intervals over the n values (Schuirmann's
+    TOST, 1987, on the paired differences)."""
+    if not margin > 0:
+        raise ValueError(f"equivalence margin must be > 0, got {margin}")
+    v = np.asarray(diff, float)
+    v = v[~np.isnan(v)]
+    m, lo, hi = t_interval(v, ci)
+    _, tlo, thi = t_interval(v, 2 * ci - 1)
+    n = v.size
+    if n < 2:
+        p = np.nan
+    else:
+        se = v.std(ddof=1) / np.sqrt(n)
+        if se == 0:
+            p = 0.0 if abs(m) < margin else 1.0
+        else:
+            p = float(max(stats.t.sf((m + margin) / se, n - 1),
+                          stats.t.cdf((m - margin) / se, n - 1)))
+    if lo > 0:
+        verdict = BETTER
+    elif hi < 0:
+        verdict = WORSE
+    elif -margin < tlo and thi < margin:
+        verdict = EQUIVALENT.format(margin=margin)
+    else:
+        verdict = NOT_SHOWN
+    return Equivalence(m, lo, hi, tlo, thi, p, float(max(abs(tlo), abs(thi))), float(margin),
+                       verdict)

@@ -42,6 +42,11 @@ def cmd_plot(args) -> None:
         curves = read_csv(args.curves[0], "deep readings curves",
                           columns=("reading", "algo", "step", "n", "mean", "ci_low", "ci_high"))
         plots.figure_deep_readings(curves, args.out)
+    elif args.kind == "deep_width":
+        from obe.analysis.width import COLUMNS
+
+        plots.figure_deep_width(read_csv(args.table, "deep width table", columns=COLUMNS),
+                                args.out)
     elif args.kind == "fig3":
         envs = args.envs or []
         need("--envs", envs, None)
@@ -66,6 +71,7 @@ def cmd_report(args) -> None:
                  if args.theory else None,
                  deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md,
                  deep_readings_csv=args.deep_readings_csv, run_info=args.run_info,
+                 deep_width_csv=args.deep_width_csv,
                  machines=args.machines)
 
 
@@ -73,8 +79,8 @@ def add_subcommands(sub) -> None:
     """Register ``plot`` and ``report`` on the ``python -m obe`` parser ``sub``."""
     pl = sub.add_parser("plot", help="draw one figure from summary tables")
     pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3",
-                                     "sensitivity", "deep_readings"])
-    pl.add_argument("--table", help="sensitivity: the sensitivity table (.csv)")
+                                     "sensitivity", "deep_readings", "deep_width"])
+    pl.add_argument("--table", help="sensitivity, deep_width: the table (.csv)")
     pl.add_argument("--env")
     pl.add_argument("--envs", nargs="+")
     pl.add_argument("--curves", nargs="+", default=[])
@@ -104,4 +110,6 @@ def add_subcommands(sub) -> None:
                     "(beside it, under benchmarks/)")
     rp.add_argument("--deep-readings-csv",
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
+    rp.add_argument("--deep-width-csv",
+                    help="the deep width table (.csv): both deep claims' rows cite it")
     rp.set_defaults(func=cmd_report)

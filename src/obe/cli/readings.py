@@ -1,5 +1,6 @@
 """``python -m obe deep-readings``: the deep readings' run tables (issue 23) -> their table,
-curves and report section."""
+curves and report section; ``python -m obe deep-width``: ODQN at every BDQN grid point (issue
+34) -> the width table and its report section."""
 from __future__ import annotations
 
 from obe.cli.common import _level, _with_choice
@@ -65,6 +66,67 @@ def cmd_deep_readings(args) -> None:
                                                                 args.figure))
 
 
+def _env_paths(items: list[str], arg: str) -> dict:
+    """``env=path`` arguments as {env: path}."""
+    from obe.errors import InputError
+
+    out = {}
+    for item in items:
+        env, sep, path = item.partition("=")
+        if not sep or not env or not path:
+            raise InputError(f"{arg}: {item!r} is not env=path")
+        if env in out:
+            raise InputError(f"{arg}: {env} is given twice")
+        out[env] = path
+    return out
+
+
+def cmd_deep_width(args) -> None:
+    from obe import results
+    from obe.analysis import width
+    from obe.errors import InputError
+    from obe.results.contract import read_run_tables
+    from obe.results.inputs import parse_expect, parse_json_arg
+    from obe.results.summaries import read_choice
+
+    n = len(args.runs)
+    if len(args.against) != n:
+        raise InputError(f"--against: {len(args.against)} run tables for {n} --runs (one BDQN "
+                         "grid table per width point, in the same order)")
+    specs = parse_expect(args.expect, n, "--expect", "run specs")
+    against = parse_expect(args.expect_against, n, "--expect-against", "run specs")
+    margins = parse_json_arg(args.margins, "--margins")
+    if not isinstance(margins, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+            for v in margins.values()):
+        raise InputError("--margins: needs a JSON object env -> margin > 0")
+    choices = _env_paths(args.choice, "--choice")
+    pairs = []
+    for run, ref, spec, ref_spec in zip(args.runs, args.against, specs, against):
+        odqn = read_run_tables([run], [spec])
+        bdqn = read_run_tables([ref], [ref_spec])
+        env = str(odqn.env.iloc[0])  # a deep run table's env is the config's env name
+        if str(bdqn.env.iloc[0]) != env:
+            raise InputError(f"--against {ref}: an {bdqn.env.iloc[0]} run, compared with {run}'s "
+                             f"{env} run")
+        if env not in margins:
+            raise InputError(f"--margins: no margin for {env!r}")
+        pairs.append((env, odqn, bdqn))
+    picks = {}
+    for env, path in choices.items():
+        algo = args.pick_of
+        picks[env] = read_choice(path, [algo])[algo]
+    try:
+        table = width.width_table(pairs, margins, args.ci, picks)
+    except ValueError as err:
+        raise InputError(f"deep-width: {err}") from None
+    budget = int(specs[0]["hyper"]["n_steps"]) if specs[0] else int(pairs[0][1].step.max())
+    results.atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
+                                                     lineterminator="\n"))
+    results.atomic_write_text(args.md, width.table_markdown(table, args.ci, budget))
+    results.atomic_write_text(args.section, width.section_markdown(table, args.ci, args.figure))
+
+
 def add_subcommands(sub) -> None:
     """Register ``deep-readings`` on the ``python -m obe`` parser ``sub``."""
     d = sub.add_parser("deep-readings", help="the deep readings' run tables -> their table, "
@@ -86,3 +148,22 @@ def add_subcommands(sub) -> None:
     d.add_argument("--section", required=True, help="output: the report section (.md)")
     d.add_argument("--figure", help="the figure's path relative to the report (its link)")
     d.set_defaults(func=cmd_deep_readings)
+
+    w = sub.add_parser("deep-width", help="ODQN at every BDQN grid point -> the width table and "
+                                          "its report section (issue 34)")
+    w.add_argument("--runs", nargs="+", required=True, help="the width points' run tables")
+    w.add_argument("--against", nargs="+", required=True,
+                   help="per width point the BDQN grid table at the same point, same order")
+    w.add_argument("--expect", help="JSON list: each width table's run spec")
+    w.add_argument("--expect-against", help="JSON list: each --against table's run spec")
+    w.add_argument("--margins", required=True,
+                   help="JSON: env -> equivalence margin on the curve mean (deep_width.margin)")
+    w.add_argument("--choice", nargs="*", default=[],
+                   help="env=path: the grid's choice file, to mark the pick's row")
+    w.add_argument("--pick-of", default="bdqn", help="the algorithm whose pick is marked")
+    w.add_argument("--ci", type=_level, required=True)
+    w.add_argument("--csv", required=True)
+    w.add_argument("--md", required=True)
+    w.add_argument("--section", required=True, help="output: the report section (.md)")
+    w.add_argument("--figure", help="the figure's path relative to the report (its link)")
+    w.set_defaults(func=cmd_deep_width)

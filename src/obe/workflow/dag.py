@@ -213,3 +213,32 @@ def file_digest(path: str) -> str:
     from obe.results.published import sha256
 
     return sha256(path) if Path(path).is_file() else "absent"
+
+
+# --------------------------------------------------------------------------- deep width
+def width_runs(config: dict, env: str) -> list[str]:
+    """The run table of every width point of deep ``env`` (rule train_deep_width's output)."""
+    from obe.workflow.specs import width_points
+
+    root = config["output_root"]
+    return [f"{root}/width/{env}/{grid_tag(p)}.csv.gz" for p in width_points(config, env)]
+
+
+def width_benchmarks(config: dict, env: str) -> list[str]:
+    """The benchmark file of every width point of deep ``env``, in :func:`width_runs`' order."""
+    from obe.workflow.specs import width_points
+
+    root = config["output_root"]
+    return [f"{root}/benchmarks/train_deep_width/{env}_{grid_tag(p)}.tsv"
+            for p in width_points(config, env)]
+
+
+def width_against_runs(config: dict, env: str) -> list[str]:
+    """The grid tables the width points are compared to: the ``against`` algorithm's grid run
+    at each width point, in :func:`width_runs`' order."""
+    from obe.workflow.specs import width_points
+
+    root = config["output_root"]
+    against = config["deep_width"]["against"]
+    return [f"{root}/grid/{env}/{grid_tag(dict(p, algo=against))}.csv.gz"
+            for p in width_points(config, env)]

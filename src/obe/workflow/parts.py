@@ -20,10 +20,11 @@ from obe.results.published import (MACHINES_FILE, cpu_label,  # noqa: F401 - re-
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
-                                deep_grid_spec, deep_reading_spec, grid_points, grid_tag)
+                                deep_grid_spec, deep_reading_spec, deep_width_spec, grid_points,
+                                grid_tag, width_envs, width_points)
 from obe.workflow.dag import (deep_reading_benchmark, deep_reading_run, deep_reading_trained,
                               final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
-                              grid_scores)
+                              grid_scores, width_benchmarks, width_runs)
 from obe.catalog import merge_choice
 
 
@@ -100,7 +101,18 @@ def deep_part(config: dict) -> Part:
                 part.judge(name, Path(final_run(config, env, algo, block)),
                            Path(final_benchmark(config, env, algo, block)), spec)
     _deep_readings_part(config, part, choices.get(DEEP_READINGS_ENV))
+    _deep_width_part(config, part)
     return part
+
+
+def _deep_width_part(config: dict, part: Part) -> None:
+    """The width runs (issue 34): each is its own job of the grid seeds with its whole spec
+    (no grid choice in it), so it counts as soon as its table holds that run."""
+    for env in width_envs(config):
+        for p, table, bench in zip(width_points(config, env), map(Path, width_runs(config, env)),
+                                   map(Path, width_benchmarks(config, env))):
+            spec = deep_width_spec(config, env, p["network"], p["hidden"], p["bootstrap"])
+            part.judge(f"width point {env} {grid_tag(p)}", table, bench, spec)
 
 
 def _deep_readings_part(config: dict, part: Part, choice: dict | None) -> None:

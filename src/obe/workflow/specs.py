@@ -388,3 +388,50 @@ def deep_reading_spec(config: dict, reading: str) -> dict:
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env), "seeds": seed_list(d["grid"]["seeds"]),
             "device": d["device"]}
+
+
+# =============================================================================== deep width
+def width_envs(config: dict) -> list[str]:
+    """The deep envs of the width comparison (issue 34): ``deep_width.envs`` that the deep half
+    has and whose grid runs (the comparison needs the grid's runs of ``against``); none without
+    a ``deep_width`` section."""
+    sec = config.get("deep_width")
+    if not sec or not config["deep"]["final"]["use_grid"]:
+        return []
+    for env in sec["envs"]:
+        _require("deep_width environment", env, config["deep"]["envs"])
+    return list(sec["envs"])
+
+
+def width_points(config: dict, env: str) -> list[dict]:
+    """The width comparison's points of ``env``: every grid point of ``deep_width.against``
+    (network, hidden, bootstrap, in the grid's order), each as a point of ``deep_width.algo``."""
+    sec = config["deep_width"]
+    return [dict(p, algo=sec["algo"]) for p in grid_points(config, env)
+            if p["algo"] == sec["against"]]
+
+
+def deep_width_spec(config: dict, env: str, network: str, hidden: int, bootstrap: bool) -> dict:
+    """One width job: all grid seeds at the grid's budget, the grid point's (network, hidden,
+    bootstrap) and ``deep_width.algo``'s own settings: the grid spec of the point with
+    the algorithm replaced."""
+    algo = config["deep_width"]["algo"]
+    point = {"algo": algo, "network": network, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
+    if point not in width_points(config, env):
+        raise ConfigError(f"{point} is not a point of the width comparison for {env}")
+    g = config["deep"]["grid"]
+    hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
+                 bootstrap=bool(bootstrap))
+    return {"kind": "deep", "env": env, "algo": algo, "hyper": with_network(hyper, network),
+            "model": deep_model(config, env),
+            "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
+
+
+def width_margins(config: dict) -> dict:
+    """env -> the equivalence margin of the width comparison (``deep_width.margin``), for every
+    env of :func:`width_envs`."""
+    margins = config["deep_width"]["margin"]
+    missing = [e for e in width_envs(config) if e not in margins]
+    if missing:
+        raise ConfigError(f"deep_width/margin: no margin for {', '.join(missing)}")
+    return {e: float(margins[e]) for e in width_envs(config)}
