@@ -1,0 +1,66 @@
+"""The width comparison's points and specs (config ``deep_width:``, issue 34): ODQN at every
+point the grid trained for BDQN, the grid's spec there with the algorithm replaced."""
+from pathlib import Path
+
+import pytest
+
+from obe.catalog import merge_choice
+from obe.errors import ConfigError
+from obe.results.summaries import read_choice
+from obe.workflow.config import PAPER_CONFIG, load_config
+from obe.workflow.dag import width_against_runs, width_runs
+from obe.workflow.parts import deep_part
+from obe.workflow.specs import (deep_grid_spec, deep_reading_spec, deep_width_spec, grid_points,
+                                width_envs, width_margins, width_points)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_config(PAPER_CONFIG)
+
+
+def test_every_bdqn_grid_point_has_its_odqn_point(paper):
+    assert width_envs(paper) == ["taxi", "acrobot"]
+    for env, n in (("taxi", 18), ("acrobot", 12)):
+        bdqn = [p for p in grid_points(paper, env) if p["algo"] == "bdqn"]
+        points = width_points(paper, env)
+        assert len(points) == len(bdqn) == n
+        for p, b in zip(points, bdqn):
+            assert p == dict(b, algo="odqn")
+            spec = deep_width_spec(paper, env, p["network"], p["hidden"], p["bootstrap"])
+            grid = deep_grid_spec(paper, env, "bdqn", p["network"], p["hidden"], p["bootstrap"])
+            assert spec == dict(grid, algo="odqn")  # the same spec but the algorithm
+        assert [r.replace("/width/", "/grid/").replace("/odqn_", "/bdqn_")
+                for r in width_runs(paper, env)] == width_against_runs(paper, env)
+    assert width_margins(paper) == {"taxi": 0.75, "acrobot": 25.0}
+
+
+def test_a_point_off_the_grid_is_refused(paper):
+    with pytest.raises(ConfigError, match="not a point of the width comparison"):
+        deep_width_spec(paper, "acrobot", "mlp", 1024, True)
+
+
+@pytest.mark.skipif(not (ROOT / "data/grid/taxi_choice.json").exists(),
+                    reason="no committed grid choice (data/grid/)")
+def test_the_taxi_pick_is_the_odqn_baseline_reading(paper):
+    """Issue 34 item 2(a): the width run at BDQN's Taxi pick has exactly the odqn_baseline
+    reading's spec, so it reruns that reading on the machine that trains it."""
+    choice = read_choice(ROOT / "data/grid/taxi_choice.json", ["bdqn", "odqn"])
+    c = choice["bdqn"]
+    reading = deep_reading_spec(paper, "odqn_baseline")
+    reading = dict(reading, hyper=merge_choice(reading["hyper"], choice, "odqn"))
+    assert deep_width_spec(paper, "taxi", c["network"], c["hidden"], c["bootstrap"]) == reading
+
+
+def test_publish_part_judges_the_width_points(paper, tmp_path):
+    config = dict(paper, output_root=str(tmp_path))
+    part = deep_part(config)
+    names = [m for m in part.missing if m.startswith("width point")]
+    assert len(names) == 30 and "width point acrobot odqn_mlp_h512_noboot: not trained" in names
+
+
+def test_without_the_section_there_is_no_width_comparison(paper):
+    config = {k: v for k, v in paper.items() if k != "deep_width"}
+    assert width_envs(config) == []
