@@ -14,9 +14,10 @@ torch's wheels need anyway; the default, non-free-threaded build):
 `--dry-run` installs nothing; pip reads each wheel's metadata from the index (PEP 658) rather
 than downloading the wheel (torch: about 1 GB a wheel) where the index serves it, as the usual
 public index does. pip applies its own rules: compatible tags (cpXY, abi3 with a lower minimum,
-py3-none-any), the file's and the metadata's Requires-Python, yanked files for an exact pin.
-One pip run asks for all pins of one Python at once; when a pin has nothing there, pip names it,
-it is marked NO, and the rest are asked again. An sdist-only pin counts as not resolvable, except
+py3-none-any), the file's and the metadata's Requires-Python, yanked files for an exact pin,
+and any constraint file its configuration names. One pip run asks for all pins of one Python at
+once; when a pin has nothing there, pip names it, it is marked NO, and the rest are asked again
+(one run more per NO; the Python versions are asked in parallel, --jobs). An sdist-only pin counts as not resolvable, except
 the few named in PURE_SDIST: pure-Python projects that publish no wheel, which pip builds locally
 into a py3-none-any wheel without a compiler; they are asked without --only-binary (shown as
 "sdist"; tests/packaging/test_check_pins.py checks that the installed copy is such a wheel).
@@ -27,6 +28,7 @@ error that is not "no such file"): each request has a timeout and three tries, a
 a time limit, so a failure is reported, never waited out.
 
 Usage: python .ci/check_pins.py [--pyproject pyproject.toml] [--glibc 2.28] [--timeout 30]
+                                [--jobs 5]
 """
 from __future__ import annotations
 
@@ -54,12 +56,16 @@ PURE_SDIST = {
     "rliable": "1.2.0 is published as an sdist only; pure Python (pip builds py3-none-any)",
 }
 PIN = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._\-]*)\s*==\s*([^\s;,]+)\s*$")
-# What pip prints when it names a pin that has no file for the Python asked about.
+# What pip prints when it names a pin that has no file for the Python asked about: no file at
+# all, files whose metadata's Requires-Python excludes it (one pin or several), or (where pip's
+# configuration has a constraint file naming the pin) a "conflict" with that constraint.
+_NAME = r"([A-Za-z0-9][A-Za-z0-9._\-]*)"
 NOT_FOUND = (
-    re.compile(r"No matching distribution found for ([A-Za-z0-9][A-Za-z0-9._\-]*)"),
+    re.compile(r"No matching distribution found for " + _NAME),
     re.compile(r"Package '([^']+)' requires a different Python"),
-    re.compile(r"\(required by ([A-Za-z0-9][A-Za-z0-9._\-]*)"),
+    re.compile(r"\(required by " + _NAME),
 )
+CONFLICT = re.compile(r"Cannot install (.+?) because these package versions have conflicting")
 # What pip prints when a request failed (an answer it could not get, not a "no").
 NETWORK = re.compile(
     r"Retrying \(Retry\(|Could not fetch URL|connection error|NewConnectionError|"
@@ -150,7 +156,10 @@ def interpret(returncode: int, report: dict | None, stderr: str, asked) -> dict[
     if returncode == 0:
         if report is None:
             raise CannotAsk("pip exited 0 but wrote no report")
-        files = files_of_report(report)
+        try:
+            files = files_of_report(report)
+        except (KeyError, TypeError, AttributeError) as err:
+            raise CannotAsk(f"pip's report lacks {err}") from None
         if set(files) != asked:
             raise CannotAsk(f"pip's report names {sorted(files)}, not the pins asked, "
                             f"{sorted(asked)}")
@@ -159,6 +168,11 @@ def interpret(returncode: int, report: dict | None, stderr: str, asked) -> dict[
     if trouble:
         raise CannotAsk(one_line(trouble[-1]))
     named = {canonicalize_name(m) for pattern in NOT_FOUND for m in pattern.findall(stderr)}
+    for listed in CONFLICT.findall(stderr):  # "a==1", "a==1 and b==2", "a==1, b==2 and c==3"
+        for part in re.split(r",\s*|\s+and\s+", listed):
+            m = re.match(_NAME, part.strip())
+            if m:
+                named.add(canonicalize_name(m.group(1)))
     if named and named <= asked:
         raise NotFound(named)
     lines = [line for line in stderr.splitlines() if line.strip()]
@@ -184,7 +198,10 @@ def ask_pip(pins: dict[str, str], minor: int, *, sdist_ok: bool = False, glibc_m
             raise CannotAsk(f"pip gave no answer within {limit:g} s") from None
         except OSError as err:
             raise CannotAsk(f"cannot run pip: {err}") from None
-        data = json.loads(report.read_text()) if report.exists() else None
+        try:
+            data = json.loads(report.read_text()) if report.exists() else None
+        except ValueError as err:
+            raise CannotAsk(f"pip's report is not JSON: {err}") from None
         return interpret(done.returncode, data, done.stderr, pins)
 
 
@@ -195,17 +212,21 @@ def resolve_minor(pins: dict[str, str], minor: int, ask, pure_sdist=PURE_SDIST):
     the pins it names None and asks again for the rest. CannotAsk goes through.
     """
     out = {}
+    sdists = {canonicalize_name(n) for n in pure_sdist}
     for sdist_ok in (False, True):
-        left = {n: v for n, v in pins.items() if (n in pure_sdist) == sdist_ok}
+        left = {n: v for n, v in pins.items() if (canonicalize_name(n) in sdists) == sdist_ok}
         while left:
             try:
-                out.update(ask(left, minor, sdist_ok))
+                out.update(ask(left, minor, sdist_ok))  # keyed by canonical name
                 break
             except NotFound as err:
-                for name in err.names:
-                    out[name] = None
+                gone = [n for n in left if canonicalize_name(n) in err.names]
+                if not gone:  # would ask the same again for ever
+                    raise CannotAsk(f"pip named {sorted(err.names)}, not a pin asked") from err
+                for name in gone:
+                    out[canonicalize_name(name)] = None
                     del left[name]
-    return {n: out[n] for n in pins}
+    return {n: out[canonicalize_name(n)] for n in pins}
 
 
 def resolve_table(pins: dict[str, str], ask, minors=MINORS, jobs: int = 1,

@@ -1,7 +1,8 @@
 """The one error boundary of `python -m obe` (obe.cli.run; issue 25 item 2): every command,
 the theory checks included, answers a missing or unreadable file, a folder where a file
 belongs, bad JSON or an out-of-range flag with one line `error: ...` and exit status 2, never
-a traceback. Each case below ended in a traceback (or ran) before the boundary existed."""
+a traceback. Each case below ended in a traceback (or ran, or gave a wrong advice) before the
+boundary existed or before issue 37."""
 import gzip
 
 import pytest
@@ -40,6 +41,16 @@ def _cases(tmp):
         "sensitivity: bad JSON": ["sensitivity", "--readings", "{bad", "--names", "a",
                                   "--summaries", missing, "--csv", out, "--md", out,
                                   "--section", out, "--figure", "f.png"],
+        "sensitivity: JSON not an object": ["sensitivity", "--readings", "5", "--names", "a",
+                                            "--summaries", missing, "--csv", out, "--md", out,
+                                            "--section", out, "--figure", "f.png"],
+        "taxi-trace: JSON not a list of jobs": ["taxi-trace", "--jobs", "5", "--csv", out,
+                                                "--md", out, "--section", out],
+        "taxi-trace: a job not a pair": ["taxi-trace", "--jobs", "[[1, 2]]", "--csv", out,
+                                         "--md", out, "--section", out],
+        "theory taylor: empty spec": ["theory", "taylor", "--spec", "{}", "--data", out],
+        "aggregate: empty path": ["aggregate", "--runs", "", "--curves", out, "--scores", out,
+                                  "--ci", "0.95"],
         "theory trace: bad JSON": ["theory", "trace", "--spec", "{bad", "--updates", out,
                                    "--cells", out, "--identity", out],
         "theory moment-table: missing updates": ["theory", "moment-table", "--updates", missing,
@@ -73,7 +84,10 @@ CASE_NAMES = [
     "restore: missing packed table", "restore-tree: missing data folder",
     "plot sensitivity: missing table", "scaling-table: garbled scores",
     "scaling-table: ci out of range", "runs-summary: ci out of range",
-    "runs-summary: reps out of range", "sensitivity: bad JSON", "theory trace: bad JSON",
+    "runs-summary: reps out of range", "sensitivity: bad JSON",
+    "sensitivity: JSON not an object", "taxi-trace: JSON not a list of jobs",
+    "taxi-trace: a job not a pair", "theory taylor: empty spec", "aggregate: empty path",
+    "theory trace: bad JSON",
     "theory moment-table: missing updates", "theory moment-table: garbled updates",
     "theory moment-table: floor out of range", "theory taylor-table: missing data",
     "theory visits-figure: a folder", "report: missing tables",
@@ -97,6 +111,10 @@ def test_one_line_and_exit_2(name, cases, tmp_path, capsys):
     assert not (tmp_path / "out").exists(), "a failed command wrote its output"
     if "missing" in name and "range" not in name:
         assert "missing.csv" in lines[0], lines[0]  # the line names the file
+    if name == "theory taylor: empty spec":  # once a KeyError traceback (issue 37)
+        assert "--spec" in lines[0] and "missing key(s)" in lines[0] and "'seed'" in lines[0]
+    if name == "aggregate: empty path":  # once ".: is a folder, not a run table; delete it"
+        assert "argument --runs" in lines[0] and "empty" in lines[0], lines[0]
 
 
 def test_gzip_fixture_is_really_garbled(tmp_path):

@@ -298,6 +298,65 @@ def test_specs_are_plain_json():
         theory_spec(config, "nope")
 
 
+def test_every_spec_the_config_gives_passes_its_check():
+    """What theory_spec builds from the config and from the smoke overlay is what the commands
+    accept (validate_theory_spec), for every check and env."""
+    from obe.theory.specs import validate_theory_spec
+    from obe.workflow.config import load_config
+
+    for config in (merged_config(), load_config(ROOT / "config/config.yaml",
+                                                ROOT / "config/smoke.yaml")):
+        for env in config["tabular"]["envs"]:
+            validate_theory_spec(theory_spec(config, "oql_trace", env), "oql_trace")
+        for check in ("bonus_taylor", "obe_operator"):
+            validate_theory_spec(theory_spec(config, check), check)
+
+
+@pytest.mark.parametrize("check, change, named", [
+    ("bonus_taylor", {"seed": None}, "missing key(s) ['seed']"),
+    ("bonus_taylor", {"extra": 1}, "unknown key(s) ['extra']"),
+    ("bonus_taylor", {"seed": "0"}, "seed must be an integer >= 0, got '0'"),
+    ("bonus_taylor", {"gammas": [0.5, "x"]}, "gammas[1] must be a finite number > 0"),
+    ("bonus_taylor", {"gammas": []}, "gammas must be a non-empty list"),
+    ("bonus_taylor", {"etas": {"min": 1e-3, "max": 1.0}}, "etas: missing key(s) ['num']"),
+    ("bonus_taylor", {"etas": {"min": 1.0, "max": 1e-3, "num": 3}}, "etas: min (1.0) > max"),
+    ("bonus_taylor", {"n_members": 1}, "n_members must be >= 2"),
+    ("bonus_taylor", {"value_std": True}, "value_std must be a finite number > 0, got true"),
+    ("bonus_taylor", {"check": "obe_operator"}, "check is 'obe_operator'"),
+    ("oql_trace", {"hyper": {"eta": 1.0}}, "hyper: missing key(s)"),
+    ("oql_trace", {"hyper": {"eta": "x", "init_mean": 0, "init_std": 1, "n_members": 3}},
+     "hyper: eta must be a finite number"),
+    ("oql_trace", {"schedules": [{"name": "a", "alpha_init": 0.5}]},
+     "schedules[0]: missing key(s) ['alpha_exponent']"),
+    ("oql_trace", {"schedules": [{"name": "a", "alpha_init": 2.0, "alpha_exponent": 0.0}]},
+     "alpha schedule invalid"),
+    ("oql_trace", {"orders": [1, 2]}, "orders must be moment orders >= 2"),
+    ("oql_trace", {"model": {"n_statez": 5}}, "n_statez"),
+    ("oql_trace", {"env": "nowhere"}, "unknown tabular environment 'nowhere'"),
+    ("obe_operator", {"families": ["independent", "nope"]}, "families: unknown ['nope']"),
+    ("obe_operator", {"envs": {"chain": "x"}}, "envs: chain must be a JSON object"),
+    ("obe_operator", {"max_iter": 0}, "max_iter must be an integer >= 1, got 0"),
+])
+def test_bad_spec_is_one_line_naming_the_key(check, change, named):
+    from obe.errors import InputError
+    from obe.theory.specs import validate_theory_spec
+
+    config = merged_config()
+    spec = theory_spec(config, check, "chain" if check == "oql_trace" else None)
+    for key, value in change.items():
+        if value is None:
+            del spec[key]
+        else:
+            spec[key] = value
+    with pytest.raises(InputError) as err:
+        validate_theory_spec(spec, check, "--spec")
+    text = str(err.value)
+    assert text.startswith(f"--spec: {check} spec: ") and "\n" not in text
+    assert named in text, text
+    with pytest.raises(InputError, match="a JSON object"):
+        validate_theory_spec([spec], check)
+
+
 def test_cli_writes_tables_and_figures(tmp_path):
     from obe.cli import main
 

@@ -16,10 +16,13 @@ def parser() -> argparse.ArgumentParser:
     """The one ``python -m obe`` parser: each group module registers its subcommands."""
     import importlib
 
+    from obe.cli.common import refuse_empty
+
     p = argparse.ArgumentParser(prog="python -m obe", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
     for group in GROUPS:
         importlib.import_module(f"obe.cli.{group}").add_subcommands(sub)
+    refuse_empty(p)  # an empty path or value, of any command: one line naming the option
     return p
 
 

@@ -126,7 +126,7 @@ def cmd_sensitivity(args) -> None:
     from obe import results
     from obe.analysis import sensitivity
 
-    readings = parse_json_arg(args.readings, "--readings")
+    readings = parse_json_arg(args.readings, "--readings", dict)
     if len(args.names) != len(args.summaries):
         raise SystemExit(f"sensitivity: {len(args.names)} --names for {len(args.summaries)} "
                          "--summaries (one summary table per reading, in the same order)")

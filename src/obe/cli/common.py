@@ -6,6 +6,7 @@ import argparse
 import math
 import os
 import sys
+from pathlib import Path
 
 
 def _int_at_least(low: int, high: int = 10 ** 9):
@@ -102,3 +103,33 @@ def _float_above(low: float, strict: bool):
 
 _positive_float = _float_above(0.0, strict=True)
 _nonneg_float = _float_above(0.0, strict=False)
+
+
+def _not_empty(convert=None):
+    """argparse type: the text as given (or ``convert(text)``), refusing an empty one: an empty
+    path would stand for the working folder (``Path('')`` is ``.``), and every other value the
+    commands take (JSON, a name, a label) is never empty either."""
+    def parse(text: str):
+        if text == "":
+            raise argparse.ArgumentTypeError("empty value ''; give a path (or the value this "
+                                             "option takes)")
+        return convert(text) if convert is not None else text
+
+    parse.__name__ = getattr(convert, "__name__", "str")  # argparse names it in its messages
+    parse.text_type = convert or str  # what it reads: text (tests tell text from numbers)
+    return parse
+
+
+def refuse_empty(parser: argparse.ArgumentParser) -> None:
+    """Make every text argument of ``parser`` and of its subcommands (nested too), options and
+    positionals, refuse an empty value: the one place where an empty path is caught, before a
+    command reads or writes anything, with one line naming the option (argparse's
+    ``error: argument --runs: empty value ...``, exit status 2, as every other bad argument).
+    Arguments with a type of their own (numbers, levels) or a list of choices already refuse
+    ``''``."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                refuse_empty(sub)
+        elif action.nargs != 0 and not action.choices and action.type in (None, str, Path):
+            action.type = _not_empty(action.type)

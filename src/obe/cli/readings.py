@@ -37,7 +37,7 @@ def cmd_deep_readings(args) -> None:
     names, runs = args.names, args.runs
     if len(runs) != len(names):
         raise InputError(f"--runs: {len(runs)} entries for {len(names)} --names")
-    meta = parse_json_arg(args.readings, "--readings")
+    meta = parse_json_arg(args.readings, "--readings", dict)
     specs = parse_expect(args.expect, len(names), "--expect", "run specs")
     if args.baseline not in names:
         raise InputError(f"--baseline {args.baseline!r} is not among --names")

@@ -26,6 +26,15 @@ from obe.cli.common import _int_at_least, _nonneg_float, _positive_float
 from obe.results.inputs import parse_json_arg, read_csv
 
 
+def _spec(args, check: str) -> dict:
+    """``--spec``: the run spec of theory check ``check``, validated before anything runs."""
+    from obe.theory.specs import validate_theory_spec
+
+    spec = parse_json_arg(args.spec, "--spec")
+    validate_theory_spec(spec, check, "--spec")
+    return spec
+
+
 #: The columns the commands read of each kind of theory table (the trace's and the Taylor data's),
 #: and what an error calls it.
 KINDS = {
@@ -81,7 +90,7 @@ def cmd_trace(args) -> None:
     from obe import results
     from obe.theory.trace import trace_spec_run
 
-    spec = parse_json_arg(args.spec, "--spec")
+    spec = _spec(args, "oql_trace")
     t0 = time.perf_counter()
     res = trace_spec_run(spec)
     results.write_table(res["updates"], args.updates)
@@ -166,7 +175,7 @@ def cmd_taylor(args) -> None:
     from obe import results
     from obe.theory.taylor import bonus_taylor, eta_grid
 
-    spec = parse_json_arg(args.spec, "--spec")
+    spec = _spec(args, "bonus_taylor")
     df = bonus_taylor(spec["n_members"], spec["gammas"], eta_grid(spec["etas"]),
                              spec["n_ensembles"], spec["value_std"], spec["seed"])
     results.write_table(df, args.data)
@@ -205,7 +214,8 @@ def cmd_obe_operator(args) -> None:
                                      obe_operator_table)
     from obe.environments.tabular import make_model
 
-    spec = parse_json_arg(args.spec, "--spec")
+    spec = _spec(args, "obe_operator")
+    updates, snapshots = _read(args, "updates"), _read(args, "identity")  # before the work
     t0 = time.perf_counter()
     models = {env: make_model(env, **kw) for env, kw in spec["envs"].items()}
     contraction = contraction_table(models, spec["n_members"], spec["etas"], spec["families"],
@@ -214,7 +224,7 @@ def cmd_obe_operator(args) -> None:
     fixed = fixed_point_table(models, spec["n_members"], spec["etas"], spec["value_std"],
                                      spec["tol"], spec["max_iter"], spec["n_random_inits"],
                                      spec["seed"])
-    identity = identity_table(_read(args, "updates"), _read(args, "identity"))
+    identity = identity_table(updates, snapshots)
     df = obe_operator_table(contraction, fixed, identity, spec["identity_tol"])
     cols = {"check": ("check", ""), "env": ("env", ""), "eta": ("eta", "g"),
             "setting": ("setting", ""), "n": ("n", ""), "measured": ("measured", ".6g"),

@@ -66,7 +66,18 @@ def cmd_taxi_trace(args) -> None:
     if args.config:
         jobs = [(label, spec) for label, spec, _ in trace_jobs(load_config(*args.config))]
     else:
-        jobs = [tuple(j) for j in parse_json_arg(args.jobs, "--jobs")]
+        jobs = parse_json_arg(args.jobs, "--jobs", list)
+        if not all(isinstance(j, list) and len(j) == 2 and isinstance(j[0], str)
+                   and isinstance(j[1], dict) for j in jobs):
+            raise InputError("--jobs: needs a JSON list of [label, run spec] pairs")
+        jobs = [tuple(j) for j in jobs]
+    from obe.training.specs import validate_spec
+
+    for i, (_, spec) in enumerate(jobs):  # each a tabular run spec, checked as `train` does
+        validate_spec(spec, f"--jobs[{i}]")
+        if spec["kind"] != "tabular":
+            raise InputError(f"--jobs[{i}]: a traced run is a tabular run spec, got kind "
+                             f"{spec['kind']!r}")
     if not jobs:
         raise InputError("--jobs: no traced run (the config selects none of the traced readings)")
     if args.runs and len(args.runs) != len(jobs):

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from obe.catalog import is_device, whole_periods
 from obe.errors import InputError
-from obe.results.inputs import _short
+from obe.results.inputs import _short, check_value
+from obe.results.inputs import check_keys as _keys  # the one key check of every run spec
 
 
 # =============================================================================== run specs
 DEEP_SPEC_KEYS = {"kind", "env", "algo", "hyper", "model", "seeds", "device"}
+
+#: The kind (:data:`obe.results.inputs.VALUE_KINDS`) of the keys both kinds of run spec share.
+COMMON_KINDS = {"env": "str", "algo": "str", "model": "object", "hyper": "object"}
 
 
 def _seeds_ok(seeds) -> bool:
@@ -16,12 +20,9 @@ def _seeds_ok(seeds) -> bool:
             and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds))
 
 
-def _keys(d: dict, allowed: set, what: str) -> None:
-    unknown, missing = sorted(set(d) - allowed), sorted(allowed - set(d))
-    if unknown or missing:
-        parts = ([f"unknown key(s) {unknown}"] if unknown else []) + \
-            ([f"missing key(s) {missing}"] if missing else [])
-        raise ValueError(f"{what}: {', '.join(parts)}; allowed: {', '.join(sorted(allowed))}")
+def _common(spec: dict) -> None:
+    for key, kind in COMMON_KINDS.items():
+        check_value(spec[key], kind, key)
 
 
 def validate_spec(spec, arg: str = "--spec") -> None:
@@ -43,13 +44,12 @@ def validate_spec(spec, arg: str = "--spec") -> None:
             from obe.training.tabular import SPEC_KEYS
 
             _keys(spec, SPEC_KEYS, "tabular run spec")
+            _common(spec)
             steps, every = spec["steps"], spec["eval_every"]
             if not all(isinstance(v, int) and not isinstance(v, bool) for v in (steps, every)) \
                     or not whole_periods(steps, every):
                 raise ValueError(f"steps ({steps!r}) must be a positive multiple of eval_every "
                                  f"({every!r})")
-            if not isinstance(spec["model"], dict) or not isinstance(spec["hyper"], dict):
-                raise ValueError("model and hyper must be JSON objects")
             make_model(spec["env"], **spec["model"])
             TabularHyper.from_relevant(spec["algo"], **spec["hyper"])
         else:
@@ -57,11 +57,10 @@ def validate_spec(spec, arg: str = "--spec") -> None:
             from obe.training.deep import validate_hyper
 
             _keys(spec, DEEP_SPEC_KEYS, "deep run spec")
+            _common(spec)
             if spec["algo"] not in ALGOS:
                 raise ValueError(f"unknown deep algorithm {spec['algo']!r}; known: "
                                  f"{list(ALGOS)}")
-            if not isinstance(spec["hyper"], dict) or not isinstance(spec["model"], dict):
-                raise ValueError("model and hyper must be JSON objects")
             from obe.training.deep import check_options
 
             hp, _ = validate_hyper(spec["env"], spec["hyper"])
