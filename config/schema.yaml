@@ -181,8 +181,8 @@ properties:
         type: object
         additionalProperties: false
         properties:
-          taxi: {type: number, exclusiveMinimum: 0}
-          acrobot: {type: number, exclusiveMinimum: 0}
+          taxi: {type: number, exclusiveMinimum: 0, maximum: 15}      # Taxi's returns: 0..15
+          acrobot: {type: number, exclusiveMinimum: 0, maximum: 500}  # Acrobot's: -500..0
       algo: {enum: [odqn, bdqn, dqn]}
       against: {enum: [bdqn, dqn]}
   deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is

@@ -6,10 +6,10 @@ from .numba_target import pin as _pin_numba_target
 
 _pin_numba_target()  # before anything loads numba: the deep bits then do not depend on the CPU
 
-from .environments import register as _register  # noqa: E402
-
 try:
     __version__ = _version("obe-artifact")  # one source: pyproject.toml
 except _NotInstalled:  # a source tree on PYTHONPATH that was never installed
     __version__ = "unknown"
-_register()
+# `import obe` imports neither gymnasium nor pandas (issue 37: a `python -m obe restore` job of the
+# published rebuild starts in ~0.1 s, not ~0.8 s): the gymnasium ids obe/Chain-v0 and obe/Taxi-v0
+# are registered by `import obe.environments` (which every learner and `gym.make` user imports).

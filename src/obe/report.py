@@ -154,12 +154,10 @@ def width_note(width: pd.DataFrame, env: str) -> str:
     """One sentence for a deep claim: what the width table (figures/table_deep_width.csv, issue
     34) says of ``env``: at how many grid points ODQN beats BDQN, is equivalent, is
     indistinguishable without equivalence, or is worse, and the verdict at BDQN's pick."""
-    from obe.analysis.width import verdict_class
-
     t = width[width.env == env]
     if not len(t):
         return ""
-    cls = t.verdict.map(verdict_class)
+    cls = t.outcome
     text = (f"at every grid point BDQN trained (section \"The deep verdicts at every grid "
             f"point\", {len(t)} points, {int(t.n.min())}-seed paired curve-mean differences): ODQN beats BDQN "
             f"at {int((cls == 'beats').sum())}, is equivalent within +-{t.margin.iloc[0]:g} at "
@@ -491,7 +489,7 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
                              columns=("reading", "algo", "verdict", "verdict_control"))
                     if deep_readings_csv else None)
         width = (read_csv(deep_width_csv, "deep width table",
-                          columns=("env", "picked", "verdict", "delta", "margin"))
+                          columns=("env", "picked", "verdict", "outcome", "delta", "margin"))
                  if deep_width_csv else None)
         parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
                       read_csv(deep_csv, "deep summary table", columns=("env", "algo")),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import obe  # noqa: F401  (registers obe/Chain-v0 and obe/Taxi-v0)
+import obe.environments  # noqa: F401  (registers obe/Chain-v0 and obe/Taxi-v0)
 from obe.environments import TAXI_GRID, chain, frozen_lake, make_model, taxi
 
 

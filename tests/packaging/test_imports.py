@@ -101,7 +101,8 @@ def test_a_wrong_import_breaks_a_contract(broken_copy, module, line, contract):
 def test_a_wrong_import_makes_a_circle(broken_copy):
     path = broken_copy / "obe" / "errors.py"
     path.write_text(path.read_text() + "\nfrom obe.results import table  # noqa: E402\n")
-    assert ["obe.errors", "obe.results.table"] in _circles("obe", broken_copy)
+    # table -> files -> errors -> table (obe.results.files holds the writes table re-exports)
+    assert any({"obe.errors", "obe.results.table"} <= set(c) for c in _circles("obe", broken_copy))
 
 
 #: What a ``snakemake`` start imports (the Snakefile's and the rule files' imports) and what it

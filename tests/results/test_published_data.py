@@ -12,10 +12,9 @@
   ``obe.numba_target``), so they are checked exactly there and against the block's range
   elsewhere.
 
-Scale: the suite (`python -m pytest -q`) checks a seeded sample (two of the ten tables, one
-fresh-clone figure, three of the twelve tabular (env, algo) retrained, one deep seed); under
-``OBE_FULL_CHECKS=1`` (`.ci/run` sets it for its one run of the suite; alone:
-`OBE_FULL_CHECKS=1 python -m pytest -q -m full_scale`) they check everything: every table and
+Tier ``published`` (tests/conftest.py; `python -m pytest -q --tier published`): a seeded sample
+(two of the tables, one fresh-clone figure, three of the twelve tabular (env, algo) retrained,
+one deep seed); under ``OBE_FULL_CHECKS=1`` (`.ci/run` sets it) everything: every table and
 Fig. 3, all twelve retrained, two deep seeds.
 """
 import hashlib
@@ -39,8 +38,9 @@ from obe.results.published import read_sums, unpack
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data"
 FIGURES = ROOT / "figures"
-pytestmark = pytest.mark.skipif(not (DATA / "run_info.json").exists(),
-                                reason="no published data committed yet (snakemake publish)")
+pytestmark = [pytest.mark.published,  # the tier (tests/conftest.py)
+              pytest.mark.skipif(not (DATA / "run_info.json").exists(),
+                                 reason="no published data committed yet (snakemake publish)")]
 #: .ci/run's full-scale step sets it: every table and every tabular run instead of the sample.
 FULL = os.environ.get("OBE_FULL_CHECKS") == "1"
 SAMPLE_SEED = 21
@@ -104,10 +104,15 @@ def test_published_tables_regenerate_the_committed_ones(published_tree):
 
 def test_restored_data_tree_plans_no_training(tmp_path):
     """The README's by-parts recipe on the committed data: `restore-tree` of data/, then
-    `snakemake -n figures` by modification time plans no training job. (Before the grid's
-    selections were published, grid_select reran in a restored tree and its new choice file
-    made every final and reading table out of date: Snakemake deleted and retrained them.)"""
-    from obe.results.published import restore_tree
+    `snakemake -n figures` by modification time plans no training job but the jobs whose tables
+    are not published yet (the width runs of issue 34 while they are made by parts): nothing
+    that exists is retrained. (Before the grid's selections were published, grid_select reran
+    in a restored tree and its new choice file made every final and reading table out of date:
+    Snakemake deleted and retrained them.)"""
+    from obe.results.published import packed_path, restore_tree
+    from obe.workflow.config import PAPER_CONFIG, load_config
+    from obe.workflow.dag import width_runs
+    from obe.workflow.specs import width_envs
 
     results = tmp_path / "results"
     restore_tree(DATA, results)
@@ -116,8 +121,15 @@ def test_restored_data_tree_plans_no_training(tmp_path):
     plan = smk("-n", "--cores", "2", "figures", "--rerun-triggers", "mtime", "--config",
                f"output_root={results}", f"figures_dir={tmp_path}/figures",
                f"report_dir={tmp_path}/paper", "--quiet", "rules")
-    jobs = {m.group(1) for m in re.finditer(r"^(\w+)\s+\d+$", plan, re.M)} - {"total"}
+    jobs = {m.group(1): int(m.group(2))
+            for m in re.finditer(r"^(\w+)\s+(\d+)$", plan, re.M)}
+    jobs.pop("total", None)
     assert "aggregate_deep" in jobs  # the plan is not empty: it rebuilds the figures
+    config = load_config(PAPER_CONFIG)
+    unpublished = [r for e in width_envs(config) for r in width_runs(config, e)
+                   if not packed_path(r, config["output_root"], DATA).exists()]
+    if unpublished:
+        assert jobs.pop("train_deep_width") == len(unpublished), plan
     assert not {j for j in jobs if j.startswith("train_") or j == "grid_select"}, plan
 
 

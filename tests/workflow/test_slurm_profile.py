@@ -112,6 +112,7 @@ def test_slurm_test_script_is_executable_bash():
     subprocess.run(["bash", "-n", str(SLURM_TEST)], check=True, timeout=30)
 
 
+@pytest.mark.slurm  # the tier (tests/conftest.py); .ci/run runs the script itself
 @pytest.mark.skipif(os.environ.get("OBE_SLURM_TEST") != "1",
                     reason="real SLURM test: set OBE_SLURM_TEST=1 (root, apt; several minutes)")
 def test_smoke_dag_on_real_slurm():

@@ -71,6 +71,7 @@ def smoke_root(tmp_path_factory):
     return root, over
 
 
+@pytest.mark.smoke
 def test_smoke_console_is_readable(smoke_root):
     """Issue 21 item 3: the console of a normal run (the smoke DAG) has no line over 300
     characters (the job fields are shortened by the obe logger plugin of profiles/default),
@@ -84,6 +85,7 @@ def test_smoke_console_is_readable(smoke_root):
     assert max(map(len, log.read_text().splitlines())) > 300  # the whole lines are there
 
 
+@pytest.mark.smoke
 def test_smoke_dag_end_to_end(smoke_root):
     root, over = smoke_root
     smoke = yaml.safe_load((ROOT / "config/smoke.yaml").read_text())
@@ -123,6 +125,7 @@ def test_smoke_dag_end_to_end(smoke_root):
     assert "Nothing to be done" in out
 
 
+@pytest.mark.smoke
 def test_single_figure_rebuild_touches_only_its_rule(smoke_root):
     root, over = smoke_root
     target = root / "figures" / "fig3_returns_taxi.pdf"
@@ -153,6 +156,7 @@ def _figure_files(figures: Path) -> dict[str, bytes]:
             if p.suffix in (".md", ".csv", ".pdf", ".png")}
 
 
+@pytest.mark.smoke
 def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_path):
     """data -> figures: `publish` packs the per-seed tables and records the figures' checksums;
     a results tree built from the published data alone (source=published, no training job)
@@ -185,6 +189,7 @@ def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_pat
     assert "Reproduction check" in (other / "paper" / "report.md").read_text()
 
 
+@pytest.mark.smoke
 def test_snakemake_report(smoke_root, tmp_path):
     """`snakemake --report report.zip` after a run: every figure and table (and the reproduction
     report) is registered with report(), with its caption rendered, plus the workflow graph and

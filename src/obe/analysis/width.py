@@ -21,10 +21,11 @@ from obe.analysis.statistics import (BETTER, NOT_SHOWN, WORSE, Equivalence, equi
                                      t_interval)
 
 #: The table's columns, in order (``picked``: the point is BDQN's grid choice, which the finals
-#: and ODQN's finals run at).
+#: and ODQN's finals run at; ``outcome``: the verdict's class, :data:`CLASSES`).
 COLUMNS = ["env", "network", "hidden", "bootstrap", "picked", "n", "odqn", "odqn_low",
            "odqn_high", "bdqn", "bdqn_low", "bdqn_high", "delta", "delta_low", "delta_high",
-           "tost_low", "tost_high", "p_tost", "min_margin", "margin", "verdict", "odqn_saw_max",
+           "tost_low", "tost_high", "p_tost", "min_margin", "margin", "verdict", "outcome",
+           "odqn_saw_max",
            "bdqn_saw_max", "delta_saw_max", "delta_saw_max_low", "delta_saw_max_high"]
 
 #: The envs' names in the tables and the report.
@@ -71,7 +72,8 @@ def width_row(env: str, odqn: pd.DataFrame, bdqn: pd.DataFrame, margin: float, c
     return [env, a["network"], a["hidden"], a["bootstrap"], bool(picked), len(so),
             *t_interval(so.auc.to_numpy(), ci), *t_interval(sb.auc.to_numpy(), ci),
             e.mean, e.low, e.high, e.tost_low, e.tost_high, e.p_tost, e.min_margin, e.margin,
-            e.verdict, float(so.reached.mean()), float(sb.reached.mean()), *ds]
+            e.verdict, verdict_class(e.verdict), float(so.reached.mean()),
+            float(sb.reached.mean()), *ds]
 
 
 def width_table(pairs: list[tuple[str, pd.DataFrame, pd.DataFrame]], margins: dict,
@@ -133,8 +135,7 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int) -> str:
 
 def verdict_counts(table: pd.DataFrame) -> pd.DataFrame:
     """Per env and network, how many points fall in each verdict class (:data:`CLASSES`)."""
-    cls = table.verdict.map(verdict_class)
-    out = (pd.crosstab([table.env, table.network], cls)
+    out = (pd.crosstab([table.env, table.network], table.outcome)
            .reindex(columns=list(CLASSES), fill_value=0))
     return out
 

@@ -39,14 +39,23 @@ def _one_line(err: BaseException) -> str:
     return f"{type(err).__name__}: {text}" if isinstance(err, json.JSONDecodeError) else text
 
 
+def _environment_errors() -> tuple:
+    """The errors of the environment a command may raise: pandas' own only where the command
+    imported pandas (a restore job never does: issue 37, its start-up time)."""
+    errors = (OSError, EOFError, zlib.error, UnicodeDecodeError, json.JSONDecodeError)
+    if "pandas" in sys.modules:
+        import pandas as pd
+
+        errors += (pd.errors.ParserError, pd.errors.EmptyDataError)
+    return errors
+
+
 def run(args) -> None:
     """Run a parsed command: the one error boundary of every command. The project's own errors
     (a bad config, input file, argument or run spec; unusable published data; a NaN/inf in a
     learner) and the errors of the environment (a missing, unreadable or damaged file, a folder
     where a file belongs, bad JSON) print one line ``error: ...`` and exit with status 2, without a traceback (set
     ``OBE_TRACEBACK=1`` to see it); anything else is a bug and keeps its traceback."""
-    import pandas as pd
-
     from obe.errors import ConfigError, InputError, NumericalError
     from obe.results.published import PublishedError
 
@@ -58,8 +67,7 @@ def run(args) -> None:
         for line in str(err).splitlines() or [type(err).__name__]:
             print(f"error: {line.strip()}", file=sys.stderr)
         sys.exit(2)
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError, json.JSONDecodeError,
-            pd.errors.ParserError, pd.errors.EmptyDataError) as err:
+    except _environment_errors() as err:  # evaluated once an error propagates
         if os.environ.get("OBE_TRACEBACK"):
             raise
         print(f"error: {args.cmd}: {_one_line(err)}", file=sys.stderr)

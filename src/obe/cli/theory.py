@@ -19,8 +19,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
-import pandas as pd
 
 from obe.cli.common import _int_at_least, _nonneg_float, _positive_float
 from obe.results.inputs import parse_json_arg, read_csv
@@ -47,7 +45,9 @@ KINDS = {
 }
 
 
-def _read(args, kind: str) -> pd.DataFrame:
+def _read(args, kind: str) -> "pd.DataFrame":
+    import pandas as pd
+
     """The theory tables of the argument ``--<kind>``, concatenated, each checked for the
     columns the commands read."""
     columns, what = KINDS[kind]
@@ -56,6 +56,7 @@ def _read(args, kind: str) -> pd.DataFrame:
 
 
 def _fmt(x, spec: str = ".3g") -> str:
+    import numpy as np
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "**no**"
     if isinstance(x, (int, np.integer)):
@@ -69,7 +70,7 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def markdown(df: pd.DataFrame, columns: dict, caption: str) -> str:
+def markdown(df: "pd.DataFrame", columns: dict, caption: str) -> str:
     """``columns``: {column: (header, format)}; a caption in italics below."""
     head = "| " + " | ".join(_cell(h) for h, _ in columns.values()) + " |"
     sep = "|" + "---|" * len(columns)
@@ -78,7 +79,7 @@ def markdown(df: pd.DataFrame, columns: dict, caption: str) -> str:
     return "\n".join([head, sep, *body]) + f"\n\n*{caption}*\n"
 
 
-def _write_tables(df: pd.DataFrame, csv: str, md: str, text: str) -> None:
+def _write_tables(df: "pd.DataFrame", csv: str, md: str, text: str) -> None:
     from obe import results
 
     results.write_table(df, csv)

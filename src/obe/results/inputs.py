@@ -9,7 +9,6 @@ import os
 import zlib
 from pathlib import Path
 
-import pandas as pd
 
 from obe.errors import InputError, _fail
 from obe.results.files import _writable_dir, canonical_json
@@ -92,7 +91,7 @@ def check_writable(path, arg: str) -> None:
 
 # =============================================================================== reading
 def read_csv(path, what: str = "table", allow_empty: bool = False, columns=(),
-             **read_options) -> pd.DataFrame:
+             **read_options) -> "pd.DataFrame":
     """The CSV (or gzip-compressed CSV) table at ``path``; :class:`InputError` if it cannot be
     read: missing, a folder, unreadable, empty (unless ``allow_empty``: a header and no rows),
     truncated or garbled, or without one of ``columns``. ``read_options`` go to
@@ -106,6 +105,8 @@ def read_csv(path, what: str = "table", allow_empty: bool = False, columns=(),
     if not os.access(p, os.R_OK):
         _fail(p, f"{what} is not readable (permission denied)", "fix its permissions")
     try:
+        import pandas as pd  # here, not at the top: a restore job imports this module too
+
         df = pd.read_csv(p, **read_options)
     except (EOFError, OSError, zlib.error, UnicodeDecodeError, pd.errors.ParserError,
             pd.errors.EmptyDataError) as err:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from obe.catalog import is_device, whole_periods, with_network
 from obe.errors import ConfigError, _list
-from obe.results.table import _writable_dir
+from obe.results.files import _writable_dir
 from obe.workflow.strict import _as_list, read_yaml, strict_validator
 
 REPO = Path(__file__).resolve().parents[3]

@@ -392,15 +392,14 @@ def deep_reading_spec(config: dict, reading: str) -> dict:
 
 # =============================================================================== deep width
 def width_envs(config: dict) -> list[str]:
-    """The deep envs of the width comparison (issue 34): ``deep_width.envs`` that the deep half
-    has and whose grid runs (the comparison needs the grid's runs of ``against``); none without
-    a ``deep_width`` section."""
+    """The deep envs of the width comparison (issue 34): those of ``deep_width.envs`` that the
+    deep half runs (a config that drops a deep env drops its comparison, as the deep readings
+    drop with Taxi), while the finals use the grid (the comparison is against the grid's runs);
+    none without a ``deep_width`` section."""
     sec = config.get("deep_width")
     if not sec or not config["deep"]["final"]["use_grid"]:
         return []
-    for env in sec["envs"]:
-        _require("deep_width environment", env, config["deep"]["envs"])
-    return list(sec["envs"])
+    return [e for e in sec["envs"] if e in config["deep"]["envs"]]
 
 
 def width_points(config: dict, env: str) -> list[dict]:
