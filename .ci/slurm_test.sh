@@ -6,9 +6,13 @@
 #
 # Phases: install slurmctld/slurmd/slurm-client/munge (no accounting: the run uses
 # `--slurm-status-command squeue`), start munged/slurmctld/slurmd without systemd, install
-# snakemake-executor-plugin-slurm==2.8.0 into $VENV, run the smoke DAG through SLURM with
-# profiles/slurm, check every target, run the same DAG locally with profiles/local, check that
-# every training table is byte-identical, cancel a training job mid-run (scancel) and check
+# snakemake-executor-plugin-slurm==2.8.0 into $VENV, run a slice of the smoke DAG through SLURM
+# with profiles/slurm (issue 37: the smallest DAG that still shows what this test guards: two
+# figures, one tabular and one deep, so every kind of job the profile sizes runs there: tabular
+# training, aggregation, the deep grid, its selection, the deep finals, cheap local rules),
+# check every target, compare with the same jobs run locally with profiles/local (the suite's
+# smoke tree where it exists), check that every training table is byte-identical, cancel a
+# training job mid-run (scancel) and check
 # that `retries` resubmits it and the tables stay byte-identical, check that a failing SLURM
 # job makes snakemake exit non-zero naming its rule, and stop every daemon this script
 # started, by PID (trap on EXIT).
@@ -22,7 +26,9 @@ SMK_TIMEOUT=${SMK_TIMEOUT:-1200}
 SLURM_ROOT=results/smoke_slurm          # output roots: never the developer's results/smoke
 LOCAL_ROOT=results/smoke_local
 LOGDIR=results/slurm_ci                 # snakemake outputs of each phase, for CI artifacts
-SMOKE=(figures --configfile config/smoke.yaml)
+# the slice of the smoke DAG (paths under the root $1): Fig. 3's Chain panel and deep Taxi panel
+targets() { echo "$1/figures/fig3_returns_chain.pdf" "$1/figures/fig3_returns_taxi_deep.pdf"; }
+SMOKE=(--configfile config/smoke.yaml)
 POLL=${POLL:-10}   # first status check (s); ~ one job's length here (snakemake start + task)
 T0=$(date +%s)
 
@@ -237,7 +243,7 @@ echo "output overrides: ${SLURM_CFG[*]}"
 # status check instead of the profile's 30 s keeps CI short (each DAG level waits for one).
 SLURM_ARGS=(--profile profiles/slurm --slurm-status-command squeue
             --slurm-init-seconds-before-status-checks "$POLL")
-smk slurm_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --config "${SLURM_CFG[@]}" \
+smk slurm_run $(targets "$SLURM_ROOT") "${SMOKE[@]}" "${SLURM_ARGS[@]}" --config "${SLURM_CFG[@]}" \
   || fail "SLURM smoke run failed"
 n_sub=$(grep -c 'has been submitted with SLURM jobid' "$LOGDIR/slurm_run.log" || true)
 echo "SLURM jobs submitted: $n_sub"
@@ -247,7 +253,7 @@ phase_end
 # ------------------------------------------------------------------ 5. every target produced
 phase_start check_targets
 # --summary lists every output of the DAG with its status; all must exist and be up to date.
-snakemake "${SMOKE[@]}" --config "${SLURM_CFG[@]}" --summary 2>/dev/null > "$LOGDIR/slurm_summary.tsv"
+snakemake $(targets "$SLURM_ROOT") "${SMOKE[@]}" --config "${SLURM_CFG[@]}" --summary 2>/dev/null > "$LOGDIR/slurm_summary.tsv"
 python - "$LOGDIR/slurm_summary.tsv" <<'EOF'
 import csv, os, sys
 rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
@@ -264,12 +270,12 @@ phase_end
 phase_start local_run
 # .ci/run's test suite ran the smoke DAG locally into $LOCAL_ROOT (OBE_SMOKE_ROOT, the same
 # paths): where that tree is complete and up to date, it is the local run; else run it here.
-if [ -d "$LOCAL_ROOT" ] && snakemake -n "${SMOKE[@]}" --config "${LOCAL_CFG[@]}" 2>&1 \
+if [ -d "$LOCAL_ROOT" ] && snakemake -n $(targets "$PWD/$LOCAL_ROOT") "${SMOKE[@]}" --config "${LOCAL_CFG[@]}" 2>&1 \
      | grep -q "Nothing to be done"; then
   echo "local run: the test suite's smoke tree $LOCAL_ROOT (complete, up to date)"
 else
   rm -rf "$LOCAL_ROOT"
-  smk local_run "${SMOKE[@]}" --profile profiles/local --config "${LOCAL_CFG[@]}" \
+  smk local_run $(targets "$PWD/$LOCAL_ROOT") "${SMOKE[@]}" --profile profiles/local --config "${LOCAL_CFG[@]}" \
     || fail "local smoke run failed"
 fi
 phase_end
@@ -277,8 +283,7 @@ phase_end
 # ------------------------------------------------------------------ 7. byte-identical tables
 phase_start compare
 (cd "$SLURM_ROOT" && find runs grid -mindepth 2 -name '*.csv.gz' | sort) > "$LOGDIR/slurm_tables.txt"
-(cd "$LOCAL_ROOT" && find runs grid -mindepth 2 -name '*.csv.gz' | sort) > "$LOGDIR/local_tables.txt"
-diff "$LOGDIR/slurm_tables.txt" "$LOGDIR/local_tables.txt" || fail "different sets of training tables"
+# the local tree may hold more (the suite's whole smoke DAG): every SLURM table must be there
 n_tab=$(wc -l < "$LOGDIR/slurm_tables.txt")
 [ "$n_tab" -gt 0 ] || fail "no training tables"
 while read -r f; do
@@ -327,8 +332,7 @@ grep -E "Trying to restart job" "$LOGDIR/cancel_run.log" \
 while read -r f; do
   cmp "$SLURM_ROOT/$f" "$LOCAL_ROOT/$f" || fail "training table differs after the retry: $f"
 done < "$LOGDIR/slurm_tables.txt"
-for f in $(cd "$LOCAL_ROOT" && find summary -name '*.csv.gz' | sort) \
-         figures/table_tabular_summary.csv figures/table_deep_summary.csv; do
+for f in $(cd "$SLURM_ROOT" && find summary -name '*.csv.gz' | sort); do
   cmp "$SLURM_ROOT/$f" "$LOCAL_ROOT/$f" || fail "summary table differs after the retry: $f"
 done
 echo "cancelled job resubmitted; every training and summary table byte-identical to the local run"
@@ -344,7 +348,7 @@ bad_table=$SLURM_ROOT/$(grep -m1 '^runs/tabular/' "$LOGDIR/slurm_tables.txt")  #
 echo "damaging $bad_table"
 head -c 100 "$LOCAL_ROOT/${bad_table#"$SLURM_ROOT"/}" > "$bad_table"
 # --retries 0: the profile's one retry would only repeat the same failure (~30 s more).
-if smk failing_run "${SMOKE[@]}" "${SLURM_ARGS[@]}" --retries 0 --config "${SLURM_CFG[@]}"; then
+if smk failing_run $(targets "$SLURM_ROOT") "${SMOKE[@]}" "${SLURM_ARGS[@]}" --retries 0 --config "${SLURM_CFG[@]}"; then
   fail "snakemake exited 0 although a SLURM job failed"
 fi
 grep -q 'Error in rule aggregate_tabular' "$LOGDIR/failing_run.log" \

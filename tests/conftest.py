@@ -56,7 +56,19 @@ def pytest_configure(config):
     config._obe_left = {}
 
 
+#: Tests that share a costly module fixture, kept on one pytest-xdist worker (``--dist
+#: loadgroup``, pyproject's addopts) so that the fixture is made once: each slower tier by its
+#: name, and these groups of the fast tier.
+XDIST_GROUPS = {"uninterrupted": "interrupted-runs"}
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(config, items):
+    for item in items:
+        tier = _tier_of(item)
+        shared = [g for f, g in XDIST_GROUPS.items() if f in getattr(item, "fixturenames", ())]
+        if tier != "fast" or shared:
+            item.add_marker(pytest.mark.xdist_group(tier if tier != "fast" else shared[0]))
     if config.getoption("-m"):  # plain marker selection: the user's expression decides
         return
     keep, left = [], []

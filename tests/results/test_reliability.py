@@ -744,9 +744,12 @@ def _workdir(tmp: Path) -> Path:
 
 
 def _smk_args(root: Path) -> list[str]:
+    """One env's slice of the smoke DAG (Chain: 8 training jobs, its aggregation and the Chain
+    panel's figure), the smallest DAG with several training jobs to kill (issue 37: the whole
+    tabular summary took ~80 s of the fast tier)."""
     return ["--cores", "2", "--configfile", str(SMOKE), "--config", f"output_root={root}",
             f"figures_dir={root}/figures", f"report_dir={root}/paper", "--",
-            f"{root}/figures/table_tabular_summary.md"]
+            f"{root}/summary/tabular/chain_scores.csv.gz"]
 
 
 def _smk(wd: Path, *args) -> subprocess.CompletedProcess:
@@ -861,7 +864,7 @@ def test_interrupted_runs_recover_byte_identical(uninterrupted, tmp_path):
 
 
 def test_stale_table_error_reaches_the_console(uninterrupted, tmp_path):
-    """A run table of another spec copied over chain/ql/block0: the aggregation refuses it with
+    """A run table of another spec (OQL's) copied over chain/ql/block0: the aggregation refuses it with
     one line, and Snakemake's console shows that line (profiles/default: show-failed-logs), not
     only the job's log file."""
     wd, root = _workdir(tmp_path), tmp_path / "out"
@@ -870,7 +873,7 @@ def test_stale_table_error_reaches_the_console(uninterrupted, tmp_path):
             (root / rel).parent.mkdir(parents=True, exist_ok=True)
             (root / rel).write_bytes(raw)
     (root / "runs/tabular/chain/ql/block0.csv.gz").write_bytes(
-        uninterrupted["runs/tabular/taxi/ql/block0.csv.gz"])
+        uninterrupted["runs/tabular/chain/oql/block0.csv.gz"])
     args = _smk_args(root)
     proc = _smk(wd, *args[:-1], f"{root}/summary/tabular/chain_curves.csv.gz")
     text = proc.stdout + proc.stderr
@@ -878,7 +881,7 @@ def test_stale_table_error_reaches_the_console(uninterrupted, tmp_path):
     line = next((ln for ln in text.splitlines() if ln.startswith("error: ")), None)
     assert line is not None, text
     assert "chain/ql/block0.csv.gz: holds a run of another spec" in line, line
-    assert "env is 'taxi', expected 'chain'" in line and "delete it and rerun" in line, line
+    assert "algo is 'oql', expected 'ql'" in line and "delete it and rerun" in line, line
 
 
 # =============================================================================== the doc

@@ -54,7 +54,7 @@ def finish(proc: subprocess.Popen) -> str:
 def test_sigkilled_job_resumes_byte_identical(env, algo, hyper, tmp_path):
     spec = small_spec(env, algo, **hyper)
     whole = tmp_path / "whole.csv.gz"
-    finish(train(spec, whole, every=0))
+    reference = train(spec, whole, every=0)  # the uninterrupted run, beside the killed one
     out = tmp_path / "killed.csv.gz"
     ckpt = Path(str(out) + ".ckpt")
     proc = train(spec, out, every=100)
@@ -72,6 +72,7 @@ def test_sigkilled_job_resumes_byte_identical(env, algo, hyper, tmp_path):
     time.sleep(random.uniform(0.0, 0.3))
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    finish(reference)
     if out.exists():  # finished before the kill: nothing to resume, try again smaller
         pytest.skip("the job ended before the kill")
     assert ckpt.exists()
