@@ -143,18 +143,7 @@ def _verdict(case, tmp: Path) -> str | None:
     sub = dict(COMMANDS)[prefix]
     argv = _argv(prefix, sub, target, bad, tmp)
     before = _snapshot(tmp)
-    err, cwd = io.StringIO(), os.getcwd()
-    os.chdir(tmp)  # nothing may appear in the working folder either
-    try:
-        with contextlib.redirect_stderr(err):
-            try:
-                run(PARSER.parse_args(argv))
-                code = 0
-            except SystemExit as exit_:
-                code = exit_.code
-    finally:
-        os.chdir(cwd)
-    err = err.getvalue()
+    code, err = _run(argv, tmp)  # in tmp: nothing may appear in the working folder either
     new = {name for name, _ in _snapshot(tmp) - before}
     option = _options(sub)[target].option_strings[0]
     target_rel = next((str(Path(t).relative_to(tmp)) for t in argv
