@@ -95,10 +95,9 @@ def cmd_deep_width(args) -> None:
                          "grid table per width point, in the same order)")
     specs = parse_expect(args.expect, n, "--expect", "run specs")
     against = parse_expect(args.expect_against, n, "--expect-against", "run specs")
-    margins = parse_json_arg(args.margins, "--margins")
-    if not isinstance(margins, dict) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-            for v in margins.values()):
+    margins = parse_json_arg(args.margins, "--margins", dict)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+               for v in margins.values()):
         raise InputError("--margins: needs a JSON object env -> margin > 0")
     choices = _env_paths(args.choice, "--choice")
     pairs = []
@@ -112,10 +111,8 @@ def cmd_deep_width(args) -> None:
         if env not in margins:
             raise InputError(f"--margins: no margin for {env!r}")
         pairs.append((env, odqn, bdqn))
-    picks = {}
-    for env, path in choices.items():
-        algo = args.pick_of
-        picks[env] = read_choice(path, [algo])[algo]
+    picks = {env: read_choice(path, [args.pick_of])[args.pick_of]
+             for env, path in choices.items()}
     try:
         table = width.width_table(pairs, margins, args.ci, picks)
     except ValueError as err:
