@@ -42,8 +42,11 @@ GROUPS = {
     + [("grid seeds: grid run at the pick", "grid/taxi/dqn_onehot_h256_noboot.csv.xz", None)],
 }
 #: Reruns here of published jobs with the same spec and seeds: (published, rerun under results/).
-RERUNS = [("runs/deep_readings/odqn_baseline/block0.csv.xz", "width/taxi/odqn_conv_h256_noboot.csv.gz"),
-          ("runs/deep/taxi/odqn/block1.csv.xz", "runs/deep/taxi/odqn/block1.csv.gz")]
+#: The second: seeds 20-22 of final block 1 alone (`python -m obe train` with block 1's spec,
+#: seeds [20, 21, 22]; issue 34 item 2(b)); the comparison is over the seeds both hold.
+RERUNS = [("runs/deep_readings/odqn_baseline/block0.csv.xz",
+           "width/taxi/odqn_conv_h256_noboot.csv.gz"),
+          ("runs/deep/taxi/odqn/block1.csv.xz", "gap/odqn_block1_seeds20-22.csv.gz")]
 
 
 def _table(raw: bytes) -> pd.DataFrame:
@@ -90,6 +93,7 @@ def main() -> None:
         if not ((data / pub).exists() and (res / rerun).exists()):
             continue
         a, b = _table(_read_published(data / pub)), _table((res / rerun).read_bytes())
+        a = a[a.seed.isin(set(b.seed))]
         key = ["seed", "step", "metric"]
         a_s, b_s = per_seed_scores(a).set_index("seed"), per_seed_scores(b).set_index("seed")
         merged = a.merge(b, on=key, suffixes=("_pub", "_here"))
