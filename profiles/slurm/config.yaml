@@ -97,6 +97,10 @@ set-resources:
     runtime: 10
     cpus_per_task: 1
   # END measured
+  train_deep_width:    # hand-set until its jobs are published under data/benchmarks/ (then the
+    mem_mb: 1500       # measured block above holds it: delete this entry): the grid's points
+    runtime: 150       # with ODQN, ~1.1x BDQN's grid cost (acrobot mlp 512 no-boot: 6,380 s
+    cpus_per_task: 1   # wall beside other jobs, 1,338 CPU-s, 596 MB) -> train_deep_grid's x1.1
   aggregate_tabular:
     mem_mb: 2000       # reads every block of one env at once; grows with the number of seeds
     runtime: 15
