@@ -10,7 +10,7 @@ from __future__ import annotations
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_grid_spec, deep_reading_is_grid_run,
                                 deep_readings, grid_points, grid_tag, reading_spec,
                                 scaling_reuses_main, sensitivity_readings, tabular_blocks,
-                                tabular_spec)
+                                tabular_spec, width_points)
 
 
 def both(path: str) -> list[str]:
@@ -218,16 +218,12 @@ def file_digest(path: str) -> str:
 # --------------------------------------------------------------------------- deep width
 def width_runs(config: dict, env: str) -> list[str]:
     """The run table of every width point of deep ``env`` (rule train_deep_width's output)."""
-    from obe.workflow.specs import width_points
-
     root = config["output_root"]
     return [f"{root}/width/{env}/{grid_tag(p)}.csv.gz" for p in width_points(config, env)]
 
 
 def width_benchmarks(config: dict, env: str) -> list[str]:
     """The benchmark file of every width point of deep ``env``, in :func:`width_runs`' order."""
-    from obe.workflow.specs import width_points
-
     root = config["output_root"]
     return [f"{root}/benchmarks/train_deep_width/{env}_{grid_tag(p)}.tsv"
             for p in width_points(config, env)]
@@ -236,8 +232,6 @@ def width_benchmarks(config: dict, env: str) -> list[str]:
 def width_against_runs(config: dict, env: str) -> list[str]:
     """The grid tables the width points are compared to: the ``against`` algorithm's grid run
     at each width point, in :func:`width_runs`' order."""
-    from obe.workflow.specs import width_points
-
     root = config["output_root"]
     against = config["deep_width"]["against"]
     return [f"{root}/grid/{env}/{grid_tag(dict(p, algo=against))}.csv.gz"

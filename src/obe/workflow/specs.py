@@ -273,14 +273,20 @@ def deep_model(config: dict, env: str) -> dict:
 def deep_grid_spec(config: dict, env: str, algo: str, network: str, hidden: int,
                    bootstrap: bool) -> dict:
     """One grid-search job: all grid seeds of one (env, algo, network, hidden, bootstrap)."""
-    g = config["deep"]["grid"]
     point = {"algo": algo, "network": network, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
     if point not in grid_points(config, env):
         raise ConfigError(f"{point} is not a point of the grid for {env}")
-    hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
-                 bootstrap=bool(bootstrap))
-    return {"kind": "deep", "env": env, "algo": algo, "hyper": with_network(hyper, network),
-            "model": deep_model(config, env),
+    return _grid_seeds_spec(config, env, point)
+
+
+def _grid_seeds_spec(config: dict, env: str, point: dict) -> dict:
+    """The job of ``point`` (algo, network, hidden, bootstrap) on all grid seeds at the grid's
+    budget, with the algorithm's own deep settings (a grid point's and a width point's job)."""
+    g = config["deep"]["grid"]
+    hyper = dict(deep_hyper(config, env, point["algo"], g["n_steps"]), hidden=point["hidden"],
+                 bootstrap=point["bootstrap"])
+    return {"kind": "deep", "env": env, "algo": point["algo"],
+            "hyper": with_network(hyper, point["network"]), "model": deep_model(config, env),
             "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
 
 
@@ -418,12 +424,7 @@ def deep_width_spec(config: dict, env: str, network: str, hidden: int, bootstrap
     point = {"algo": algo, "network": network, "hidden": int(hidden), "bootstrap": bool(bootstrap)}
     if point not in width_points(config, env):
         raise ConfigError(f"{point} is not a point of the width comparison for {env}")
-    g = config["deep"]["grid"]
-    hyper = dict(deep_hyper(config, env, algo, g["n_steps"]), hidden=int(hidden),
-                 bootstrap=bool(bootstrap))
-    return {"kind": "deep", "env": env, "algo": algo, "hyper": with_network(hyper, network),
-            "model": deep_model(config, env),
-            "seeds": seed_list(g["seeds"]), "device": config["deep"]["device"]}
+    return _grid_seeds_spec(config, env, point)
 
 
 def width_margins(config: dict) -> dict:
