@@ -292,7 +292,10 @@ def claims_markdown(claims: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-_LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_]*):(?P<value>[^#]*)(#\s*(?P<comment>.*))?$")
+#: One ``key: value  # comment`` line of the config; a key may hold dots and dashes (the readings
+#: ``alpha_const_0.1``, ``odqn_chi_0.5``: without them their lines did not match, and their
+#: values were labelled with the key above them).
+_LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_.-]*):(?P<value>[^#]*)(#\s*(?P<comment>.*))?$")
 
 
 def hyper_table(config_path: str | Path) -> str:

@@ -98,6 +98,17 @@ def test_hyper_table_keeps_source_comments(tmp_path):
     assert "| `a/c/d` | `x` | [ours] why |" in md
 
 
+def test_hyper_table_labels_keys_with_dots_by_their_own_name(tmp_path):
+    """Issue 35: `alpha_const_0.1`'s values were labelled `alpha_below_one` (the key above it)."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("r:\n  alpha_below_one:\n    source: ours\n  alpha_const_0.1:  # [ours] c\n"
+                   "    source: ours2\n  odqn_chi-x:\n    chi: 0.5\n")
+    md = hyper_table(cfg)
+    assert "| `r/alpha_const_0.1/source` | `ours2` |" in md
+    assert "| `r/odqn_chi-x/chi` | `0.5` |" in md
+    assert md.count("alpha_below_one/source") == 1
+
+
 @pytest.mark.parametrize("flags, verdict", [([True, True], "reproduced"),
                                             ([True, False], "partly"),
                                             ([False, False], "not reproduced")])
