@@ -50,6 +50,10 @@ from packaging.version import Version
 ROOT = Path(__file__).resolve().parents[1]
 MINORS = range(10, 15)  # CPython 3.10 ... 3.14
 TRIES = 3  # per request: pip's --retries is TRIES - 1
+#: The oldest pip that applies a wheel's Requires-Python to --python-version in a dry run
+#: (tried: 24.0 installs a py3-none-any wheel on a Python its metadata excludes; 25.0, 25.3,
+#: 26.0 and 26.3 do not). A fresh venv's pip may be older: `.ci/run` upgrades it first.
+MIN_PIP = Version("25.0")
 # Pins that publish only an sdist but are pure Python (no extension modules), so that pip builds
 # them on any CPython without a compiler. Keep this list short and say why for each.
 PURE_SDIST = {
@@ -123,7 +127,10 @@ def pip_args(pins: dict[str, str], minor: int, report: Path, *, sdist_ok: bool =
     args = ["install", "--dry-run", "--ignore-installed", "--no-deps", "--quiet", "--no-input",
             "--disable-pip-version-check", "--report", str(report),
             "--timeout", f"{timeout:g}", "--retries", str(max(tries - 1, 0)),
-            "--python-version", f"3.{minor}", "--implementation", "cp", "--abi", f"cp3{minor}"]
+            "--python-version", f"3.{minor}", "--implementation", "cp", "--abi", f"cp3{minor}",
+            # pip < 23.3 takes platform options only with --target (nothing is written there
+            # under --dry-run): a fresh venv's pip, before any upgrade, is one of those
+            "--target", str(report.parent / "target")]
     for platform in linux_platforms(glibc_minor):
         args += ["--platform", platform]
     if not sdist_ok:
@@ -283,6 +290,18 @@ def render(table, pins: dict[str, str], ok: set[int], adm: set[int], minors=MINO
     return "\n".join(rows)
 
 
+def pip_too_old(version: str | None = None) -> str:
+    """Why this Python's pip cannot answer (empty when it can): older than :data:`MIN_PIP`."""
+    if version is None:
+        from importlib.metadata import version as installed
+
+        version = installed("pip")
+    if Version(version) >= MIN_PIP:
+        return ""
+    return (f"pip {version} is too old to apply Requires-Python to --python-version (needs "
+            f">= {MIN_PIP}: python -m pip install --upgrade pip)")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pyproject", type=Path, default=ROOT / "pyproject.toml")
@@ -292,6 +311,10 @@ def main(argv=None) -> int:
                     help="Python versions asked about at once (one pip run each)")
     args = ap.parse_args(argv)
     glibc_minor = int(args.glibc.split(".")[1])
+    too_old = pip_too_old()
+    if too_old:
+        print(f"check_pins: FAILED: {too_old}", file=sys.stderr)
+        return 2
     pins, requires_python = read_pins(args.pyproject)
 
     def ask(some, minor, sdist_ok):

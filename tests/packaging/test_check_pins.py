@@ -80,6 +80,16 @@ def _pip_table(env, pins, minors, **kw):
     return cp.resolve_table(pins, ask, minors=minors, jobs=len(minors), pure_sdist={})
 
 
+OLD_PIP = pytest.mark.skipif(bool(cp.pip_too_old()), reason=cp.pip_too_old()
+                             or "pip new enough")
+
+
+def test_pip_too_old_is_named():
+    assert "pip 24.0 is too old" in cp.pip_too_old("24.0") and "--upgrade pip" in cp.pip_too_old("24.0")
+    assert cp.pip_too_old("25.0") == "" and cp.pip_too_old("26.3.1") == ""
+
+
+@OLD_PIP
 def test_pip_applies_tags_and_requires_python(local_index):
     """cpXY only on its own version, abi3 from its minimum on, py3-none-any within its
     Requires-Python; other platforms, builds, versions and newer glibc do not count."""
@@ -90,6 +100,7 @@ def test_pip_applies_tags_and_requires_python(local_index):
     assert table[12]["a"] == WHEELS["a"][0]
 
 
+@OLD_PIP
 def test_pip_glibc_and_name_normalisation(local_index):
     table = _pip_table(local_index, {"d": "1.0", "Py.YAML": "6.0.4.0"}, minors=(13,),
                        glibc_minor=34)
@@ -99,6 +110,7 @@ def test_pip_glibc_and_name_normalisation(local_index):
     assert table[11]["Py.YAML"] == WHEELS["py-yaml"][0]
 
 
+@OLD_PIP
 def test_unreachable_index_is_one_line_and_exit_2(monkeypatch, capsys):
     """Nothing listens on 127.0.0.1:9: pip cannot answer, the script says so in one line."""
     for k in [k for k in os.environ if k.startswith("PIP_")]:
