@@ -26,14 +26,14 @@ from obe.analysis.homogeneity import fisher_2x2, group_scores, homogeneity
 from obe.results.published import _read_published, read_machines
 
 #: Per algorithm, its 20-seed groups at the final spec: (group name, published path under data/,
-#: this machine's rerun under results/ or None). The grid's pick (conv 256 no-boot for the
+#: the same job rerun here under results/, used only where the published one is absent: a
+#: rerun of the same seeds is not another sample). The grid's pick (conv 256 no-boot for the
 #: ensembles, one-hot 256 for DQN: figures/table_grid_search.md); ODQN's grid-seed run is the
 #: odqn_baseline reading, and the width run at the pick has its spec (issue 34).
 GROUPS = {
     "odqn": [(f"final block{b}", f"runs/deep/taxi/odqn/block{b}.csv.xz", None) for b in range(5)]
     + [("grid seeds: odqn_baseline reading", "runs/deep_readings/odqn_baseline/block0.csv.xz",
-        None),
-       ("grid seeds: width run at the pick", None, "width/taxi/odqn_conv_h256_noboot.csv.gz")],
+        "width/taxi/odqn_conv_h256_noboot.csv.gz")],
     "bdqn": [(f"final block{b}", f"runs/deep/taxi/bdqn/block{b}.csv.xz", None) for b in range(5)]
     + [("grid seeds: grid run at the pick", "grid/taxi/bdqn_conv_h256_noboot.csv.xz", None),
        ("grid seeds: bdqn_baseline_common reading",
