@@ -116,7 +116,7 @@ def test_unreachable_index_is_one_line_and_exit_2(monkeypatch, capsys):
     for k in [k for k in os.environ if k.startswith("PIP_")]:
         monkeypatch.delenv(k)
     monkeypatch.setenv("PIP_CONFIG_FILE", os.devnull)
-    monkeypatch.setenv("PIP_INDEX_URL", "http://127.0.0.1:9/simple/")
+    monkeypatch.setenv("PIP_INDEX_URL", "http://127.0.0.1:9/")  # nothing listens there
     monkeypatch.setenv("PIP_NO_CACHE_DIR", "1")
     assert cp.main(["--timeout", "2", "--jobs", "1"]) == 2
     out = capsys.readouterr()
