@@ -8,9 +8,7 @@ so identical results give byte-identical files.
 """
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
