@@ -56,19 +56,10 @@ def pytest_configure(config):
     config._obe_left = {}
 
 
-#: Tests that share a costly module fixture, kept on one pytest-xdist worker (``--dist
-#: loadgroup``, pyproject's addopts) so that the fixture is made once: each slower tier by its
-#: name, and these groups of the fast tier.
-XDIST_GROUPS = {"uninterrupted": "interrupted-runs"}
-
-
-@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    for item in items:
-        tier = _tier_of(item)
-        shared = [g for f, g in XDIST_GROUPS.items() if f in getattr(item, "fixturenames", ())]
-        if tier != "fast" or shared:
-            item.add_marker(pytest.mark.xdist_group(tier if tier != "fast" else shared[0]))
+    # the tests that share a costly fixture share a module: pyproject's ``--dist loadscope``
+    # keeps each module on one pytest-xdist worker, so the fixture is made once
     if config.getoption("-m"):  # plain marker selection: the user's expression decides
         return
     keep, left = [], []
