@@ -62,6 +62,11 @@ def _retrain_sample() -> list[tuple[str, str]]:
     return list(zip(TAB_ENVS, random.Random(SAMPLE_SEED).sample(TAB_ALGOS, len(TAB_ENVS))))
 
 
+#: Snakemake's scheduling passes every 10 s instead of every second, for the wide published
+#: rebuilds only (tests/workflow/test_workflow.py, WIDE, says why).
+WIDE = ("--max-jobs-per-timespan", "1000/10s")
+
+
 def smk(*args):
     proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=1500)
@@ -97,7 +102,7 @@ def test_published_tables_regenerate_the_committed_ones(published_tree):
     targets = [str(root / "figures" / n) for n in names]
     plan = smk("-n", *targets, *over, "--quiet", "rules")
     assert "restore_published" in plan and "train_" not in plan and "theory_trace" not in plan
-    smk("--cores", "2", *targets, *over)
+    smk("--cores", "2", *targets, *WIDE, *over)
     for name in names:
         assert (root / "figures" / name).read_bytes() == (FIGURES / name).read_bytes(), name
 
@@ -191,43 +196,46 @@ def _retrain(spec: dict, tmp_path) -> pd.DataFrame:
     return pd.read_csv(out)
 
 
-@pytest.mark.full_scale
-@pytest.mark.parametrize("env, algo", _retrain_sample())
-def test_retrained_tabular_seeds_are_bit_identical(env, algo, tmp_path):
-    committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
-    again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
-    cols = ["seed", "step", "metric", "value"]
-    mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
-    pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
+class TestRetrainedRowsMatch:
+    """code -> data. A class of its own: pyproject's ``--dist loadscope`` makes it a unit of
+    work apart from the module's published-tree tests, free to run on the other worker."""
 
+    @pytest.mark.full_scale
+    @pytest.mark.parametrize("env, algo", _retrain_sample())
+    def test_retrained_tabular_seeds_are_bit_identical(self, env, algo, tmp_path):
+        committed = _restore(f"runs/tabular/{env}/{algo}/block0.csv.xz")
+        again = _retrain(dict(_spec(committed), seeds=[0, 1]), tmp_path)
+        cols = ["seed", "step", "metric", "value"]
+        mine = committed[committed.seed.isin([0, 1])][cols].reset_index(drop=True)
+        pd.testing.assert_frame_equal(again[cols].reset_index(drop=True), mine, check_exact=True)
 
-@pytest.mark.full_scale
-def test_retrained_deep_seeds_match(tmp_path):
-    """Seeds 0 and 1 of the committed Acrobot DQN block (OBE_FULL_CHECKS=1), or seed 0 alone
-    (the suite; a sub-block of one is as batch-invariant as one of two), retrained at the full
-    budget, give the committed rows: bit for bit wherever numba compiles for the pinned target
-    (every AVX-512 host, Intel or AMD: ``obe.numba_target``), in the block's range elsewhere."""
-    seeds = [0, 1] if FULL else [0]
-    committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
-    again = _retrain(dict(_spec(committed), seeds=seeds), tmp_path)
-    cols = ["seed", "step", "metric", "value"]
-    mine = committed[committed.seed.isin(seeds)][cols].reset_index(drop=True)
-    got = again[cols].reset_index(drop=True)
-    if numba_target.pin() == numba_target.TARGET:  # the target that reproduces data/'s bits
-        pd.testing.assert_frame_equal(got, mine, check_exact=True)
-        return
-    # A host without AVX-512 (obe.numba_target): numba's own target sums the kernels' reductions
-    # in another order, the last bits of the first updates differ, and 50k steps of RL amplify
-    # them (as on an AMD EPYC before the pin: the retrained seed 0 equals the committed one up
-    # to step 14,000, then its curve is another draw). What holds there: the same rows, and
-    # each retrained seed's final results inside the committed block's range over its 50 seeds.
-    assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
-    last = committed[committed.step == committed.step.max()]
-    for metric in ("eval_return", "steps_to_max_reward"):
-        block = last[last.metric == metric].value
-        mine_final = got[(got.step == got.step.max()) & (got.metric == metric)].value
-        assert mine_final.between(block.min(), block.max()).all(), (metric, list(mine_final),
-                                                                   block.min(), block.max())
+    @pytest.mark.full_scale
+    def test_retrained_deep_seeds_match(self, tmp_path):
+        """Seeds 0 and 1 of the committed Acrobot DQN block (OBE_FULL_CHECKS=1), or seed 0 alone
+        (the suite; a sub-block of one is as batch-invariant as one of two), retrained at the full
+        budget, give the committed rows: bit for bit wherever numba compiles for the pinned target
+        (every AVX-512 host, Intel or AMD: ``obe.numba_target``), in the block's range elsewhere."""
+        seeds = [0, 1] if FULL else [0]
+        committed = _restore("runs/deep/acrobot/dqn/block0.csv.xz")
+        again = _retrain(dict(_spec(committed), seeds=seeds), tmp_path)
+        cols = ["seed", "step", "metric", "value"]
+        mine = committed[committed.seed.isin(seeds)][cols].reset_index(drop=True)
+        got = again[cols].reset_index(drop=True)
+        if numba_target.pin() == numba_target.TARGET:  # the target that reproduces data/'s bits
+            pd.testing.assert_frame_equal(got, mine, check_exact=True)
+            return
+        # A host without AVX-512 (obe.numba_target): numba's own target sums the kernels' reductions
+        # in another order, the last bits of the first updates differ, and 50k steps of RL amplify
+        # them (as on an AMD EPYC before the pin: the retrained seed 0 equals the committed one up
+        # to step 14,000, then its curve is another draw). What holds there: the same rows, and
+        # each retrained seed's final results inside the committed block's range over its 50 seeds.
+        assert got[["seed", "step", "metric"]].equals(mine[["seed", "step", "metric"]])
+        last = committed[committed.step == committed.step.max()]
+        for metric in ("eval_return", "steps_to_max_reward"):
+            block = last[last.metric == metric].value
+            mine_final = got[(got.step == got.step.max()) & (got.metric == metric)].value
+            assert mine_final.between(block.min(), block.max()).all(), (metric, list(mine_final),
+                                                                       block.min(), block.max())
 
 
 #: The extension rule's last width (config deep.grid.extend: "until the pick is interior or the

@@ -16,6 +16,13 @@ from obe.workflow.specs import deep_readings
 
 ROOT = Path(__file__).resolve().parents[2]
 SNAKEMAKE = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
+#: For the wide runs only (the smoke DAG whole, its published round trip): Snakemake's default
+#: `--max-jobs-per-timespan 100/1s` re-runs its scheduling loop once a second per job finished
+#: so far (each pass starts a 1 s timer that passes again), ~50% of a core by a few hundred jobs;
+#: 10 s passes cut its own CPU 277 -> 34 s on a 154-job published rebuild (table_sensitivity),
+#: side by side, the jobs' CPU alike (662 / 652 s; README, Tests). Not for the short runs:
+#: Snakemake exits only when the last timer has run out (<= 10 s).
+WIDE = ("--max-jobs-per-timespan", "1000/10s")
 
 
 def smk(*args, check=True):
@@ -66,7 +73,7 @@ def smoke_root(tmp_path_factory):
         root = where = tmp_path_factory.mktemp("smoke")
     over = ["--configfile", "config/smoke.yaml", "--config", f"output_root={where}",
             f"figures_dir={where}/figures", f"report_dir={where}/paper", f"data_dir={where}/data"]
-    proc = smk("--cores", "2", "figures", *over)
+    proc = smk("--cores", "2", "figures", *WIDE, *over)
     (root / "console.txt").write_text(proc.stdout + proc.stderr)
     return root, over
 
@@ -181,7 +188,7 @@ def test_published_data_regenerate_the_figures_byte_for_byte(smoke_root, tmp_pat
     assert "restore_published" in plan
     assert not any(r in plan for r in ("train_tabular", "train_deep", "train_sensitivity",
                                        "train_scaling", "theory_trace"))
-    smk("--cores", "2", "figures", *again)
+    smk("--cores", "2", "figures", *WIDE, *again)
     assert _figure_files(other / "figures") == _figure_files(root / "figures")
     check = (other / "reproduction_check.md").read_text()
     n = len(sums)
