@@ -325,6 +325,8 @@ rule report:
         ],
         deep_csv=f"{F}/table_deep_summary.csv",
         deep_md=f"{F}/table_deep_summary.md",
+        deep_pairs=f"{F}/table_deep_pairs.csv",
+        deep_pairs_md=f"{F}/table_deep_pairs.md",
         grid_md=[f"{F}/table_grid_search.md"] if USE_GRID else [],
         theory=[
             f"{F}/{n}.csv"
@@ -400,7 +402,8 @@ rule report:
         "--tabular-md {input.tabular_md} --config {input.config} --deviations {input.deviations} "
         "--figures-dir {params.figures_dir} --benchmarks {input.benchmarks} "
         "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
-        "--deep-md {input.deep_md} --section '{params.sens_title}={input.sensitivity}' "
+        "--deep-md {input.deep_md} --deep-pairs-csv {input.deep_pairs} "
+        "--section '{params.sens_title}={input.sensitivity}' "
         "{params.mech} {params.dr} {params.width} "
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.grid_md} "

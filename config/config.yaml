@@ -416,7 +416,10 @@ deep_width:
     acrobot: 25.0          #   reward), Acrobot -500..0 (-1 a step, 500-step limit). Chosen after
                            #   the grid's BDQN scores were seen (figures/table_grid_search.md),
                            #   before any ODQN width run; the table gives each point's smallest
-                           #   margin that shows equivalence, so a reader can apply their own
+                           #   margin that shows equivalence, so a reader can apply their own.
+                           #   The same margins decide the deep finals' paired differences
+                           #   (figures/table_deep_pairs.md: the Acrobot claim's "nearly
+                           #   identical"), seen there after the finals were (issue 35)
 
 # Deep readings on Taxi (issue 23, item 3): each reading is ODQN or BDQN on deep Taxi at the grid's
 # seeds (deep.grid.seeds) and budget (deep.grid.n_steps), one job of all 20 seeds, on top of the

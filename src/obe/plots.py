@@ -13,8 +13,10 @@ import seaborn as sns  # noqa: E402
 
 from obe.results import atomic_write_bytes  # noqa: E402
 
-LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL (ours)",
-         "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN (ours)"}
+#: Plain names: the paper's methods (OQL, ODQN) are not marked "(ours)", which in this artifact
+#: marks its own choices (config's [ours]; issue 35).
+LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL",
+         "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN"}
 ORDER = ["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"]
 _COLORS = dict(zip(["ql", "oiql", "bql", "oql"], sns.color_palette("colorblind", 4)))
 #: Each deep algorithm takes the colour of its tabular counterpart (DQN~QL, BDQN~BQL, ODQN~OQL).
@@ -56,7 +58,7 @@ def returns_panel(ax, curves: pd.DataFrame, env: str, legend: bool = True) -> No
 def time_to_max_panel(ax, scores: pd.DataFrame, env: str) -> None:
     algos = [a for a in ORDER if a in set(scores.algo)]
     data = [scores[scores.algo == a].steps_to_max.to_numpy() for a in algos]
-    ax.boxplot(data, tick_labels=[LABEL[a].replace(" (ours)", "") for a in algos],
+    ax.boxplot(data, tick_labels=[LABEL[a] for a in algos],
                showfliers=False, widths=0.6, medianprops={"color": "k"})
     rng = np.random.default_rng(0)  # jitter only, fixed
     for i, a in enumerate(algos):
@@ -124,7 +126,7 @@ def figure_deep_readings(curves: pd.DataFrame, path) -> None:
         g = curves[curves.reading == name].sort_values("step")
         color = "k" if i == 0 else shades[name]
         ax.plot(g.step, g["mean"], color=color, lw=1.3, ls=styles[i % len(styles)],
-                label=f"{name} ({LABEL.get(g.algo.iloc[0], g.algo.iloc[0]).replace(' (ours)', '')})")
+                label=f"{name} ({LABEL.get(g.algo.iloc[0], g.algo.iloc[0])})")
         ax.fill_between(g.step, g.ci_low, g.ci_high, color=color, alpha=0.12, lw=0)
     n = int(curves.n.max()) if len(curves) else 0
     ax.set_title(f"Deep readings on Taxi (n={n} grid seeds)")

@@ -171,11 +171,35 @@ def width_note(width: pd.DataFrame, env: str) -> str:
     return text
 
 
+def _pair(pairs: pd.DataFrame, env: str, baseline: str, score: str = "auc"):
+    r = pairs[(pairs.env == env) & (pairs.baseline == baseline) & (pairs.score == score)]
+    if r.empty:
+        raise KeyError(f"deep pairs table has no row for {env}/{baseline}/{score}")
+    return r.iloc[0]
+
+
+def pair_note(r) -> str:
+    """One paired difference of the deep pairs table (figures/table_deep_pairs.csv), in words."""
+    d = 3 if abs(r.margin) < 5 else 1
+    return (f"paired by seed (table_deep_pairs, n = {r.n}): {r.method.upper()} - "
+            f"{r.baseline.upper()} {r.delta:+.{d}f} [{r.delta_low:.{d}f}, {r.delta_high:.{d}f}], "
+            f"TOST interval [{r.tost_low:.{d}f}, {r.tost_high:.{d}f}]: {r.verdict}")
+
+
+#: The verdict of a claim of equivalence when the data show neither a difference nor an
+#: equivalence (issue 35: overlapping intervals cannot show that two curves are alike).
+INCONCLUSIVE = "inconclusive"
+
+
 def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
-                width: pd.DataFrame | None = None) -> list[dict]:
+                width: pd.DataFrame | None = None,
+                pairs: pd.DataFrame | None = None) -> list[dict]:
     """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table;
     ``readings`` (the deep readings' table, if run) adds what they say of the Taxi claim,
-    ``width`` (the width table, if run) what every grid point says of each claim."""
+    ``width`` (the width table, if run) what every grid point says of each claim, ``pairs``
+    (the deep pairs table) the paired differences that decide them: Taxi's "outperforms" by a
+    difference whose CI excludes 0, Acrobot's "nearly identical" by equivalence at the env's
+    margin (without it, by the summary's intervals, as the paper reads them)."""
     claims = []
     note = (lambda env: width_note(width, env)) if width is not None else (lambda env: "")
     envs = set(summary.env)
@@ -186,6 +210,10 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
                     f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
                     f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]")
         verdict = _verdict([o.auc_ci_low > b.auc_ci_high])
+        if pairs is not None:
+            p = _pair(pairs, "taxi_deep", "bdqn")
+            measured += "; " + pair_note(p)
+            verdict = _verdict([p.outcome == "beats"])
         rows = summary[summary.env == "taxi_deep"].sort_values("algo")
         measured += "; seeds that ever saw the maximum reward 15: " + ", ".join(
             f"{r.algo.upper()} {r.fraction_reached:.0%}" for r in rows.itertuples())
@@ -219,12 +247,23 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
             better, worse = ("ODQN", "BDQN") if o.auc > b.auc else ("BDQN", "ODQN")
             measured += (f"; the intervals do not overlap: {better} learns faster than "
                          f"{worse}")
+        verdict = _verdict([overlap])
+        if pairs is not None:
+            p = _pair(pairs, "acrobot", "bdqn")
+            measured += (f"; {pair_note(p)} (margin +-{p.margin:g}; the smallest margin the "
+                         f"data show is {p.min_margin:.1f})")
+            verdict = (INCONCLUSIVE if p.outcome == "not shown"
+                       else _verdict([p.outcome == "equivalent"]))
         if note("acrobot"):
             measured += "; " + note("acrobot")
         claims.append({
             "claim": "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
+                     "(tested here as equivalence of the curve means within the env's margin, "
+                     "paired by seed; the paper reads it from overlapping AUC intervals)"
+                     if pairs is not None else
+                     "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
                      "(AUC confidence intervals overlap)",
-            "measured": measured, "verdict": _verdict([overlap])})
+            "measured": measured, "verdict": verdict})
     return claims
 
 
@@ -318,7 +357,7 @@ def hyper_table(config_path: str | Path) -> str:
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
           deep_md=None, grid_md=None, deep_readings_csv=None, run_info=None,
-          machines=None, deep_width_csv=None) -> None:
+          machines=None, deep_width_csv=None, deep_pairs_csv=None) -> None:
     """The report (markdown and HTML). ``run_info``: this results tree's ``run_info.json``
     (the machine its local jobs ran on); ``machines``: ``data/machines.json`` in published
     mode (the machines of the published training jobs), for the resources table."""
@@ -342,10 +381,17 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         width = (read_csv(deep_width_csv, "deep width table",
                           columns=("env", "picked", "verdict", "outcome", "delta", "margin"))
                  if deep_width_csv else None)
+        pairs = (read_csv(deep_pairs_csv, "deep pairs table",
+                          columns=("env", "baseline", "score", "delta", "verdict", "outcome",
+                                   "margin"))
+                 if deep_pairs_csv else None)
         parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
                       read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
-                      readings, width)),
+                      readings, width, pairs)),
                   "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
+        if deep_pairs_csv:
+            parts += ["\n### Paired differences (deep)\n",
+                      Path(deep_pairs_csv).with_suffix(".md").read_text(), "\n"]
         if grid_md:
             parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]
     if theory:

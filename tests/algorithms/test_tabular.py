@@ -489,7 +489,7 @@ def test_joined_summary_keeps_both_halves_rows_and_rejects_mismatches():
     pd.testing.assert_frame_equal(joined.iloc[2:].drop(columns="half").reset_index(drop=True),
                                   deep)
     md = summary_markdown(joined, BOTH, 0.95, 50)
-    assert "P(ours > algo)" in md and "ODQN (deep rows)" in md and md.count("| acrobot |") == 2
+    assert "P(method > algo)" in md and "ours" not in md and "ODQN (deep rows)" in md and md.count("| acrobot |") == 2
     with pytest.raises(ValueError, match="different columns"):
         joined_summary({"tabular": tab, "deep": deep.drop(columns="auc")})
     with pytest.raises(ValueError, match="unknown half"):

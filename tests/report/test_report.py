@@ -165,6 +165,47 @@ def test_deep_taxi_claim_names_the_ensembles_failure_when_only_dqn_learns():
     assert deep_claims(_deep_summary(taxi_final=2.0, dqn_final=4.3))[0]["verdict"] == "reproduced"
 
 
+def _pairs(acrobot_verdict, taxi_verdict=None):
+    """A deep pairs table (figures/table_deep_pairs.csv's columns that the claims read)."""
+    import pandas as pd
+
+    from obe.analysis.statistics import NOT_SHOWN
+    from obe.analysis.width import verdict_class
+
+    rows = []
+    for env, margin, verdict in (("taxi_deep", 0.75, taxi_verdict or NOT_SHOWN),
+                                 ("acrobot", 25.0, acrobot_verdict)):
+        for base in ("bdqn", "dqn"):
+            for score in ("auc", "final_return"):
+                rows.append(dict(env=env, method="odqn", baseline=base, score=score, n=100,
+                                 delta=1.0, delta_low=-2.0, delta_high=4.0, tost_low=-1.5,
+                                 tost_high=3.5, p_tost=0.01, min_margin=3.5, margin=margin,
+                                 verdict=verdict, outcome=verdict_class(verdict)))
+    return pd.DataFrame(rows)
+
+
+def test_deep_claims_are_decided_by_the_paired_differences():
+    """Issue 35: with the pairs table, Acrobot's "nearly identical" needs equivalence (no
+    difference detected is "inconclusive", whatever the intervals' overlap), and Taxi's
+    "outperforms" a paired difference whose CI excludes 0."""
+    from obe.analysis.statistics import BETTER, EQUIVALENT, NOT_SHOWN, WORSE
+    from obe.report import INCONCLUSIVE, deep_claims
+
+    close = _deep_summary(taxi_final=5.0)
+    close["auc_ci_low"] -= 2.0
+    close["auc_ci_high"] += 2.0  # the intervals overlap: "reproduced" by the paper's reading
+    assert deep_claims(close)[1]["verdict"] == "reproduced"
+    taxi, acrobot = deep_claims(close, pairs=_pairs(NOT_SHOWN))
+    assert acrobot["verdict"] == INCONCLUSIVE
+    assert "ODQN - BDQN +1.0 [-2.0, 4.0], TOST interval [-1.5, 3.5]" in acrobot["measured"]
+    assert "margin +-25" in acrobot["measured"] and "equivalence" in acrobot["claim"]
+    assert taxi["verdict"] == "not reproduced"  # Taxi: no difference shown, no outperforming
+    equivalent = EQUIVALENT.format(margin=25.0)
+    assert deep_claims(close, pairs=_pairs(equivalent))[1]["verdict"] == "reproduced"
+    assert deep_claims(close, pairs=_pairs(WORSE))[1]["verdict"] == "not reproduced"
+    assert deep_claims(close, pairs=_pairs(NOT_SHOWN, BETTER))[0]["verdict"] == "reproduced"
+
+
 def _readings(over=None):
     """A deep readings table (figures/table_deep_readings.csv's columns that the note reads)."""
     nan = float("nan")

@@ -64,3 +64,17 @@ def test_publish_part_judges_the_width_points(paper, tmp_path):
 def test_without_the_section_there_is_no_width_comparison(paper):
     config = {k: v for k, v in paper.items() if k != "deep_width"}
     assert width_envs(config) == []
+
+
+def test_the_finals_pairs_take_each_deep_envs_margin(paper):
+    """Issue 35: table_deep_pairs reads deep_width.margin by deep label; a deep env without a
+    margin is one config error, before any job."""
+    import copy
+
+    from obe.workflow.specs import deep_margins
+
+    assert deep_margins(paper) == {"taxi_deep": 0.75, "acrobot": 25.0}
+    lacking = copy.deepcopy(paper)
+    del lacking["deep_width"]["margin"]["acrobot"]
+    with pytest.raises(ConfigError, match="deep_width/margin: no margin for acrobot"):
+        deep_margins(lacking)

@@ -4,7 +4,7 @@
 # expected_scores. The path helpers (both, grid_runs, final_run, ...) are in obe.workflow.dag.
 from obe.catalog import ALL_NETWORKS, DEEP_ENV_LABEL  # noqa: E402
 from obe.workflow.specs import deep_envs, deep_final_blocks, deep_final_spec  # noqa: E402
-from obe.workflow.specs import deep_grid_spec, grid_points  # noqa: E402
+from obe.workflow.specs import deep_grid_spec, deep_margins, grid_points  # noqa: E402
 from obe.workflow.dag import both, final_benchmark, final_run, grid_benchmarks  # noqa: E402
 from obe.workflow.dag import grid_choice, grid_expect, grid_runs, grid_scores  # noqa: E402
 
@@ -28,6 +28,7 @@ DEEP_FIGURES = (
     [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
     + [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_time_to_max_{lab}.{{ext}}")]
     + [f"{F}/table_deep_summary.md", f"{F}/table_deep_summary.csv"]
+    + [f"{F}/table_deep_pairs.md", f"{F}/table_deep_pairs.csv"]
     + [f"{F}/table_summary.md", f"{F}/table_summary.csv"]
     + ([f"{F}/table_grid_search.md", f"{F}/table_grid_search.csv"] if USE_GRID else [])
 )
@@ -298,6 +299,40 @@ rule table_deep_summary:
         "python -m obe table --half deep --scores {input.data} --ci {params.ci} "
         "--reps {params.reps} --seed {params.seed} --csv {output.csv} --md {output.md} "
         "--expect {params.expect:q} > {log} 2>&1"
+
+
+rule table_deep_pairs:
+    """The deep finals' verdicts as paired differences (issue 35): the paper's method minus
+    each baseline per seed, on the curve mean and the final return, with a CI and the
+    equivalence verdict at the env's margin (obe.analysis.deep_pairs)."""
+    input:
+        data=expand(f"{R}/summary/deep/{{dlabel}}_scores.csv.gz", dlabel=DEEP_LABELS),
+        info=RUN_INFO,
+    output:
+        md=report(
+            f"{F}/table_deep_pairs.md",
+            caption="../report/deep_pairs.rst",
+            category="Tables",
+            subcategory="Deep paired differences",
+        ),
+        csv=report(
+            f"{F}/table_deep_pairs.csv",
+            caption="../report/deep_pairs.rst",
+            category="Tables",
+            subcategory="Deep paired differences",
+        ),
+    log:
+        f"{R}/logs/table_deep_pairs.log",
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        ci=STATS["ci"],
+        margins=canonical_json(deep_margins(config)),
+        expect=canonical_json([expected_scores(config, "deep", e) for e in DEEP_ENVS]),
+    shell:
+        "python -m obe deep-pairs --scores {input.data} --margins {params.margins:q} "
+        "--ci {params.ci} --csv {output.csv} --md {output.md} --expect {params.expect:q} "
+        "> {log} 2>&1"
 
 
 rule table_summary:

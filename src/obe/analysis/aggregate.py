@@ -158,8 +158,9 @@ def joined_summary(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
 def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
     """The summary table as Markdown with a caption stating n and the CI methods.
     ``half`` is ``"tabular"``, ``"deep"`` or :data:`BOTH` (rows of both halves, as from
-    :func:`joined_summary`: "ours" is each row's half's method)."""
-    method = "ours" if half == BOTH else METHOD[half]
+    :func:`joined_summary`: "method" is each row's half's method, the paper's OQL or ODQN;
+    not "ours", which marks this artifact's own choices: issue 35)."""
+    method = "method" if half == BOTH else METHOD[half]
     pct = int(round(ci * 100))
     lines = [
         f"| env | algo | n | final return [{pct}% CI] | AUC [{pct}% CI] | median steps to max "
@@ -184,8 +185,8 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
                   "deep": f"on Taxi computed exactly from the model, {episodes}",
                   BOTH: f"on the tabular MDPs and deep Taxi computed exactly from the model, "
                         f"{episodes}"}[half]
-    ours = (" P(ours > algo) compares each row with its half's method: OQL (tabular rows), "
-            "ODQN (deep rows)." if half == BOTH else "")
+    ours = (" P(method > algo) compares each row with its half's method, the paper's: OQL "
+            "(tabular rows), ODQN (deep rows)." if half == BOTH else "")
     caption = (
         f"\n*n seeds per row. Final return: expected undiscounted return of the greedy (majority-"
         f"vote) policy at the end of the budget, {evaluation}; mean with a "

@@ -2,7 +2,7 @@
 tables and summaries in, summaries and tables out."""
 from __future__ import annotations
 
-from obe.cli.common import _expected_specs, _level, _nonneg_int, _positive_int
+from obe.cli.common import _expected_specs, _level, _margins, _nonneg_int, _positive_int
 from obe.results.inputs import parse_json_arg
 
 
@@ -100,6 +100,37 @@ def cmd_table(args) -> None:
     if len(set(envs)) != len(envs):
         raise InputError(f"--scores: two files hold the same env ({envs})")
     _write_summary(scores, args)
+
+
+def cmd_deep_pairs(args) -> None:
+    import pandas as pd
+
+    from obe import results
+    from obe.analysis import deep_pairs
+    from obe.errors import InputError
+    from obe.results.inputs import parse_expect, read_csv
+    from obe.results.summaries import check_scores
+
+    expect = parse_expect(args.expect, len(args.scores), "--expect",
+                          "score expectations {env, algos, seeds, budget}")
+    margins = _margins(args.margins)
+    frames = []
+    for p, e in zip(args.scores, expect):
+        frames.append(read_csv(p, "per-seed scores table"))
+        check_scores(frames[-1], p, e)
+    envs = [str(f.env.iloc[0]) for f in frames]
+    if len(set(envs)) != len(envs):
+        raise InputError(f"--scores: two files hold the same env ({envs})")
+    missing = [e for e in envs if e not in margins]
+    if missing:
+        raise InputError(f"--margins: no margin for {', '.join(missing)}")
+    try:
+        table = deep_pairs.pairs_table(pd.concat(frames, ignore_index=True), margins, args.ci)
+    except ValueError as err:
+        raise InputError(f"deep-pairs: {err}") from None
+    results.atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
+                                                     lineterminator="\n"))
+    results.atomic_write_text(args.md, deep_pairs.pairs_markdown(table, args.ci))
 
 
 def _write_summary(scores, args) -> None:
@@ -227,6 +258,19 @@ def add_subcommands(sub) -> None:
     tb.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
                                      "of each --scores file, in order")
     tb.set_defaults(func=cmd_table)
+
+    dp = sub.add_parser("deep-pairs", help="the deep finals' per-seed scores -> the paper's "
+                                           "method minus each baseline, paired by seed, with "
+                                           "the equivalence verdict (.csv + .md; issue 35)")
+    dp.add_argument("--scores", nargs="+", required=True)
+    dp.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
+                                     "of each --scores file, in order")
+    dp.add_argument("--margins", required=True,
+                    help="JSON: env label -> equivalence margin (config deep_width.margin)")
+    dp.add_argument("--ci", type=_level, required=True)
+    dp.add_argument("--csv", required=True)
+    dp.add_argument("--md", required=True)
+    dp.set_defaults(func=cmd_deep_pairs)
 
     rs = sub.add_parser("runs-summary", help="run tables -> per-seed scores -> summary table")
     rs.add_argument("--runs", nargs="+", required=True)

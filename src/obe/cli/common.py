@@ -86,6 +86,18 @@ def _expected_specs(runs: list, expect: str | None, choice: str | None = None) -
     return [_with_choice(s, choice) if s is not None else None for s in specs]
 
 
+def _margins(text: str) -> dict:
+    """``--margins``: a JSON object env -> equivalence margin > 0 (config ``deep_width.margin``)."""
+    from obe.errors import InputError
+    from obe.results.inputs import parse_json_arg
+
+    margins = parse_json_arg(text, "--margins", dict)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+               for v in margins.values()):
+        raise InputError("--margins: needs a JSON object env -> margin > 0")
+    return margins
+
+
 def _float_above(low: float, strict: bool):
     """argparse type: a finite number > ``low`` (``strict``) or >= ``low``."""
     def parse(text: str) -> float:

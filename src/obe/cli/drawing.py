@@ -71,7 +71,7 @@ def cmd_report(args) -> None:
                  if args.theory else None,
                  deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md,
                  deep_readings_csv=args.deep_readings_csv, run_info=args.run_info,
-                 deep_width_csv=args.deep_width_csv,
+                 deep_width_csv=args.deep_width_csv, deep_pairs_csv=args.deep_pairs_csv,
                  machines=args.machines)
 
 
@@ -112,4 +112,7 @@ def add_subcommands(sub) -> None:
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
     rp.add_argument("--deep-width-csv",
                     help="the deep width table (.csv): both deep claims' rows cite it")
+    rp.add_argument("--deep-pairs-csv",
+                    help="the deep finals' paired differences (.csv; its .md beside it): they "
+                         "decide both deep claims")
     rp.set_defaults(func=cmd_report)

@@ -3,7 +3,7 @@ curves and report section; ``python -m obe deep-width``: ODQN at every BDQN grid
 34) -> the width table and its report section."""
 from __future__ import annotations
 
-from obe.cli.common import _level, _with_choice
+from obe.cli.common import _level, _margins, _with_choice
 
 
 def _grid_pick(paths: list[str], want: dict):
@@ -86,7 +86,7 @@ def cmd_deep_width(args) -> None:
     from obe.analysis import width
     from obe.errors import InputError
     from obe.results.contract import read_run_tables
-    from obe.results.inputs import parse_expect, parse_json_arg
+    from obe.results.inputs import parse_expect
     from obe.results.summaries import read_choice
 
     n = len(args.runs)
@@ -95,10 +95,7 @@ def cmd_deep_width(args) -> None:
                          "grid table per width point, in the same order)")
     specs = parse_expect(args.expect, n, "--expect", "run specs")
     against = parse_expect(args.expect_against, n, "--expect-against", "run specs")
-    margins = parse_json_arg(args.margins, "--margins", dict)
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-               for v in margins.values()):
-        raise InputError("--margins: needs a JSON object env -> margin > 0")
+    margins = _margins(args.margins)
     choices = _env_paths(args.choice, "--choice")
     pairs = []
     for run, ref, spec, ref_spec in zip(args.runs, args.against, specs, against):

@@ -427,6 +427,18 @@ def deep_width_spec(config: dict, env: str, network: str, hidden: int, bootstrap
     return _grid_seeds_spec(config, env, point)
 
 
+def deep_margins(config: dict) -> dict:
+    """Deep label (``DEEP_ENV_LABEL``) -> the equivalence margin of the finals' paired
+    differences (``deep_width.margin``: one margin per env for every deep comparison on its
+    returns), for every deep env."""
+    margins = config["deep_width"]["margin"]
+    missing = [e for e in deep_envs(config) if e not in margins]
+    if missing:
+        raise ConfigError(f"deep_width/margin: no margin for {', '.join(missing)} (the deep "
+                          "finals' paired differences need one per deep env)")
+    return {DEEP_ENV_LABEL[e]: float(margins[e]) for e in deep_envs(config)}
+
+
 def width_margins(config: dict) -> dict:
     """env -> the equivalence margin of the width comparison (``deep_width.margin``), for every
     env of :func:`width_envs`."""
