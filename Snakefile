@@ -130,6 +130,7 @@ PUBLISHED_FIGURES = (
     + MECH_FIGURES
     + DR_FIGURES
     + W_FIGURES
+    + H_FIGURES
     + SCALING_FIGURES
     + both(f"{F}/fig3.{{ext}}")
 )
@@ -233,6 +234,7 @@ rule figures:
         MECH_FIGURES,
         DR_FIGURES,
         W_FIGURES,
+        H_FIGURES,
         SCALING_FIGURES,
         both(f"{F}/fig3.{{ext}}"),
         CHECK,
@@ -344,6 +346,7 @@ rule report:
         deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
         deep_width=W_SECTION if W_FIGURES else [],
         deep_width_csv=f"{F}/table_deep_width.csv" if W_FIGURES else [],
+        deep_homogeneity=H_SECTION if H_ON else [],
         check=CHECK,
         info=RUN_INFO,
         machines=PUBLISHED_MACHINES,
@@ -354,7 +357,8 @@ rule report:
         + SENS_BENCHMARKS
         + MECH_BENCHMARKS
         + DR_BENCHMARKS
-        + W_BENCHMARKS,
+        + W_BENCHMARKS
+        + H_BENCHMARKS,
     output:
         md=report(
             f"{P}/report.md",
@@ -388,6 +392,9 @@ rule report:
             if W_FIGURES
             else ""
         ),
+        homogeneity=lambda w, input: (
+            f"--section '{H_TITLE}={input.deep_homogeneity}'" if H_ON else ""
+        ),
         sc_title=SC_TITLE,
         grid_md=lambda w, input: f"--grid-md {input.grid_md}" if USE_GRID else "",
         # a published tree without data/machines.json (published before machines were
@@ -404,7 +411,7 @@ rule report:
         "--figures {input.figures} --theory {input.theory} --deep-csv {input.deep_csv} "
         "--deep-md {input.deep_md} --deep-pairs-csv {input.deep_pairs} "
         "--section '{params.sens_title}={input.sensitivity}' "
-        "{params.mech} {params.dr} {params.width} "
+        "{params.mech} {params.dr} {params.width} {params.homogeneity} "
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.grid_md} "
         "{params.machines} > {log} 2>&1"

@@ -310,7 +310,7 @@ deep:
   # the committed runs, made by parts on AMD EPYC and Intel Xeon machines; `python
   # benchmarks/deep_cost.py`): grid 45 jobs 27,987 CPU-s (Taxi 21,909, Acrobot 6,078); finals
   # 21 jobs 38,678 CPU-s (a 20-seed Taxi conv 256 ensemble block 2,450-2,750 on a
-  # znver3); the whole deep half 66,672 CPU-s (README, Speed; deviation 15). Before the
+  # znver3); the whole deep half 66,671 CPU-s (README, Speed; deviation 15). Before the
   # grid was finished (33 points, conv 128 picked; the autograd engine) it was 43,116; at the
   # earlier 10k budget 40 min wall.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,
@@ -420,6 +420,20 @@ deep_width:
                            #   The same margins decide the deep finals' paired differences
                            #   (figures/table_deep_pairs.md: the Acrobot claim's "nearly
                            #   identical"), seen there after the finals were (issue 35)
+
+# Is each deep algorithm's run at its final spec one distribution over its seed groups (issue 34
+# item 2: ODQN on Taxi saw 15 in 7 of its 20 grid seeds and in 9 of its 100 final seeds)? Rule
+# table_deep_homogeneity (obe.analysis.homogeneity): the groups are the final blocks and every
+# grid point, reading and width point at that spec on the grid seeds; a run of seeds a group
+# holds is a rerun (compared bit for bit), not another sample.
+deep_homogeneity:
+  resamples: 100000        # [ours] permutations per test: a Monte Carlo p of 0.01 has a standard
+                           #   error of 0.0003 (sqrt(p (1 - p) / resamples))
+  seed: 0                  # [ours] the permutations' seed (the p values are deterministic)
+  alpha: 0.05              # [ours] family-wise level: Holm over every test of the table (one
+                           #   family: the homogeneity tests of all deep envs and algorithms;
+                           #   the Taxi ODQN counts were seen before this test was defined,
+                           #   which is why the whole family is corrected, not the one test)
 
 # Deep readings on Taxi (issue 23, item 3): each reading is ODQN or BDQN on deep Taxi at the grid's
 # seeds (deep.grid.seeds) and budget (deep.grid.n_steps), one job of all 20 seeds, on top of the

@@ -185,6 +185,14 @@ properties:
           acrobot: {type: number, exclusiveMinimum: 0, maximum: 500}  # Acrobot's: -500..0
       algo: {enum: [odqn, bdqn, dqn]}
       against: {enum: [bdqn, dqn]}
+  deep_homogeneity:         # issue 34 item 2: the seed groups' homogeneity tests
+    type: object
+    additionalProperties: false
+    required: [resamples, seed, alpha]
+    properties:
+      resamples: {type: integer, minimum: 100, maximum: 10000000}
+      seed: {type: integer, minimum: 0, maximum: 4294967295}  # numpy SeedSequence's 32-bit words
+      alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
   deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is
     type: object            # checked by obe.training.deep.validate_hyper, obe.workflow.config)
     additionalProperties: false

@@ -45,3 +45,27 @@ def test_cost_numbers_are_the_reports():
         assert stale not in README, stale
     hours = set(re.findall(r">= (\d+\.\d) h", README))
     assert hours <= {f"{everything['wall'] / 3600:.1f}", f"{deep['wall'] / 3600:.1f}"}, hours
+
+
+def test_the_taxi_gap_numbers_are_the_homogeneity_tables():
+    """Issue 34 item 2: the README's paragraph on the Taxi grid-seed/final-seed gap quotes the
+    counts and p values of figures/table_deep_homogeneity.csv (no number without its source)."""
+    import pandas as pd
+
+    t = pd.read_csv(ROOT / "figures" / "table_deep_homogeneity.csv")
+    odqn = t[(t.env == "taxi") & (t.algo == "odqn")]
+    groups = odqn[odqn.kind == "group"]
+    finals = groups[groups.name.str.startswith("runs/deep/")]
+    grid = groups[~groups.name.str.startswith("runs/deep/")]
+    tests = {r.name.split(" ")[0]: r for r in odqn[odqn.kind == "test"].itertuples()}
+    para = README[README.index("**The Taxi grid-seed/final-seed gap**"):]
+    para = " ".join(para[:para.index("\n\n")].split())
+    counts = ", ".join(str(int(c)) for c in finals.saw_max)
+    assert (f"ODQN saw the reward 15 in {int(grid.saw_max.iloc[0])} of its "
+            f"{int(grid.n.iloc[0])} grid seeds") in para
+    assert (f"in {int(finals.saw_max.sum())} of its {int(finals.n.sum())} final seeds "
+            f"(blocks of 20: {counts})") in para
+    n_tests = int((t.kind == "test").sum())
+    assert f"raw p {tests['seeds'].p:.3f}" in para
+    assert f"Holm {tests['seeds'].p_holm:.3f} over {n_tests} tests" in para
+    assert f"(p {tests['curve'].p:.2f})" in para

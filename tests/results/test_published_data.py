@@ -17,6 +17,7 @@ Tier ``published`` (tests/conftest.py; `python -m pytest -q --tier published`): 
 one deep seed); under ``OBE_FULL_CHECKS=1`` (`.ci/run` sets it) everything: every table and
 Fig. 3, all twelve retrained, two deep seeds.
 """
+import gzip
 import hashlib
 import io
 import json
@@ -276,3 +277,39 @@ def test_committed_grid_extensions_follow_the_rule(env):
     have = [(e["algo"], e["network"], e["hidden"]) for e in cfg["extend"].get(env, [])]
     assert sorted(have) == sorted(want)
     assert set(keys) == points
+
+
+def _readme_reader():
+    """data/README.md's *Reading a table without this package* snippet, as a function of the
+    path (the snippet's own code, run as written: no import of this package)."""
+    text = (DATA / "README.md").read_text()
+    section = text[text.index("## Reading a table without this package"):]
+    code = section[section.index("```python\n") + len("```python\n"):]
+    code = code[:code.index("```")]
+    assert re.search(r'^path = ".*"$', code, re.M), "the snippet names its example path"
+    body = re.sub(r'^path = ".*"$', "", code, flags=re.M)
+
+    def read(path):
+        scope = {"path": str(path)}
+        exec(body, scope)  # noqa: S102 - the documented snippet itself is under test
+        return scope["rows"], scope["spec"]
+    return read
+
+
+def test_every_published_table_reads_as_data_readme_says():
+    """Issue 36 item 6: the documented plain-pandas call reads every .csv.xz under data/ to the
+    rows of the table the DAG restores, and the header's spec is that table's config column."""
+    read = _readme_reader()
+    files = sorted(DATA.rglob("*.csv.xz"))
+    assert len(files) > 200
+    for path in files:
+        rows, spec = read(path)
+        restored = pd.read_csv(io.BytesIO(gzip.decompress(unpack(path.read_bytes(),
+                                                                 str(path)))))
+        cols = [c for c in restored.columns if c != "config"]
+        pd.testing.assert_frame_equal(rows[cols], restored[cols], obj=str(path))
+        if spec is None:
+            assert "config" not in restored.columns or restored.config.nunique() != 1, path
+        else:
+            assert rows.config.isna().all(), path
+            assert [json.loads(c) for c in set(restored.config)] == [spec], path

@@ -1,8 +1,9 @@
 # ODQN at every BDQN grid point (config `deep_width:`, issue 34 item 1): one job per point of all
 # grid seeds at the grid's budget -> the width table (ODQN - BDQN per point, paired by seed), its
-# figure and report section. Included from the Snakefile after deep.smk; uses its globals R, F,
-# DATA, SOURCE, STATS, RUN_INFO, canonical_json and deep.smk's rule train_deep_grid (whose
-# command, resources and checkpoint flag the training rule reuses).
+# figure and report section. Included from the Snakefile after deep.smk and deep_readings.smk;
+# uses their globals R, F, DATA, SOURCE, STATS, RUN_INFO, canonical_json, DEEP_ENVS, DEEP_ALGOS,
+# USE_GRID, DR_RUNS and deep.smk's rule train_deep_grid (whose command, resources and checkpoint
+# flag the training rule reuses). At its end, issue 34 item 2's homogeneity table.
 import os
 import sys
 
@@ -152,3 +153,58 @@ rule fig_deep_width:
         "../../envs/obe.yaml"
     shell:
         "python -m obe plot deep_width --table {input.table} --out {output} > {log} 2>&1"
+
+
+# Issue 34 item 2: is each deep algorithm's run at its final spec one distribution over its
+# seed groups (config `deep_homogeneity:`)? Every final block, and every grid, reading and width
+# run (those at a final spec, seeds aside, are groups or reruns; obe.analysis.homogeneity).
+H_ON = bool(config.get("deep_homogeneity")) and bool(DEEP_ENVS)
+H_SECTION = f"{R}/deep_homogeneity/section.md"
+H_TITLE = "The seed groups at each final spec"
+H_FIGURES = [f"{F}/table_deep_homogeneity.md", f"{F}/table_deep_homogeneity.csv"] if H_ON else []
+H_BENCHMARKS = [f"{R}/benchmarks/table_deep_homogeneity.tsv"] if H_ON else []
+
+
+rule table_deep_homogeneity:
+    """The deep runs at each algorithm's final spec -> its seed groups' homogeneity tests
+    (permutation, Holm over the table), its reruns compared bit for bit, the report section."""
+    input:
+        finals=[
+            final_run(config, e, a, b)
+            for e in DEEP_ENVS
+            for a in DEEP_ALGOS
+            for b in deep_final_blocks(config, e)
+        ],
+        others=[p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])]
+        + DR_RUNS
+        + W_RUNS,
+        info=RUN_INFO,
+    output:
+        md=report(
+            f"{F}/table_deep_homogeneity.md",
+            caption="../report/deep_homogeneity.rst",
+            category="Deep seed groups",
+        ),
+        csv=report(
+            f"{F}/table_deep_homogeneity.csv",
+            caption="../report/deep_homogeneity.rst",
+            category="Deep seed groups",
+        ),
+        section=H_SECTION,
+    log:
+        f"{R}/logs/table_deep_homogeneity.log",
+    benchmark:
+        f"{R}/benchmarks/table_deep_homogeneity.tsv"
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        resamples=config["deep_homogeneity"]["resamples"] if H_ON else 0,
+        seed=config["deep_homogeneity"]["seed"] if H_ON else 0,
+        alpha=config["deep_homogeneity"]["alpha"] if H_ON else 0,
+        # the results root, read off an input (not a hardcoded prefix)
+        root=lambda w, input: os.path.dirname(input.info),
+    shell:
+        "python -m obe deep-homogeneity --finals {input.finals} --others {input.others} "
+        "--root {params.root} --resamples {params.resamples} --seed {params.seed} "
+        "--alpha {params.alpha} --csv {output.csv} --md {output.md} "
+        "--section {output.section} > {log} 2>&1"

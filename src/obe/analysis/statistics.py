@@ -144,3 +144,17 @@ def equivalence(diff: np.ndarray, margin: float, ci: float = 0.95) -> Equivalenc
         verdict = NOT_SHOWN
     return Equivalence(m, lo, hi, tlo, thi, p, float(max(abs(tlo), abs(thi))), float(margin),
                        verdict)
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p values of one family of tests (in the input's order): the
+    family-wise error rate is at most alpha when each test rejects at adjusted p <= alpha."""
+    p = np.asarray(pvalues, dtype=float)
+    if p.ndim != 1 or np.isnan(p).any() or ((p < 0) | (p > 1)).any():
+        raise ValueError(f"holm: p values in [0, 1] expected, got {p.tolist()}")
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    adjusted = np.maximum.accumulate((m - np.arange(m)) * p[order])
+    out = np.empty(m)
+    out[order] = np.minimum(adjusted, 1.0)
+    return out

@@ -133,6 +133,48 @@ def cmd_deep_pairs(args) -> None:
     results.atomic_write_text(args.md, deep_pairs.pairs_markdown(table, args.ci))
 
 
+def _relative_name(path: str, root: str) -> str:
+    """A run table's name in the homogeneity table: its path under the results root, without
+    the extension (``runs/deep/taxi/odqn/block1``)."""
+    import os
+
+    rel = os.path.relpath(path, root)
+    if rel.startswith(".."):
+        from obe.errors import InputError
+
+        raise InputError(f"{path}: not under --root {root}")
+    return rel[: -len(".csv.gz")] if rel.endswith(".csv.gz") else rel
+
+
+def cmd_deep_homogeneity(args) -> None:
+    from obe import results
+    from obe.analysis import homogeneity as hg
+    from obe.errors import InputError
+    from obe.results.contract import read_run_tables
+
+    env_groups = {}
+    for role, paths in (("finals", args.finals), ("others", args.others or [])):
+        for p in paths:
+            df = read_run_tables([p])
+            envs = sorted(set(df.env))
+            if len(envs) != 1:
+                raise InputError(f"{p}: one env per run table, got {envs}")
+            env_groups.setdefault(envs[0], {"finals": {}, "others": {}})[role][
+                _relative_name(p, args.root)] = df
+    if any(not v["finals"] for v in env_groups.values()):
+        raise InputError("--others: an env without final blocks in --finals: "
+                         f"{sorted(e for e, v in env_groups.items() if not v['finals'])}")
+    try:
+        groups = {e: hg.seed_groups(v["finals"], v["others"]) for e, v in env_groups.items()}
+        table = hg.homogeneity_table(groups, args.resamples, args.seed)
+    except ValueError as err:
+        raise InputError(f"deep-homogeneity: {err}") from None
+    results.atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
+                                                     lineterminator="\n"))
+    results.atomic_write_text(args.md, hg.homogeneity_markdown(table, args.alpha))
+    results.atomic_write_text(args.section, hg.homogeneity_section(table, args.alpha))
+
+
 def _write_summary(scores, args) -> None:
     """Per-seed scores -> the summary table of ``args.half`` (.csv and .md): ``table`` and
     ``runs-summary`` write it the same way."""
@@ -208,9 +250,45 @@ def _summary_arguments(p) -> None:
     p.add_argument("--md", required=True)
 
 
+def _add_deep_tests(sub) -> None:
+    """Register ``deep-pairs`` and ``deep-homogeneity`` (the deep finals' tests)."""
+    dp = sub.add_parser("deep-pairs", help="the deep finals' per-seed scores -> the paper's "
+                                           "method minus each baseline, paired by seed, with "
+                                           "the equivalence verdict (.csv + .md; issue 35)")
+    dp.add_argument("--scores", nargs="+", required=True)
+    dp.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
+                                     "of each --scores file, in order")
+    dp.add_argument("--margins", required=True,
+                    help="JSON: env label -> equivalence margin (config deep_width.margin)")
+    dp.add_argument("--ci", type=_level, required=True)
+    dp.add_argument("--csv", required=True)
+    dp.add_argument("--md", required=True)
+    dp.set_defaults(func=cmd_deep_pairs)
+
+    dh = sub.add_parser("deep-homogeneity", help="the deep runs at each algorithm's final spec "
+                                                 "-> are its seed groups one distribution? "
+                                                 "(permutation tests, reruns compared bit for "
+                                                 "bit; .csv + .md + report section; issue 34)")
+    dh.add_argument("--finals", nargs="+", required=True,
+                    help="every final block's run table (the algorithms' final specs)")
+    dh.add_argument("--others", nargs="*", default=[],
+                    help="grid, reading and width run tables: those at a final spec are groups "
+                         "or reruns, the others are ignored")
+    dh.add_argument("--root", required=True, help="the results root (names the tables)")
+    dh.add_argument("--resamples", type=_positive_int, required=True)
+    dh.add_argument("--seed", type=_nonneg_int, required=True)
+    dh.add_argument("--alpha", type=_level, required=True,
+                    help="family-wise level of the Holm-adjusted tests")
+    dh.add_argument("--csv", required=True)
+    dh.add_argument("--md", required=True)
+    dh.add_argument("--section", required=True)
+    dh.set_defaults(func=cmd_deep_homogeneity)
+
+
 def add_subcommands(sub) -> None:
-    """Register ``aggregate``, ``grid``, ``grid-table``, ``table``, ``runs-summary``,
-    ``table-join`` and ``sensitivity`` on the ``python -m obe`` parser ``sub``."""
+    """Register ``aggregate``, ``grid``, ``grid-table``, ``table``, ``deep-pairs``,
+    ``deep-homogeneity``, ``runs-summary``, ``table-join`` and ``sensitivity`` on the
+    ``python -m obe`` parser ``sub``."""
     a = sub.add_parser("aggregate", help="run tables of one env -> curves + per-seed scores")
     a.add_argument("--runs", nargs="+", required=True)
     a.add_argument("--curves", required=True)
@@ -259,18 +337,7 @@ def add_subcommands(sub) -> None:
                                      "of each --scores file, in order")
     tb.set_defaults(func=cmd_table)
 
-    dp = sub.add_parser("deep-pairs", help="the deep finals' per-seed scores -> the paper's "
-                                           "method minus each baseline, paired by seed, with "
-                                           "the equivalence verdict (.csv + .md; issue 35)")
-    dp.add_argument("--scores", nargs="+", required=True)
-    dp.add_argument("--expect", help="JSON list: {env, algos, seeds, budget} the DAG expects "
-                                     "of each --scores file, in order")
-    dp.add_argument("--margins", required=True,
-                    help="JSON: env label -> equivalence margin (config deep_width.margin)")
-    dp.add_argument("--ci", type=_level, required=True)
-    dp.add_argument("--csv", required=True)
-    dp.add_argument("--md", required=True)
-    dp.set_defaults(func=cmd_deep_pairs)
+    _add_deep_tests(sub)
 
     rs = sub.add_parser("runs-summary", help="run tables -> per-seed scores -> summary table")
     rs.add_argument("--runs", nargs="+", required=True)
