@@ -21,6 +21,32 @@ ORDER = ["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"]
 _COLORS = dict(zip(["ql", "oiql", "bql", "oql"], sns.color_palette("colorblind", 4)))
 #: Each deep algorithm takes the colour of its tabular counterpart (DQN~QL, BDQN~BQL, ODQN~OQL).
 PALETTE = {**_COLORS, "dqn": _COLORS["ql"], "bdqn": _COLORS["bql"], "odqn": _COLORS["oql"]}
+#: Colours for an algorithm PALETTE does not know (the colorblind palette's other entries).
+_FALLBACK = sns.color_palette("colorblind", 10)[4:]
+
+
+def algo_order(algos) -> list[str]:
+    """The algorithms a figure draws, in ORDER, then any that ORDER does not know (by name):
+    a new algorithm is drawn with :func:`label` and :func:`color`'s fallbacks, never dropped."""
+    present = set(algos)
+    return [a for a in ORDER if a in present] + sorted(present - set(ORDER))
+
+
+def label(algo: str) -> str:
+    """An algorithm's name in figures: LABEL's, else its name in capitals."""
+    return LABEL.get(algo, algo.upper())
+
+
+def color(algo: str):
+    """An algorithm's colour: PALETTE's, else one of the palette's unused colours, chosen by its
+    name (the same name keeps its colour whatever else a figure draws)."""
+    if algo in PALETTE:
+        return PALETTE[algo]
+    import zlib
+
+    return _FALLBACK[zlib.crc32(algo.encode()) % len(_FALLBACK)]
+
+
 ENV_TITLE = {"chain": "50-Chain", "taxi": "Taxi", "frozenlake": "Frozen Lake 8x8",
              "taxi_deep": "Taxi (deep)", "acrobot": "Acrobot"}
 
@@ -42,10 +68,10 @@ def save(fig, path: str | Path) -> None:
 
 def returns_panel(ax, curves: pd.DataFrame, env: str, legend: bool = True) -> None:
     ev = curves[curves.metric == "eval_return"]
-    for algo in [a for a in ORDER if a in set(ev.algo)]:
+    for algo in algo_order(ev.algo):
         g = ev[ev.algo == algo].sort_values("step")
-        ax.plot(g.step, g["mean"], color=PALETTE[algo], label=LABEL[algo], lw=1.4)
-        ax.fill_between(g.step, g.ci_low, g.ci_high, color=PALETTE[algo], alpha=0.2, lw=0)
+        ax.plot(g.step, g["mean"], color=color(algo), label=label(algo), lw=1.4)
+        ax.fill_between(g.step, g.ci_low, g.ci_high, color=color(algo), alpha=0.2, lw=0)
     n = int(ev.n.max()) if len(ev) else 0
     ax.set_title(f"{ENV_TITLE.get(env, env)} (n={n})")
     ax.set_xlabel("training steps")
@@ -56,16 +82,16 @@ def returns_panel(ax, curves: pd.DataFrame, env: str, legend: bool = True) -> No
 
 
 def time_to_max_panel(ax, scores: pd.DataFrame, env: str) -> None:
-    algos = [a for a in ORDER if a in set(scores.algo)]
+    algos = algo_order(scores.algo)
     data = [scores[scores.algo == a].steps_to_max.to_numpy() for a in algos]
-    ax.boxplot(data, tick_labels=[LABEL[a] for a in algos],
+    ax.boxplot(data, tick_labels=[label(a) for a in algos],
                showfliers=False, widths=0.6, medianprops={"color": "k"})
     rng = np.random.default_rng(0)  # jitter only, fixed
     for i, a in enumerate(algos):
         g = scores[scores.algo == a]
         x = i + 1 + rng.uniform(-0.18, 0.18, len(g))
         hit = g.reached.to_numpy()
-        ax.scatter(x[hit], g.steps_to_max[hit], s=6, color=PALETTE[a], alpha=0.7, lw=0)
+        ax.scatter(x[hit], g.steps_to_max[hit], s=6, color=color(a), alpha=0.7, lw=0)
         ax.scatter(x[~hit], g.steps_to_max[~hit], s=14, marker="x", color="0.3", lw=0.7,
                    label="never reached (censored at budget)" if i == 0 or not hit.all() else None)
     budget = scores.budget.max()
@@ -126,7 +152,7 @@ def figure_deep_readings(curves: pd.DataFrame, path) -> None:
         g = curves[curves.reading == name].sort_values("step")
         color = "k" if i == 0 else shades[name]
         ax.plot(g.step, g["mean"], color=color, lw=1.3, ls=styles[i % len(styles)],
-                label=f"{name} ({LABEL.get(g.algo.iloc[0], g.algo.iloc[0])})")
+                label=f"{name} ({label(g.algo.iloc[0])})")
         ax.fill_between(g.step, g.ci_low, g.ci_high, color=color, alpha=0.12, lw=0)
     n = int(curves.n.max()) if len(curves) else 0
     ax.set_title(f"Deep readings on Taxi (n={n} grid seeds)")

@@ -272,13 +272,13 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
     vertical line where OQL's median crosses another's between measured lengths."""
     import matplotlib.pyplot as plt
 
-    from obe.plots import LABEL, PALETTE, _style, save
+    from obe.plots import _style, algo_order, color, label, save
 
     _style()
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
     budget = df.drop_duplicates("n_states").sort_values("n_states")
     top = budget.budget.max() * 4
-    algos = [a for a in ALGO_ORDER if a in set(df.algo)]
+    algos = algo_order(df.algo)  # a name ALGO_ORDER does not know is drawn too
     for i, algo in enumerate(algos):
         g = df[df.algo == algo].sort_values("n_states")
         x = g.n_states.to_numpy(float) * 10 ** (0.012 * (i - (len(algos) - 1) / 2))  # dodge
@@ -288,16 +288,16 @@ def figure_chain_scaling(df: pd.DataFrame, path, ci: float = 0.95) -> None:
         hi = np.where(np.isfinite(g.km_ci_high), g.km_ci_high, g.budget)  # open end: to the budget
         band = np.isfinite(lo)
         ax.fill_between(x, np.where(band, lo, np.nan), np.where(band, hi, np.nan),
-                        color=PALETTE[algo], alpha=0.18, lw=0)
-        ax.plot(x[ok], med[ok], "o-", color=PALETTE[algo], ms=4, lw=1.4,
-                label=LABEL.get(algo, algo))
+                        color=color(algo), alpha=0.18, lw=0)
+        ax.plot(x[ok], med[ok], "o-", color=color(algo), ms=4, lw=1.4,
+                label=label(algo))
         if (~ok).any():
-            ax.plot(x[~ok], g.budget.to_numpy()[~ok], "^", color=PALETTE[algo], ms=7, mfc="none",
+            ax.plot(x[~ok], g.budget.to_numpy()[~ok], "^", color=color(algo), ms=7, mfc="none",
                     mew=1.2)
     if "crossover_kind" in df.columns:  # issue 24: where OQL's median crosses another's
         for algo, r in fitted(df).iterrows():
             if r.crossover_kind == "measured":
-                ax.axvline(r.crossover_n, color=PALETTE.get(algo, "0.3"), ls="--", lw=0.8,
+                ax.axvline(r.crossover_n, color=color(algo), ls="--", lw=0.8,
                            alpha=0.8, label=f"{algo_label(METHOD)} = {algo_label(algo)}, "
                                             f"N = {r.crossover_n:,.0f}")
     ax.plot(budget.n_states, budget.budget, ":", color="0.4", lw=1, label="budget")
