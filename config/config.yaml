@@ -542,6 +542,9 @@ scaling:
                            #        CPU-s, data/benchmarks/train_scaling, on the loaded shared
                            #        2-core machine): N = 300: QL 88, OIQL 83, BQL 192, OQL 126;
                            #        N = 400: QL 126, OIQL 121, BQL 324, OQL 181
+  algorithms: [ql, oiql, bql, oql]  # [paper] the four of Fig. 3's tabular panels; listed here, not
+                           #        taken from tabular/algorithms, so that an algorithm added to the
+                           #        tabular figures does not spread into (and retrain) these runs
   budget:                  # [ours] steps(N) = max(floor, per_n2 * N^2), rounded up to a multiple of
                            #        the evaluation period: 200k for N <= 50, then 288k, 512k, 800k,
                            #        1.8M, 3.2M, 7.2M, 12.8M

@@ -442,13 +442,18 @@ properties:
   scaling:
     type: object
     additionalProperties: false
-    required: [lengths, budget, eval_every, max_evals, fit_min_lengths]
+    required: [lengths, algorithms, budget, eval_every, max_evals, fit_min_lengths]
     properties:
       lengths:
         type: array
         minItems: 1
         uniqueItems: true
         items: {type: integer, minimum: 3, maximum: 100000}
+      algorithms:           # issue 36: the section chooses its algorithms (each in tabular/algorithms)
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [ql, oiql, bql, oql]}
       budget:
         type: object
         additionalProperties: false

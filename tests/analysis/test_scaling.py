@@ -198,7 +198,24 @@ def test_max_n_drops_an_algorithm_past_its_length():
     with pytest.raises(ConfigError, match="scaling/max_n"):
         scaling_spec(cfg, 80, "bql", 0)
     cfg["scaling"]["max_n"] = {"dqn": 60}
-    with pytest.raises(ConfigError, match="not in tabular/algorithms"):
+    with pytest.raises(ConfigError, match="not in scaling/algorithms"):
+        scaling_algos(cfg, 10)
+
+
+def test_the_scaling_runs_take_their_own_algorithms_not_the_tabular_ones():
+    """Issue 36 item 3: an algorithm added to tabular/algorithms (the tabular figures) does not
+    spread into the chain-scaling runs; one the section lists must be a tabular one."""
+    cfg = load_config(PAPER_CONFIG)
+    before = {n: scaling_algos(cfg, n) for n in scaling_lengths(cfg)}
+    cfg["tabular"]["algorithms"] = [a for a in cfg["tabular"]["algorithms"] if a != "oiql"]
+    cfg["scaling"]["algorithms"] = ["ql", "oql"]
+    assert {scaling_algos(cfg, n)[0] for n in scaling_lengths(cfg)} == {"ql"}
+    assert scaling_algos(cfg, 10) == ["ql", "oql"] != before[10]
+    cfg["scaling"]["algorithms"] = ["ql", "oiql"]
+    with pytest.raises(ConfigError, match="scaling/algorithms: \\['oiql'\\] not in tabular"):
+        scaling_algos(cfg, 10)
+    del cfg["scaling"]["algorithms"]
+    with pytest.raises(ConfigError, match="scaling/algorithms: missing"):
         scaling_algos(cfg, 10)
 
 

@@ -269,10 +269,15 @@ def _check_theory(theory: dict, bad) -> None:
 
 
 def _check_gamma_check(config: dict, bad) -> None:
-    """Issue 24's discount check: its lengths are scaling lengths (the check compares with
-    their runs at the chain's discount), its algorithms tabular ones, and its discount
+    """The chain-scaling section's algorithms are tabular ones (issue 36: it lists its own), and
+    issue 24's discount check: its lengths are scaling lengths (the check compares with their
+    runs at the chain's discount), its algorithms scaling ones, and its discount
     ``1 - discount_c / N`` lies in (0, 1) and differs from the chain's at every length."""
     sc = config["scaling"]
+    for i, algo in enumerate(sc["algorithms"]):
+        if algo not in config["tabular"]["algorithms"]:
+            bad(f"scaling/algorithms/{i}", f"{algo!r} is not in tabular/algorithms "
+                                           f"{config['tabular']['algorithms']}")
     check = sc.get("gamma_check")
     if not check:
         return
@@ -281,9 +286,9 @@ def _check_gamma_check(config: dict, bad) -> None:
         if n not in sc["lengths"]:
             bad(f"{key}/lengths/{i}", f"{n} is not in scaling/lengths {sc['lengths']}")
     for i, algo in enumerate(check["algorithms"]):
-        if algo not in config["tabular"]["algorithms"]:
-            bad(f"{key}/algorithms/{i}", f"{algo!r} is not in tabular/algorithms "
-                                         f"{config['tabular']['algorithms']}")
+        if algo not in sc["algorithms"]:
+            bad(f"{key}/algorithms/{i}", f"{algo!r} is not in scaling/algorithms "
+                                         f"{sc['algorithms']}")
     c = check["discount_c"]
     main = config["tabular"]["envs"].get("chain", {}).get("model", {}).get("gamma", 0.99)
     for n in check["lengths"]:

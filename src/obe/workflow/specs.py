@@ -93,13 +93,23 @@ def scaling_lengths(config: dict) -> list[int]:
 
 
 def scaling_algos(config: dict, n: int) -> list[str]:
-    """The tabular algorithms run at chain length ``n``: all of ``tabular.algorithms`` except
-    those whose ``scaling.max_n`` is below ``n`` (issue 24)."""
-    cap = config["scaling"].get("max_n") or {}
-    unknown = set(cap) - set(config["tabular"]["algorithms"])
+    """The tabular algorithms run at chain length ``n``: the section's own ``scaling.algorithms``
+    (issue 36: not ``tabular.algorithms``, so adding one to the tabular figures does not retrain
+    these runs) except those whose ``scaling.max_n`` is below ``n`` (issue 24)."""
+    sc = config["scaling"]
+    if "algorithms" not in sc:
+        raise ConfigError("scaling/algorithms: missing; list the algorithms the chain-scaling "
+                          "runs train (each one of tabular/algorithms)")
+    algos = list(sc["algorithms"])
+    outside = [a for a in algos if a not in config["tabular"]["algorithms"]]
+    if outside:
+        raise ConfigError(f"scaling/algorithms: {outside} not in tabular/algorithms "
+                          f"{config['tabular']['algorithms']}")
+    cap = sc.get("max_n") or {}
+    unknown = set(cap) - set(algos)
     if unknown:
-        raise ConfigError(f"scaling/max_n: {sorted(unknown)} not in tabular/algorithms")
-    return [a for a in config["tabular"]["algorithms"] if int(n) <= int(cap.get(a, n))]
+        raise ConfigError(f"scaling/max_n: {sorted(unknown)} not in scaling/algorithms")
+    return [a for a in algos if int(n) <= int(cap.get(a, n))]
 
 
 def _scaling_raw_steps(config: dict, n: int) -> float:
