@@ -240,6 +240,8 @@ rule figures:
         CHECK,
         f"{P}/report.md",
         f"{P}/report.html",
+        f"{P}/appendix.md",
+        f"{P}/appendix.html",
 
 
 # --------------------------------------------------------------------------- provenance
@@ -372,6 +374,14 @@ rule report:
             category="Reproduction report",
             subcategory="Claims and verdicts",
         ),
+        # the hyper-parameters and resources tables (obe.report.APPENDIX; issue 35 item 5)
+        appendix=report(
+            f"{P}/appendix.md",
+            caption="workflow/report/report.rst",
+            category="Reproduction report",
+            subcategory="Appendix: hyper-parameters and resources",
+        ),
+        appendix_html=f"{P}/appendix.html",
     log:
         f"{R}/logs/report.log",
     conda:

@@ -60,6 +60,15 @@ def _ratio(a: float, b: float) -> float:
     return float(a / b) if b != 0 else float("nan")
 
 
+def _median_text(r) -> str:
+    """A row's median steps to the max reward, or, when more than half of its seeds never saw
+    it (the median is then the budget, a censored time), that it was not reached: a censored
+    median is never printed as a number of steps (issue 35 item 4)."""
+    if r.fraction_reached < 0.5:
+        return f"not reached ({r.fraction_reached:.0%} of seeds saw it)"
+    return f"{r.median_steps_to_max:,.0f}"
+
+
 def tabular_claim_checks(summary: pd.DataFrame) -> list[dict]:
     """Each tabular claim checked on each env it is made for: one dict per (claim, env) with
     ``holds``, the number behind it (:data:`CLAIM_NUMBER`) and a note. The report's verdicts
@@ -82,17 +91,16 @@ def tabular_claim_checks(summary: pd.DataFrame) -> list[dict]:
         others = [_row(summary, env, a) for a in ("ql", "bql")]
         add("time_to_max", env, all(o.median_steps_to_max < x.median_steps_to_max for x in others),
             _ratio(o.median_steps_to_max, min(x.median_steps_to_max for x in others)),
-            f"{env}: median steps to max OQL {o.median_steps_to_max:,.0f} "
-            f"({o.fraction_reached:.0%} reached), QL {others[0].median_steps_to_max:,.0f}"
-            f", BQL {others[1].median_steps_to_max:,.0f}")
+            f"{env}: median steps to max OQL {_median_text(o)}"
+            + (f" ({o.fraction_reached:.0%} reached)" if o.fraction_reached >= 0.5 else "")
+            + f", QL {_median_text(others[0])}, BQL {_median_text(others[1])}")
     for env in envs:
         g = summary[summary.env == env]
-        oi = _row(summary, env, "oiql")
-        fastest_other = g[g.algo != "oiql"].median_steps_to_max.min()
+        oi, rest = _row(summary, env, "oiql"), g[g.algo != "oiql"]
+        fastest = rest.loc[rest.median_steps_to_max.idxmin()]
         add("oiql_fast", env, oi.median_steps_to_max <= g.median_steps_to_max.min(),
-            _ratio(oi.median_steps_to_max, fastest_other),
-            f"{env}: OIQL median {oi.median_steps_to_max:,.0f} vs fastest other "
-            f"{fastest_other:,.0f}")
+            _ratio(oi.median_steps_to_max, fastest.median_steps_to_max),
+            f"{env}: OIQL median {_median_text(oi)} vs fastest other {_median_text(fastest)}")
     for env in envs:
         g = summary[summary.env == env]
         o, best = _row(summary, env, "oql"), g.final_return.max()
@@ -264,7 +272,26 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
                      "On Acrobot the learning curves of BDQN and ODQN are nearly identical "
                      "(AUC confidence intervals overlap)",
             "measured": measured, "verdict": verdict})
+    if pairs is not None:
+        claims.append(outperforms_claim(pairs))
     return claims
+
+
+def outperforms_claim(pairs: pd.DataFrame) -> dict:
+    """The conclusion's "ODQN outperforms the comparison methods": ODQN against each baseline
+    the paper names (BDQN and DQN, Sec. III) in each deep env, on the curve mean paired by seed
+    (figures/table_deep_pairs.csv). Reproduced when it beats every one, partly when some, not
+    reproduced when none: the per-baseline verdicts are the measured cell (issue 35 item 2)."""
+    auc = pairs[pairs.score == "auc"].sort_values(["env", "baseline"])
+    cells = []
+    for r in auc.itertuples():
+        d = 3 if abs(r.margin) < 5 else 1
+        cells.append(f"{r.env}: vs {r.baseline.upper()} {r.delta:+.{d}f} [{r.delta_low:.{d}f}, "
+                     f"{r.delta_high:.{d}f}]: {r.verdict}")
+    return {"claim": "Conclusion: ODQN outperforms the comparison methods (BDQN and DQN, in "
+                     "every deep env; ODQN minus each on the curve mean, paired by seed)",
+            "measured": "; ".join(cells) + " (table_deep_pairs)",
+            "verdict": _verdict(r.outcome == "beats" for r in auc.itertuples())}
 
 
 def theory_claims(moments: pd.DataFrame, visits: pd.DataFrame, taylor: pd.DataFrame,
@@ -323,6 +350,26 @@ def theory_claims(moments: pd.DataFrame, visits: pd.DataFrame, taylor: pd.DataFr
     return claims
 
 
+#: The appendix page beside the report (hyper-parameters, resources; issue 35 item 5).
+APPENDIX = "appendix.md"
+
+
+def anchor(title: str) -> str:
+    """A heading's link target as GitHub and python-markdown's ``toc`` both make it for these
+    titles: lower case, punctuation dropped, spaces as dashes."""
+    return re.sub(r"[^\w\- ]", "", title.lower()).strip().replace(" ", "-")
+
+
+def verdicts_markdown(halves: list[tuple[str, list[dict]]]) -> str:
+    """One table of every claim's verdict, each linked to the section that decides it."""
+    lines = ["| claim (paper) | verdict | decided in |", "|---|---|---|"]
+    for title, claims in halves:
+        for c in claims:
+            lines.append(f"| {str(c['claim']).replace('|', '/')} | **{c['verdict']}** "
+                         f"| [{title}](#{anchor(title)}) |")
+    return "\n".join(lines) + "\n"
+
+
 def claims_markdown(claims: list[dict]) -> str:
     lines = ["| claim (paper) | measured here | verdict |", "|---|---|---|"]
     for c in claims:
@@ -363,17 +410,7 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     mode (the machines of the published training jobs), for the resources table."""
     summary = read_csv(tabular_csv, "tabular summary table", columns=("env", "algo"))
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
-    parts = [
-        "# Reproduction report: Exploration Driven by an Optimistic Bellman Equation\n",
-        "Tosatto, D'Eramo, Pajarinen, Restelli, Peters (IJCNN 2019). Generated by "
-        "`snakemake --cores 2 figures` from seeded runs; every number below is read from the "
-        "summary tables by `obe.report`.\n",
-        "## Claims, tabular half\n", claims_markdown(tabular_claims(summary)),
-        "\n### Summary table (tabular)\n", Path(tabular_md).read_text(), "\n",
-    ]
-    for p in figure_paths:
-        if str(p).endswith(".png"):
-            parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
+    halves = [("Claims, tabular half", tabular_claims(summary))]
     if deep_csv:
         readings = (read_csv(deep_readings_csv, "deep readings table",
                              columns=("reading", "algo", "verdict", "verdict_control"))
@@ -385,9 +422,30 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
                           columns=("env", "baseline", "score", "delta", "verdict", "outcome",
                                    "margin"))
                  if deep_pairs_csv else None)
-        parts += ["\n## Claims, deep half\n", claims_markdown(deep_claims(
-                      read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
-                      readings, width, pairs)),
+        halves.append(("Claims, deep half", deep_claims(
+            read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
+            readings, width, pairs)))
+    if theory:
+        t = {k: pd.read_csv(v) for k, v in theory.items()}
+        halves.append(("Claims, theory (Sec. II)", theory_claims(
+            t["moments"], t["visits"], t["taylor"], t["operator"])))
+    claims = dict(halves)
+    parts = [
+        "# Reproduction report: Exploration Driven by an Optimistic Bellman Equation\n",
+        "Tosatto, D'Eramo, Pajarinen, Restelli, Peters (IJCNN 2019). Generated by "
+        "`snakemake --cores 2 figures` from seeded runs; every number below is read from the "
+        "summary tables by `obe.report`. The hyper-parameters (every value of "
+        f"`config/config.yaml` with its source) and the resources of every job are in the "
+        f"appendix, [{APPENDIX}]({APPENDIX}).\n",
+        "## Verdicts at a glance\n", verdicts_markdown(halves),
+        "## Claims, tabular half\n", claims_markdown(claims["Claims, tabular half"]),
+        "\n### Summary table (tabular)\n", Path(tabular_md).read_text(), "\n",
+    ]
+    for p in figure_paths:
+        if str(p).endswith(".png"):
+            parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
+    if deep_csv:
+        parts += ["\n## Claims, deep half\n", claims_markdown(claims["Claims, deep half"]),
                   "\n### Summary table (deep)\n", Path(deep_md).read_text(), "\n"]
         if deep_pairs_csv:
             parts += ["\n### Paired differences (deep)\n",
@@ -395,29 +453,35 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         if grid_md:
             parts += ["\n### Grid search (deep)\n", Path(grid_md).read_text(), "\n"]
     if theory:
-        t = {k: pd.read_csv(v) for k, v in theory.items()}
         parts += ["\n## Claims, theory (Sec. II)\n",
-                  claims_markdown(theory_claims(t["moments"], t["visits"], t["taylor"],
-                                                t["operator"]))]
+                  claims_markdown(claims["Claims, theory (Sec. II)"])]
         for k in ("moments", "visits", "taylor", "operator"):
             md = Path(theory[k]).with_suffix(".md")
             if md.exists():
                 parts += [f"\n### {md.stem.replace('_', ' ')}\n", md.read_text(), "\n"]
     for title, path in extra_sections:
         parts += [f"\n## {title}\n", Path(path).read_text(), "\n"]
-    parts += ["\n", Path(deviations).read_text(), "\n## Hyper-parameters (from `config/config.yaml`)\n",
-              hyper_table(config_path),
-              "\n## Claims, commands and resources (Snakemake benchmark files)\n",
-              resources_table(bench_files, machines=_machines_for(bench_files, run_info,
-                                                                  machines))]
-    md = "\n".join(parts)
+    parts += ["\n", Path(deviations).read_text(), "\n"]
+    appendix = [
+        "# Appendix to the reproduction report\n",
+        "The configuration and the cost of every job behind [the report](report.md).\n",
+        "\n## Hyper-parameters (from `config/config.yaml`)\n", hyper_table(config_path),
+        "\n## Claims, commands and resources (Snakemake benchmark files)\n",
+        resources_table(bench_files, machines=_machines_for(bench_files, run_info, machines))]
+    _write_page(Path(out_md).with_name(APPENDIX), "\n".join(appendix), "obe-artifact appendix")
+    _write_page(Path(out_md), "\n".join(parts), "obe-artifact report")
+
+
+def _write_page(out_md: Path, md: str, title: str) -> None:
+    """``out_md`` and its HTML twin (python-markdown; ``toc`` gives every heading the id that
+    the verdict table's links use, GitHub's slug for these titles)."""
     atomic_write_text(out_md, md)
     import markdown
 
-    html = markdown.markdown(md, extensions=["tables", "fenced_code"])
+    html = markdown.markdown(md, extensions=["tables", "fenced_code", "toc"])
     style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
              "table{border-collapse:collapse;font-size:85%}td,th{border:1px solid #ccc;"
              "padding:2px 6px}img{max-width:32em}")
-    atomic_write_text(Path(out_md).with_suffix(".html"),
-                      f"<!doctype html><meta charset='utf-8'><title>obe-artifact report</title>"
+    atomic_write_text(out_md.with_suffix(".html"),
+                      f"<!doctype html><meta charset='utf-8'><title>{title}</title>"
                       f"<style>{style}</style>\n{html}")

@@ -105,6 +105,9 @@ def test_summary_table_km_columns_beside_the_old_median():
     assert math.isnan(oql.km_median_steps_to_max) and oql.median_steps_to_max == 1000
     md = summary_markdown(df, "tabular", 0.95, 50)
     assert "KM median steps to max" in md and "| not reached [" in md
+    # issue 35: OQL's censored median (the budget, 1000) is not printed as a number of steps
+    oql_line = next(ln for ln in md.splitlines() if ln.startswith("| chain | OQL |"))
+    assert "| not reached | not reached [" in oql_line and "1,000" not in oql_line
 
 
 # --------------------------------------------------------------------------- growth fit

@@ -10,9 +10,10 @@ FIRST_SCREEN = "\n".join(README.splitlines()[:45])
 
 
 def _resources_row(claims: str) -> dict[str, float]:
-    """The row of paper/report.md's *Claims, commands and resources* table whose first cell
-    starts with ``claims``: CPU s (sum) and the wall time on 2 idle cores (s)."""
-    text = (ROOT / "paper" / "report.md").read_text()
+    """The row of the report's appendix's (paper/appendix.md) *Claims, commands and resources*
+    table whose first cell starts with ``claims``: CPU s (sum) and the wall time on 2 idle cores
+    (s)."""
+    text = (ROOT / "paper" / "appendix.md").read_text()
     table = text[text.index("## Claims, commands and resources"):]
     for line in table.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]

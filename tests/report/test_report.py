@@ -195,7 +195,7 @@ def test_deep_claims_are_decided_by_the_paired_differences():
     close["auc_ci_low"] -= 2.0
     close["auc_ci_high"] += 2.0  # the intervals overlap: "reproduced" by the paper's reading
     assert deep_claims(close)[1]["verdict"] == "reproduced"
-    taxi, acrobot = deep_claims(close, pairs=_pairs(NOT_SHOWN))
+    taxi, acrobot, _ = deep_claims(close, pairs=_pairs(NOT_SHOWN))
     assert acrobot["verdict"] == INCONCLUSIVE
     assert "ODQN - BDQN +1.0 [-2.0, 4.0], TOST interval [-1.5, 3.5]" in acrobot["measured"]
     assert "margin +-25" in acrobot["measured"] and "equivalence" in acrobot["claim"]
@@ -204,6 +204,23 @@ def test_deep_claims_are_decided_by_the_paired_differences():
     assert deep_claims(close, pairs=_pairs(equivalent))[1]["verdict"] == "reproduced"
     assert deep_claims(close, pairs=_pairs(WORSE))[1]["verdict"] == "not reproduced"
     assert deep_claims(close, pairs=_pairs(NOT_SHOWN, BETTER))[0]["verdict"] == "reproduced"
+
+
+def test_the_conclusions_outperforms_claim_has_a_verdict_per_baseline():
+    """Issue 35 item 2: ODQN against each comparison method the paper names, DQN included;
+    beating some of them is "partly", and each baseline's verdict is in the measured cell."""
+    from obe.analysis.statistics import BETTER, NOT_SHOWN, WORSE
+    from obe.report import deep_claims
+
+    summary = _deep_summary(taxi_final=5.0)
+    claim = deep_claims(summary, pairs=_pairs(NOT_SHOWN, BETTER))[-1]
+    assert claim["claim"].startswith("Conclusion: ODQN outperforms the comparison methods")
+    assert claim["verdict"] == "partly"
+    assert "taxi_deep: vs DQN +1.000 [-2.000, 4.000]" in claim["measured"]
+    assert "acrobot: vs BDQN +1.0 [-2.0, 4.0]" in claim["measured"]
+    assert deep_claims(summary, pairs=_pairs(BETTER, BETTER))[-1]["verdict"] == "reproduced"
+    assert deep_claims(summary, pairs=_pairs(WORSE, WORSE))[-1]["verdict"] == "not reproduced"
+    assert len(deep_claims(summary)) == 2  # without the pairs table: no such row
 
 
 def _readings(over=None):
@@ -259,3 +276,36 @@ def test_resources_table_row_for_the_long_chains(tmp_path):
     assert long[2:5] == ["2", "220", "200"]
     whole = [c for k, c in rows.items() if k.startswith("Beyond the paper: time to the far")][0]
     assert whole[2:4] == ["3", "225"]
+
+
+def test_the_verdict_table_links_every_claim_to_the_section_that_decides_it():
+    """Issue 35 item 5: one table up front, each row's link the heading's id in the HTML."""
+    import markdown
+
+    from obe.report import anchor, verdicts_markdown
+
+    halves = [("Claims, tabular half", [{"claim": "a | b", "verdict": "reproduced"}]),
+              ("Claims, theory (Sec. II)", [{"claim": "c", "verdict": "not reproduced"}])]
+    table = verdicts_markdown(halves)
+    assert table.splitlines()[2] == ("| a / b | **reproduced** "
+                                     "| [Claims, tabular half](#claims-tabular-half) |")
+    assert "(#claims-theory-sec-ii)" in table
+    for title, _ in halves:
+        html = markdown.markdown(f"## {title}", extensions=["toc"])
+        assert f'id="{anchor(title)}"' in html
+
+
+def test_a_censored_median_is_not_printed_as_the_budget():
+    """Issue 35 item 4: with more than half of a row's seeds censored its median is the budget;
+    the claims' notes say it was not reached instead of printing 200,000 steps."""
+    from obe.report import tabular_claim_checks
+
+    rows = []
+    for env in ("chain", "taxi"):
+        for algo, med, frac in (("ql", 5000.0, 1.0), ("oiql", 900.0, 1.0), ("bql", 200000.0, 0.03),
+                                ("oql", 90000.0, 0.92)):
+            rows.append({"env": env, "algo": algo, "auc": 1.0, "final_return": 1.0,
+                         "median_steps_to_max": med, "fraction_reached": frac})
+    notes = " ".join(c["note"] for c in tabular_claim_checks(pd.DataFrame(rows)))
+    assert "200,000" not in notes
+    assert "BQL not reached (3% of seeds saw it)" in notes and "OQL 90,000 (92% reached)" in notes

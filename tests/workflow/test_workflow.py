@@ -125,8 +125,12 @@ def test_smoke_dag_end_to_end(smoke_root):
     report = (root / "paper" / "report.md").read_text()
     assert "Does any reading make ODQN beat BDQN on Taxi?" in report
     assert "Deviations and errata" in report and "| claim (paper) |" in report
-    assert "| **everything** | `figures` |" in report  # claims -> commands -> resources
+    assert "## Verdicts at a glance" in report and "(#claims-deep-half) |" in report
+    appendix = (root / "paper" / "appendix.md").read_text()  # issue 35: the long tables
+    assert "(appendix.md)" in report and "## Hyper-parameters" not in report
+    assert "| **everything** | `figures` |" in appendix  # claims -> commands -> resources
     assert (root / "paper" / "report.html").exists()
+    assert 'id="claims-deep-half"' in (root / "paper" / "report.html").read_text()
     # a second dry run has nothing to do: params are pure
     out = smk("-n", "figures", *over).stdout + smk("-n", "figures", *over).stderr
     assert "Nothing to be done" in out

@@ -171,7 +171,8 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
     for r in df.itertuples():
         poi = ("—" if np.isnan(r.p_improve) else
                f"{r.p_improve:.2f} [{r.p_improve_ci_low:.2f}, {r.p_improve_ci_high:.2f}]")
-        med = f"{r.median_steps_to_max:,.0f}" + (" (censored)" if r.fraction_reached < 0.5 else "")
+        # more than half censored: the median is the budget, not a time (issue 35 item 4)
+        med = "not reached" if r.fraction_reached < 0.5 else f"{r.median_steps_to_max:,.0f}"
         km = (f"{format_steps(r.km_median_steps_to_max)} [{format_steps(r.km_ci_low)}, "
               f"{format_steps(r.km_ci_high)}]")
         lines.append(
@@ -192,7 +193,8 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
         f"vote) policy at the end of the budget, {evaluation}; mean with a "
         f"Student-t {pct}% CI over seeds. AUC: mean evaluation return over all evaluation points "
         f"(unsmoothed), Student-t CI. Median steps to max: training steps until the MDP's largest "
-        f"reward was first observed; seeds that never saw it count as the budget (censored). "
+        f"reward was first observed; seeds that never saw it count as the budget (censored), and "
+        f"when they are more than half the median is that budget, printed \"not reached\". "
         f"KM median: the Kaplan-Meier median of the same times with those seeds right-censored "
         f"at the budget, {pct}% CI from the log-log band of the survival function "
         f"(Brookmeyer-Crowley); \"not reached\": the survival function (for a CI end, its band) "
