@@ -45,6 +45,8 @@ TABULAR_CLAIMS = {
     "oiql_fast": ("OIQL also finds high rewards fast (box plots)", None),
     "near_optimal": ("OQL converges to a near-optimal solution (final return >= 90% of the "
                      "best algorithm's)", None),
+    "fast_all": ("Conclusion: OQL finds high values fast in all the problems (median steps to "
+                 "max below QL's and BQL's in every env, Frozen Lake included)", None),
 }
 #: What each check's number is (the sensitivity table's column header).
 CLAIM_NUMBER = {
@@ -52,6 +54,7 @@ CLAIM_NUMBER = {
     "time_to_max": "OQL median steps to max / faster of QL, BQL (< 1 holds)",
     "oiql_fast": "OIQL median steps to max / fastest other (<= 1 holds)",
     "near_optimal": "OQL final return / best final return (>= 0.9 holds)",
+    "fast_all": "OQL median steps to max / faster of QL, BQL (< 1 holds)",
 }
 NEAR_OPTIMAL = 0.9
 
@@ -86,14 +89,17 @@ def tabular_claim_checks(summary: pd.DataFrame) -> list[dict]:
         rank = int((g.auc > o.auc).sum()) + 1
         add("auc_best", env, best.algo == "oql", rank,
             f"{env}: best AUC {best.algo.upper()} {best.auc:.3f}; OQL {o.auc:.3f}")
-    for env in [e for e in TABULAR_CLAIMS["time_to_max"][1] if e in envs]:
-        o = _row(summary, env, "oql")
-        others = [_row(summary, env, a) for a in ("ql", "bql")]
-        add("time_to_max", env, all(o.median_steps_to_max < x.median_steps_to_max for x in others),
-            _ratio(o.median_steps_to_max, min(x.median_steps_to_max for x in others)),
-            f"{env}: median steps to max OQL {_median_text(o)}"
-            + (f" ({o.fraction_reached:.0%} reached)" if o.fraction_reached >= 0.5 else "")
-            + f", QL {_median_text(others[0])}, BQL {_median_text(others[1])}")
+    # the same comparison for Sec. III-A's claim (Chain and Taxi) and the conclusion's (every env)
+    for cid in ("time_to_max", "fast_all"):
+        for env in [e for e in envs if TABULAR_CLAIMS[cid][1] is None
+                    or e in TABULAR_CLAIMS[cid][1]]:
+            o = _row(summary, env, "oql")
+            others = [_row(summary, env, a) for a in ("ql", "bql")]
+            add(cid, env, all(o.median_steps_to_max < x.median_steps_to_max for x in others),
+                _ratio(o.median_steps_to_max, min(x.median_steps_to_max for x in others)),
+                f"{env}: median steps to max OQL {_median_text(o)}"
+                + (f" ({o.fraction_reached:.0%} reached)" if o.fraction_reached >= 0.5 else "")
+                + f", QL {_median_text(others[0])}, BQL {_median_text(others[1])}")
     for env in envs:
         g = summary[summary.env == env]
         oi, rest = _row(summary, env, "oiql"), g[g.algo != "oiql"]

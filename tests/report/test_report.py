@@ -309,3 +309,22 @@ def test_a_censored_median_is_not_printed_as_the_budget():
     notes = " ".join(c["note"] for c in tabular_claim_checks(pd.DataFrame(rows)))
     assert "200,000" not in notes
     assert "BQL not reached (3% of seeds saw it)" in notes and "OQL 90,000 (92% reached)" in notes
+
+
+def test_the_conclusions_finds_high_values_fast_is_checked_on_every_env():
+    """Issue 35 item 2: "OQL finds high values fast in all the problems" (conclusion) is checked
+    on Frozen Lake too, where Sec. III-A's time_to_max claim is not made."""
+    from obe.report import tabular_claim_checks, tabular_claims
+
+    rows = []
+    for env, oql in (("chain", 90000.0), ("taxi", 200000.0), ("frozenlake", 5000.0)):
+        for algo, med in (("ql", 50000.0), ("oiql", 900.0), ("bql", 200000.0), ("oql", oql)):
+            rows.append({"env": env, "algo": algo, "auc": 1.0, "final_return": 1.0,
+                         "median_steps_to_max": min(med, 6000.0) if env == "frozenlake"
+                         and algo != "oql" else med, "fraction_reached": 1.0})
+    checks = [c for c in tabular_claim_checks(pd.DataFrame(rows)) if c["claim"] == "fast_all"]
+    assert {c["env"]: c["holds"] for c in checks} == {"chain": False, "taxi": False,
+                                                       "frozenlake": True}
+    claim = next(c for c in tabular_claims(pd.DataFrame(rows)) if "all the problems" in c["claim"])
+    assert claim["verdict"] == "partly" and "frozenlake: median steps to max OQL 5,000" in \
+        claim["measured"]

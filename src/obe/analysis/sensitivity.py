@@ -161,7 +161,11 @@ def figure_sensitivity(table: pd.DataFrame, out) -> None:
                 ax.text(j, i, _fmt(c, r[f"{c}_value"].iloc[0]), ha="center", va="center",
                         fontsize=7)
     ax.imshow(img, aspect="auto", interpolation="nearest")
-    ax.set_xticks(range(len(cols)), [f"{c}\n{e}" for c, e in cols], fontsize=7)
+    # a claim's id over two lines at most, its env below: no header wider than its column
+    import textwrap
+
+    ax.set_xticks(range(len(cols)), [f"{textwrap.fill(c.replace('_', ' '), 8)}\n{e}"
+                                     for c, e in cols], fontsize=7)
     ax.set_yticks(range(len(readings)), readings, fontsize=7)
     ax.set_xticks(np.arange(len(cols) + 1) - 0.5, minor=True)
     ax.set_yticks(np.arange(len(readings) + 1) - 0.5, minor=True)
@@ -172,7 +176,7 @@ def figure_sensitivity(table: pd.DataFrame, out) -> None:
                        Patch(color=_COLOURS[FAILS], label="claim fails")],
               loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=2, fontsize=7, frameon=False)
     ax.set_title("Tabular claims under each reading (number: see table_sensitivity.md)",
-                 fontsize=8, pad=28)
+                 fontsize=8, pad=36)
     fig.tight_layout()
     save(fig, out)
     plt.close(fig)
