@@ -222,7 +222,8 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
         best = summary[summary.env == "taxi_deep"].final_return.max()
         measured = (f"AUC ODQN {o.auc:.3f} [{o.auc_ci_low:.3f}, {o.auc_ci_high:.3f}] vs BDQN "
                     f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; P(ODQN > BDQN) "
-                    f"{b.p_improve:.2f} [{b.p_improve_ci_low:.2f}, {b.p_improve_ci_high:.2f}]")
+                    f"on the AUC {b.p_improve_auc:.2f} [{b.p_improve_auc_ci_low:.2f}, "
+                    f"{b.p_improve_auc_ci_high:.2f}]")
         verdict = _verdict([o.auc_ci_low > b.auc_ci_high])
         if pairs is not None:
             p = _pair(pairs, "taxi_deep", "bdqn")

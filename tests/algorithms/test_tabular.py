@@ -437,6 +437,34 @@ def test_summary_intervals_do_not_depend_on_other_algorithms():
     for algo in ("ql", "oql"):
         assert a.loc[algo, "iqm_ci_low"] == b.loc[algo, "iqm_ci_low"]
     assert a.loc["ql", "p_improve_ci_low"] == b.loc["ql", "p_improve_ci_low"]
+    assert a.loc["ql", "p_improve_auc_ci_low"] == b.loc["ql", "p_improve_auc_ci_low"]
+
+
+def test_summary_iqm_and_improvement_are_also_on_the_auc():
+    """Issue 35 item 4: the verdicts' score (AUC) has its own IQM and P(method > algo), whose
+    points are rliable's on the AUC; the final-return columns are those of the final returns."""
+    import pandas as pd
+    import rliable.metrics as rm
+
+    from obe.analysis.aggregate import summary_table
+
+    rng = np.random.default_rng(3)
+    rows = [dict(env="chain", algo=algo, seed=seed, final_return=rng.normal(shift),
+                 auc=rng.normal(-shift), steps_to_max=100.0, reached=True, budget=100)
+            for algo, shift in (("ql", 0.0), ("oql", 1.0)) for seed in range(30)]
+    scores = pd.DataFrame(rows)
+    t = summary_table(scores, "tabular", 0.95, 200, 0).set_index("algo")
+    col = {a: g.sort_values("seed") for a, g in scores.groupby("algo")}
+    for a in ("ql", "oql"):
+        assert t.loc[a, "iqm_auc"] == pytest.approx(
+            rm.aggregate_iqm(col[a].auc.to_numpy()[:, None]))
+        assert t.loc[a, "iqm_final"] == pytest.approx(
+            rm.aggregate_iqm(col[a].final_return.to_numpy()[:, None]))
+    p_auc = rm.probability_of_improvement(col["oql"].auc.to_numpy()[:, None],
+                                          col["ql"].auc.to_numpy()[:, None])
+    assert t.loc["ql", "p_improve_auc"] == pytest.approx(p_auc)
+    # OQL is better on the final return, worse on the AUC: the two P's say so
+    assert t.loc["ql", "p_improve"] > 0.5 > t.loc["ql", "p_improve_auc"]
 
 
 def test_summary_bootstrap_is_reproducible():

@@ -127,7 +127,8 @@ def _deep_summary(taxi_final, dqn_final=None):
             rows.append(dict(env=env, algo=algo, auc=auc, auc_ci_low=auc - 0.1,
                              auc_ci_high=auc + 0.1, final_return=final if env == "taxi_deep"
                              else auc, p_improve=0.9, p_improve_ci_low=0.8,
-                             p_improve_ci_high=1.0, fraction_reached=shift / 4))
+                             p_improve_ci_high=1.0, p_improve_auc=0.7, p_improve_auc_ci_low=0.6,
+                             p_improve_auc_ci_high=0.8, fraction_reached=shift / 4))
     return pd.DataFrame(rows)
 
 

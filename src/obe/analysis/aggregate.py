@@ -77,41 +77,79 @@ class _global_seed:
         np.random.set_state(self.saved)
 
 
+def interquartile_mean(scores: np.ndarray) -> float:
+    """rliable's ``aggregate_iqm`` (scipy's 25% ``trim_mean`` over every entry), bit for bit,
+    without scipy's per-call argument machinery (issue 37: the bootstrap calls it 2,000 times
+    per interval; ~150 us each through scipy, ~10 us here). Same partition, same slice, same
+    ``np.mean``, so the same float; NaN input goes to rliable itself."""
+    a = np.asarray(scores, dtype=float).ravel()
+    if a.size == 0 or np.isnan(a).any():
+        import rliable.metrics as rm
+
+        return rm.aggregate_iqm(scores)
+    low = int(0.25 * a.size)
+    high = a.size - low
+    return np.mean(np.partition(a, (low, high - 1))[low:high])
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """rliable's ``probability_of_improvement`` (per task P(X > Y) + P(X = Y) / 2, the
+    Mann-Whitney U over n_x n_y, averaged over tasks; 0.5 where the columns are equal), bit for
+    bit: U counted directly is the same float as scipy's rank-sum U (both are sums of halves,
+    exact in float64), divided and averaged as rliable does. NaN input goes to rliable."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if np.isnan(x).any() or np.isnan(y).any():
+        import rliable.metrics as rm
+
+        return rm.probability_of_improvement(x, y)
+    probs = []
+    for task in range(x.shape[1]):
+        a, b = x[:, task], y[:, task]
+        if np.array_equal(a, b):
+            probs.append(0.5)
+            continue
+        u = np.count_nonzero(a[:, None] > b[None, :]) + 0.5 * np.count_nonzero(a[:, None] == b[None, :])
+        probs.append(np.float64(u) / (x.shape[0] * y.shape[0]))
+    return np.mean(probs)
+
+
 def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: int) -> pd.DataFrame:
     """Per (env, algo): final return [CI], AUC [CI], median steps-to-max, fraction reached,
-    Kaplan-Meier median steps-to-max [CI] (NaN: not reached), IQM of the final return
-    [stratified bootstrap CI], P(method > algo) [CI]."""
+    Kaplan-Meier median steps-to-max [CI] (NaN: not reached), IQM [stratified bootstrap CI]
+    and P(method > algo) [CI] of the final return and of the AUC."""
     import warnings
 
     import rliable.library as rly
-    import rliable.metrics as rm
 
     method = METHOD[half]
     rows = []
     for env, g_env in scores.groupby("env", sort=True):
-        finals = {a: g.sort_values("seed").final_return.to_numpy()[:, None]
-                  for a, g in g_env.groupby("algo")}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FutureWarning)
-            # one bootstrap stream per (env, algo) / (env, pair): an interval never depends on
-            # which other algorithms are in the table
-            iqm, iqm_ci = {}, {}
-            for a, x in finals.items():
-                with _global_seed(seed, env, a):
-                    pe, ci_ = rly.get_interval_estimates(
-                        {a: x}, lambda v: np.array([rm.aggregate_iqm(v)]), reps=reps,
-                        confidence_interval_size=ci, random_state=_rs(seed, env, a))
-                iqm[a], iqm_ci[a] = pe[a], ci_[a]
-            poi, poi_ci = {}, {}
-            for a in finals:
-                if method in finals and a != method:
-                    key = f"{method},{a}"
-                    with _global_seed(seed, env, key):
+        # IQM and P(improvement) of the final return (the streams keyed as before: these
+        # columns are unchanged) and of the AUC, the verdicts' score (issue 35 item 4)
+        iqm, iqm_ci, poi, poi_ci = {}, {}, {}, {}
+        for col, tag in (("final_return", ()), ("auc", ("auc",))):
+            values = {a: g.sort_values("seed")[col].to_numpy()[:, None]
+                      for a, g in g_env.groupby("algo")}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FutureWarning)
+                # one bootstrap stream per (env, algo) / (env, pair): an interval never depends
+                # on which other algorithms are in the table
+                for a, x in values.items():
+                    with _global_seed(seed, env, a, *tag):
                         pe, ci_ = rly.get_interval_estimates(
-                            {key: (finals[method], finals[a])}, rm.probability_of_improvement,
-                            reps=reps, confidence_interval_size=ci,
-                            random_state=_rs(seed, env, key))
-                    poi[key], poi_ci[key] = pe[key], ci_[key]
+                            {a: x}, lambda v: np.array([interquartile_mean(v)]), reps=reps,
+                            confidence_interval_size=ci, random_state=_rs(seed, env, a, *tag))
+                    iqm[col, a], iqm_ci[col, a] = pe[a], ci_[a]
+                for a in values:
+                    if method in values and a != method:
+                        key = f"{method},{a}"
+                        with _global_seed(seed, env, key, *tag):
+                            pe, ci_ = rly.get_interval_estimates(
+                                {key: (values[method], values[a])},
+                                probability_of_improvement, reps=reps,
+                                confidence_interval_size=ci,
+                                random_state=_rs(seed, env, key, *tag))
+                        poi[col, key], poi_ci[col, key] = pe[key], ci_[key]
         for algo, g in g_env.groupby("algo", sort=False):
             f_mean, f_lo, f_hi = t_interval(g.final_return.to_numpy(), ci)
             a_mean, a_lo, a_hi = t_interval(g.auc.to_numpy(), ci)
@@ -126,16 +164,30 @@ def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: i
                 "km_ci_high": km.ci_high,
                 "fraction_reached": float(g.reached.mean()),
                 "budget": int(g.budget.iloc[0]),
-                "iqm_final": float(iqm[algo][0]), "iqm_ci_low": float(iqm_ci[algo][0][0]),
-                "iqm_ci_high": float(iqm_ci[algo][1][0]),
-                "p_improve": float(np.ravel(poi[key])[0]) if key in poi else np.nan,
-                "p_improve_ci_low": float(np.ravel(poi_ci[key])[0]) if key in poi else np.nan,
-                "p_improve_ci_high": float(np.ravel(poi_ci[key])[1]) if key in poi else np.nan,
+                **_bootstrap_columns(iqm, iqm_ci, poi, poi_ci, algo, key),
             })
     order = {a: i for i, a in enumerate(["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"])}
     df = pd.DataFrame(rows)
     df["_o"] = df.algo.map(order).fillna(99)
     return df.sort_values(["env", "_o"]).drop(columns="_o").reset_index(drop=True)
+
+
+def _bootstrap_columns(iqm, iqm_ci, poi, poi_ci, algo: str, key: str) -> dict:
+    """A row's IQM and P(improvement) columns: the final return's (``iqm_final``,
+    ``p_improve``, as before) and the AUC's (``iqm_auc``, ``p_improve_auc``)."""
+    out = {}
+    for col, iq, pi in (("final_return", "iqm_final", "p_improve"), ("auc", "iqm_auc",
+                                                                      "p_improve_auc")):
+        lo_hi = ("iqm_ci_low", "iqm_ci_high") if col == "final_return" else (
+            "iqm_auc_ci_low", "iqm_auc_ci_high")
+        out[iq] = float(iqm[col, algo][0])
+        out[lo_hi[0]], out[lo_hi[1]] = (float(iqm_ci[col, algo][0][0]),
+                                        float(iqm_ci[col, algo][1][0]))
+        have = (col, key) in poi
+        out[pi] = float(np.ravel(poi[col, key])[0]) if have else np.nan
+        out[f"{pi}_ci_low"] = float(np.ravel(poi_ci[col, key])[0]) if have else np.nan
+        out[f"{pi}_ci_high"] = float(np.ravel(poi_ci[col, key])[1]) if have else np.nan
+    return out
 
 
 #: ``half`` of the table that joins both halves' rows (:func:`joined_summary`).
@@ -165,12 +217,16 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
     lines = [
         f"| env | algo | n | final return [{pct}% CI] | AUC [{pct}% CI] | median steps to max "
         f"| KM median steps to max [{pct}% CI] | reached | IQM final [{pct}% CI] "
-        f"| P({method} > algo) [{pct}% CI] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| P({method} > algo) final [{pct}% CI] | IQM AUC [{pct}% CI] "
+        f"| P({method} > algo) AUC [{pct}% CI] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in df.itertuples():
         poi = ("—" if np.isnan(r.p_improve) else
                f"{r.p_improve:.2f} [{r.p_improve_ci_low:.2f}, {r.p_improve_ci_high:.2f}]")
+        poi_auc = ("—" if np.isnan(r.p_improve_auc) else
+                   f"{r.p_improve_auc:.2f} [{r.p_improve_auc_ci_low:.2f}, "
+                   f"{r.p_improve_auc_ci_high:.2f}]")
         # more than half censored: the median is the budget, not a time (issue 35 item 4)
         med = "not reached" if r.fraction_reached < 0.5 else f"{r.median_steps_to_max:,.0f}"
         km = (f"{format_steps(r.km_median_steps_to_max)} [{format_steps(r.km_ci_low)}, "
@@ -179,7 +235,8 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
             f"| {r.env} | {r.algo.upper()} | {r.n} | {r.final_return:.3f} [{r.final_ci_low:.3f}, "
             f"{r.final_ci_high:.3f}] | {r.auc:.3f} [{r.auc_ci_low:.3f}, {r.auc_ci_high:.3f}] | "
             f"{med} | {km} | {r.fraction_reached:.0%} | {r.iqm_final:.3f} [{r.iqm_ci_low:.3f}, "
-            f"{r.iqm_ci_high:.3f}] | {poi} |")
+            f"{r.iqm_ci_high:.3f}] | {poi} | {r.iqm_auc:.3f} [{r.iqm_auc_ci_low:.3f}, "
+            f"{r.iqm_auc_ci_high:.3f}] | {poi_auc} |")
     episodes = ("on Acrobot the mean return of the evaluation episodes "
                 "(deep.envs.acrobot.eval_episodes per seed)")
     evaluation = {"tabular": "computed exactly from the model",
@@ -201,5 +258,6 @@ def summary_markdown(df: pd.DataFrame, half: str, ci: float, reps: int) -> str:
         f"stays above 1/2 within the budget, e.g. the median when more than half the seeds are "
         f"censored. "
         f"IQM and P({method} > algo): rliable, stratified bootstrap with {reps} resamples, "
-        f"percentile {pct}% CI, fixed bootstrap seed.{ours}*\n")
+        f"percentile {pct}% CI, fixed bootstrap seed, of the final return and of the AUC (the "
+        f"verdicts' score).{ours}*\n")
     return "\n".join(lines) + "\n" + caption

@@ -27,7 +27,12 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> None:
-    run(parser().parse_args(argv))
+    args = parser().parse_args(argv)  # loads no numpy
+    if getattr(args, "draws_figure", False):
+        from obe.numpy_target import pin
+
+        pin()  # numpy's AVX2 paths: a figure's bits do not depend on AVX-512 (obe.numpy_target)
+    run(args)
 
 
 def _one_line(err: BaseException) -> str:

@@ -86,7 +86,7 @@ def add_subcommands(sub) -> None:
     pl.add_argument("--curves", nargs="+", default=[])
     pl.add_argument("--scores", nargs="+", default=[])
     pl.add_argument("--out", required=True)
-    pl.set_defaults(func=cmd_plot)
+    pl.set_defaults(func=cmd_plot, draws_figure=True)  # obe.numpy_target
 
     rp = sub.add_parser("report", help="build the reproduction report from summary tables")
     rp.add_argument("--out", required=True)

@@ -101,7 +101,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--table", required=True, help="the scaling table (.csv)")
     p.add_argument("--ci", type=_level, required=True, help="as the table was made with")
     p.add_argument("--out", required=True)
-    p.set_defaults(func=_cmd_plot)
+    p.set_defaults(func=_cmd_plot, draws_figure=True)  # obe.numpy_target
 
     g = sub.add_parser("scaling-gamma-table",
                        help="chain run tables at two discounts -> discount-check table "

@@ -282,7 +282,7 @@ def add_subcommands(parent) -> None:
     s.add_argument("--updates", nargs="+", required=True)
     floors(s, tol=False)
     s.add_argument("--out", required=True)
-    s.set_defaults(func=cmd_moment_figure)
+    s.set_defaults(func=cmd_moment_figure, draws_figure=True)  # obe.numpy_target
 
     s = sub.add_parser("visits-table", help="bonus vs visits table")
     s.add_argument("--updates", nargs="+", required=True)
@@ -297,7 +297,7 @@ def add_subcommands(parent) -> None:
     s.add_argument("--updates", nargs="+", required=True)
     s.add_argument("--cells", nargs="+", required=True)
     s.add_argument("--out", required=True)
-    s.set_defaults(func=cmd_visits_figure)
+    s.set_defaults(func=cmd_visits_figure, draws_figure=True)  # obe.numpy_target
 
     s = sub.add_parser("taylor", help="eq. 8 data on random ensembles")
     s.add_argument("--spec", required=True)
@@ -315,7 +315,7 @@ def add_subcommands(parent) -> None:
     s.add_argument("--data", nargs="+", required=True)
     s.add_argument("--eta-fit-max", type=_positive_float, required=True)
     s.add_argument("--out", required=True)
-    s.set_defaults(func=cmd_taylor_figure)
+    s.set_defaults(func=cmd_taylor_figure, draws_figure=True)  # obe.numpy_target
 
     s = sub.add_parser("obe-operator", help="contraction, fixed point and identity table")
     s.add_argument("--spec", required=True)
