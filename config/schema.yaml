@@ -7,6 +7,10 @@ additionalProperties: false
 required: [output_root, figures_dir, report_dir, data_dir, source, tabular, sensitivity, stats, theory, deep,
            scaling]
 $defs:
+  # the registered algorithms' names: filled from obe.catalog (TABULAR, DEEP) when the schema is
+  # read (obe.workflow.config.with_registry), so registering one needs no edit here
+  tabular_algo: {}
+  deep_algo: {}
   seeds:
     type: object
     additionalProperties: false
@@ -75,7 +79,7 @@ properties:
         type: array
         minItems: 1
         uniqueItems: true
-        items: {enum: [ql, oiql, bql, oql]}
+        items: {$ref: "#/$defs/tabular_algo"}
       hyper:
         type: object
         additionalProperties: false
@@ -165,7 +169,7 @@ properties:
               type: array
               minItems: 1
               uniqueItems: true
-              items: {enum: [ql, oiql, bql, oql]}
+              items: {$ref: "#/$defs/tabular_algo"}
             hyper:
               type: object
               additionalProperties: false
@@ -183,7 +187,7 @@ properties:
         properties:
           taxi: {type: number, exclusiveMinimum: 0, maximum: 15}      # Taxi's returns: 0..15
           acrobot: {type: number, exclusiveMinimum: 0, maximum: 500}  # Acrobot's: -500..0
-      algo: {enum: [odqn, bdqn, dqn]}
+      algo: {$ref: "#/$defs/deep_algo"}
       against: {enum: [bdqn, dqn]}
   deep_homogeneity:         # issue 34 item 2: the seed groups' homogeneity tests
     type: object
@@ -214,7 +218,7 @@ properties:
           properties:
             source: {enum: [paper, authors, gym, ours]}
             reason: {type: string, minLength: 1}
-            algo: {enum: [dqn, bdqn, odqn]}
+            algo: {$ref: "#/$defs/deep_algo"}
             common: {type: boolean}
             hyper: {$ref: "#/$defs/deep_reading_hyper"}
             control: {type: string, minLength: 1}
@@ -453,7 +457,7 @@ properties:
         type: array
         minItems: 1
         uniqueItems: true
-        items: {enum: [ql, oiql, bql, oql]}
+        items: {$ref: "#/$defs/tabular_algo"}
       budget:
         type: object
         additionalProperties: false
@@ -465,7 +469,7 @@ properties:
       max_evals: {$ref: "#/$defs/positive_int"}
       max_n:
         type: object
-        propertyNames: {enum: [ql, oiql, bql, oql]}
+        propertyNames: {$ref: "#/$defs/tabular_algo"}
         additionalProperties: {type: integer, minimum: 3, maximum: 100000}
       fit_min_lengths: {type: integer, minimum: 3, maximum: 1000}
       gamma_check:
@@ -481,4 +485,4 @@ properties:
           algorithms:
             type: array
             uniqueItems: true
-            items: {enum: [ql, oiql, bql, oql]}
+            items: {$ref: "#/$defs/tabular_algo"}

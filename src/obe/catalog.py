@@ -1,7 +1,54 @@
-"""The names the stages share, each written once: the deep environments' figure labels, the
-network families each deep environment admits, and the hyper-parameters that belong to one
-network only."""
+"""The names the stages share, each written once: the algorithms (one registry per family),
+the deep environments' figure labels, the network families each deep environment admits, and
+the hyper-parameters that belong to one network only."""
 from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+# --------------------------------------------------------------------------- algorithms
+@dataclass(frozen=True)
+class Algorithm:
+    """One registered learner (issue 36 item 1). Everything that lists algorithms derives from
+    :data:`TABULAR` and :data:`DEEP`: the config schema's algorithm enums
+    (``obe.workflow.config``), the learners' name checks and codes, the figures' labels, order
+    and colours (``obe.plots``), the summary and scaling tables' row order and the ensemble
+    checks (``n_members``)."""
+
+    name: str        #: the config's and run tables' name
+    label: str       #: in figures and tables
+    ensemble: bool   #: M >= 2 members (n_members); else exactly one
+    colour: int | str  #: index into seaborn's colorblind palette, or the algorithm whose colour
+    #                     it takes (a deep learner takes its tabular counterpart's)
+    method: bool = False  #: the paper's method of its family (what the others are compared with)
+
+
+#: The tabular learners, in the figures' and tables' order; the position is also the kernel's
+#: algorithm code (``obe.algorithms.tabular.hyper``): append, never reorder.
+TABULAR = (
+    Algorithm("ql", "QL", ensemble=False, colour=0),
+    Algorithm("oiql", "OIQL", ensemble=False, colour=1),
+    Algorithm("bql", "BQL", ensemble=True, colour=2),
+    Algorithm("oql", "OQL", ensemble=True, colour=3, method=True),
+)
+#: The deep learners, in order (DQN ~ QL, BDQN ~ BQL, ODQN ~ OQL share colours).
+DEEP = (
+    Algorithm("dqn", "DQN", ensemble=False, colour="ql"),
+    Algorithm("bdqn", "BDQN", ensemble=True, colour="bql"),
+    Algorithm("odqn", "ODQN", ensemble=True, colour="oql", method=True),
+)
+ALGORITHMS = {a.name: a for a in TABULAR + DEEP}
+
+
+def names(family: tuple[Algorithm, ...]) -> tuple[str, ...]:
+    """A family's names, in order."""
+    return tuple(a.name for a in family)
+
+
+def method(family: tuple[Algorithm, ...]) -> str:
+    """The family's paper method (exactly one is registered as such)."""
+    (m,) = [a.name for a in family if a.method]
+    return m
 
 
 # --------------------------------------------------------------------------- deep half

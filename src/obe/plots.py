@@ -11,18 +11,20 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
+from obe import catalog  # noqa: E402
 from obe.results import atomic_write_bytes  # noqa: E402
 
-#: Plain names: the paper's methods (OQL, ODQN) are not marked "(ours)", which in this artifact
-#: marks its own choices (config's [ours]; issue 35).
-LABEL = {"ql": "QL", "oiql": "OIQL", "bql": "BQL", "oql": "OQL",
-         "dqn": "DQN", "bdqn": "BDQN", "odqn": "ODQN"}
-ORDER = ["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"]
-_COLORS = dict(zip(["ql", "oiql", "bql", "oql"], sns.color_palette("colorblind", 4)))
-#: Each deep algorithm takes the colour of its tabular counterpart (DQN~QL, BDQN~BQL, ODQN~OQL).
-PALETTE = {**_COLORS, "dqn": _COLORS["ql"], "bdqn": _COLORS["bql"], "odqn": _COLORS["oql"]}
-#: Colours for an algorithm PALETTE does not know (the colorblind palette's other entries).
-_FALLBACK = sns.color_palette("colorblind", 10)[4:]
+#: Labels, order and colours from the registry (obe.catalog). Plain names: the paper's methods
+#: (OQL, ODQN) are not marked "(ours)", which in this artifact marks its own choices (issue 35).
+LABEL = {a.name: a.label for a in catalog.ALGORITHMS.values()}
+ORDER = list(catalog.ALGORITHMS)
+_PAL = sns.color_palette("colorblind", 10)
+_INDEX = {a.name: a.colour for a in catalog.ALGORITHMS.values() if isinstance(a.colour, int)}
+#: A registry colour is a palette index, or the algorithm whose colour it takes (DQN~QL, ...).
+PALETTE = {a.name: _PAL[_INDEX[a.colour] if isinstance(a.colour, str) else a.colour]
+           for a in catalog.ALGORITHMS.values()}
+#: Colours for an algorithm PALETTE does not know (the palette's entries no registered one has).
+_FALLBACK = [c for i, c in enumerate(_PAL) if i not in set(_INDEX.values())]
 
 
 def algo_order(algos) -> list[str]:

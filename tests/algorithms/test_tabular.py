@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from obe.algorithms.tabular import (
-    TabularHyper, definition1_target, evaluate_block, greedy_policy, init_block, oql_targets,
-    policy_return, reference_run, run_chunk,
+    ALGORITHMS, TabularHyper, definition1_target, evaluate_block, greedy_policy, init_block,
+    oql_targets, policy_return, reference_run, run_chunk,
 )
 from obe.environments import chain, frozen_lake, taxi
 from obe.operators import central_moment
@@ -98,7 +98,7 @@ def test_majority_vote_ties_are_uniform():
 
 
 # ----------------------------------------------------------------------------- behaviour
-@pytest.mark.parametrize("algo", ["ql", "oiql", "bql", "oql"])
+@pytest.mark.parametrize("algo", ALGORITHMS)  # the registry's: a new algorithm joins
 @pytest.mark.parametrize("model_fn", [chain, taxi, frozen_lake])
 def test_kernel_matches_reference_loop(algo, model_fn):
     model = model_fn()

@@ -15,11 +15,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from obe import results
+from obe import catalog, results
 from obe.analysis.statistics import format_steps, km_median, t_interval
 
 #: The paper's method in each half; probability of improvement is reported against it.
-METHOD = {"tabular": "oql", "deep": "odqn"}
+METHOD = {"tabular": catalog.method(catalog.TABULAR), "deep": catalog.method(catalog.DEEP)}
 
 
 def curves(runs: pd.DataFrame, ci: float = 0.95) -> pd.DataFrame:
@@ -108,7 +108,8 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
         if np.array_equal(a, b):
             probs.append(0.5)
             continue
-        u = np.count_nonzero(a[:, None] > b[None, :]) + 0.5 * np.count_nonzero(a[:, None] == b[None, :])
+        u = (np.count_nonzero(a[:, None] > b[None, :])
+             + 0.5 * np.count_nonzero(a[:, None] == b[None, :]))
         probs.append(np.float64(u) / (x.shape[0] * y.shape[0]))
     return np.mean(probs)
 
@@ -166,7 +167,7 @@ def summary_table(scores: pd.DataFrame, half: str, ci: float, reps: int, seed: i
                 "budget": int(g.budget.iloc[0]),
                 **_bootstrap_columns(iqm, iqm_ci, poi, poi_ci, algo, key),
             })
-    order = {a: i for i, a in enumerate(["ql", "oiql", "bql", "oql", "dqn", "bdqn", "odqn"])}
+    order = {a: i for i, a in enumerate(catalog.ALGORITHMS)}  # the registry's order
     df = pd.DataFrame(rows)
     df["_o"] = df.algo.map(order).fillna(99)
     return df.sort_values(["env", "_o"]).drop(columns="_o").reset_index(drop=True)

@@ -32,12 +32,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from obe import catalog
 from obe.analysis import aggregate
 from obe.analysis.statistics import format_steps, km_median, t_interval
 
 #: The paper's method: the conclusion compares every other algorithm's exponent with its one.
-METHOD = "oql"
-ALGO_ORDER = ("ql", "oiql", "bql", "oql")
+METHOD = catalog.method(catalog.TABULAR)
+ALGO_ORDER = catalog.names(catalog.TABULAR)
 #: Issue 24: the algorithms whose median time METHOD's is compared with, length by length.
 CROSSOVER_WITH = ("ql", "oiql")
 GROWTH = ("power law", "exponential", "too few lengths")
@@ -258,7 +259,7 @@ def crossover_value(r) -> str:
 
 
 def algo_label(algo: str) -> str:
-    return algo.upper()
+    return catalog.ALGORITHMS[algo].label if algo in catalog.ALGORITHMS else algo.upper()
 
 
 def ordered_algos(index) -> list[str]:

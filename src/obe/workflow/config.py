@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from obe import catalog
 from obe.catalog import is_device, whole_periods, with_network
 from obe.errors import ConfigError, _list
 from obe.results.files import _writable_dir
@@ -61,15 +62,26 @@ def _describe(err) -> str:
 _VALIDATORS: dict[tuple, object] = {}
 
 
+def with_registry(schema: dict) -> dict:
+    """The schema with its algorithm enums (``$defs``: ``tabular_algo``, ``deep_algo``) filled
+    from the registry (``obe.catalog``): the schema file leaves them empty, so a registered
+    algorithm is a valid config name without an edit there (issue 36 item 1)."""
+    defs = schema.get("$defs", {})
+    for key, family in (("tabular_algo", catalog.TABULAR), ("deep_algo", catalog.DEEP)):
+        if key in defs:
+            defs[key] = {"enum": list(catalog.names(family))}
+    return schema
+
+
 def _validator(schema_path: Path):
     path = Path(schema_path)
     try:
         stat = path.stat()
-    except OSError:
-        return strict_validator(read_yaml(path))  # read_yaml names the file in its error
+    except OSError:  # read_yaml names the file in its error
+        return strict_validator(with_registry(read_yaml(path)))
     key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _VALIDATORS:
-        _VALIDATORS[key] = strict_validator(read_yaml(path))
+        _VALIDATORS[key] = strict_validator(with_registry(read_yaml(path)))
     return _VALIDATORS[key]
 
 

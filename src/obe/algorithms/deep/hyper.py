@@ -4,9 +4,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from obe import catalog
+
 __all__ = ["ALGOS", "DeepHyper", "OPTIONAL", "OPTION_VALUES", "OPTION_ALGOS", "CONV_ENGINES"]
 
-ALGOS = ("dqn", "bdqn", "odqn")
+ALGOS = catalog.names(catalog.DEEP)
 
 #: How :class:`~obe.algorithms.deep.networks.ConvHeads` computes its training gradient:
 #: "autograd" (the default, every committed table) or "fused"

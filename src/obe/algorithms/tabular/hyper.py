@@ -6,11 +6,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+from obe import catalog
 from obe.operators import check_eta
 
-ALGORITHMS = ("ql", "oiql", "bql", "oql")
+ALGORITHMS = catalog.names(catalog.TABULAR)  # the registry's order is the kernel's codes
 _CODE = {name: i for i, name in enumerate(ALGORITHMS)}
-QL, OIQL, BQL, OQL = range(4)
+QL, OIQL, BQL, OQL = _CODE["ql"], _CODE["oiql"], _CODE["bql"], _CODE["oql"]
 
 # uniform slots consumed per step (every step consumes all of them, used or not)
 U_START, U_HEAD, U_EPS, U_RAND, U_TRANS, U_TIE = range(6)
@@ -49,7 +50,7 @@ class TabularHyper:
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
             raise ValueError(f"unknown tabular algorithm {self.algo!r}; known: {list(ALGORITHMS)}")
-        ensemble = self.algo in ("bql", "oql")
+        ensemble = catalog.ALGORITHMS[self.algo].ensemble
         if ensemble and self.n_members < 2:
             raise ValueError(f"{self.algo}: n_members (M) must be >= 2, got {self.n_members}")
         if not ensemble and self.n_members != 1:
