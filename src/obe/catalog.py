@@ -21,15 +21,26 @@ class Algorithm:
     colour: int | str  #: index into seaborn's colorblind palette, or the algorithm whose colour
     #                     it takes (a deep learner takes its tabular counterpart's)
     method: bool = False  #: the paper's method of its family (what the others are compared with)
+    #: tabular: the ``TabularHyper`` fields it reads (a run spec holds exactly these, so a new
+    #: algorithm never changes another's spec; ``obe.algorithms.tabular.hyper.RELEVANT``)
+    reads: tuple[str, ...] = ()
+
+
+_ALPHA = ("alpha_init", "alpha_exponent", "alpha_offset")  # every tabular learner's schedule
+_ENSEMBLE = ("alpha_counter", "head_draw", "eval_policy")   # the ensembles' readings
 
 
 #: The tabular learners, in the figures' and tables' order; the position is also the kernel's
 #: algorithm code (``obe.algorithms.tabular.hyper``): append, never reorder.
 TABULAR = (
-    Algorithm("ql", "QL", ensemble=False, colour=0),
-    Algorithm("oiql", "OIQL", ensemble=False, colour=1),
-    Algorithm("bql", "BQL", ensemble=True, colour=2),
-    Algorithm("oql", "OQL", ensemble=True, colour=3, method=True),
+    Algorithm("ql", "QL", ensemble=False, colour=0,
+              reads=("init_mean", "init_std", "epsilon_init", "epsilon_exponent") + _ALPHA),
+    Algorithm("oiql", "OIQL", ensemble=False, colour=1, reads=("init_value",) + _ALPHA),
+    Algorithm("bql", "BQL", ensemble=True, colour=2,
+              reads=("n_members", "init_mean", "init_std", "bootstrap_prob") + _ALPHA + _ENSEMBLE),
+    Algorithm("oql", "OQL", ensemble=True, colour=3, method=True,
+              reads=("n_members", "eta", "init_mean", "init_std", "oql_policy") + _ALPHA
+              + _ENSEMBLE + ("qe_terminal", "qe_init")),
 )
 #: The deep learners, in order (DQN ~ QL, BDQN ~ BQL, ODQN ~ OQL share colours).
 DEEP = (

@@ -31,11 +31,16 @@ def test_the_lists_are_the_registrys():
 
 def test_every_registered_name_has_its_entries():
     """Where an algorithm's own code lives: a missing entry is named here."""
-    missing = [f"obe.algorithms.tabular.hyper.RELEVANT: {a}" for a in catalog.names(catalog.TABULAR)
-               if a not in tabular_hyper.RELEVANT]
-    missing += [f"obe.algorithms.deep.agents.AGENTS: {a}" for a in catalog.names(catalog.DEEP)
-                if a not in agents.AGENTS]
+    missing = [f"obe.algorithms.deep.agents.AGENTS: {a}" for a in catalog.names(catalog.DEEP)
+               if a not in agents.AGENTS]
     assert not missing, missing
+    fields = {f.name for f in dataclasses.fields(tabular_hyper.TabularHyper)} - {"algo"}
+    for a in catalog.TABULAR:  # what it reads are TabularHyper fields, listed once each
+        assert set(a.reads) <= fields and len(set(a.reads)) == len(a.reads), a.name
+        assert tabular_hyper.RELEVANT[a.name] == set(a.reads)
+    # every field is read by some algorithm, and the fields added with a default are OQL's
+    assert set().union(*tabular_hyper.RELEVANT.values()) == fields
+    assert set(tabular_hyper.OPTIONAL) <= tabular_hyper.RELEVANT["oql"]
     for family in (catalog.TABULAR, catalog.DEEP):
         assert sum(a.method for a in family) == 1
         for a in family:  # a borrowed colour names a registered algorithm with its own index

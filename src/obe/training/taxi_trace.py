@@ -24,9 +24,10 @@ import numba
 import numpy as np
 import pandas as pd
 
-from obe.algorithms.tabular import (TabularHyper, draw_uniforms, evaluate_block, init_block,
-                                    qe_restart_state)
-from obe.algorithms.tabular.kernel import _act, _begin_step, _end_step, _transition_update
+from obe.algorithms.tabular import TabularHyper, draw_uniforms, evaluate_block, init_block
+from obe.algorithms.tabular.kernel import (I_HEAD_STEP, I_HORIZON, P_MAX_REWARD, _act,
+                                           _begin_step, _end_step, _transition_update,
+                                           kernel_params)
 from obe.catalog import TRACE_PHASES as PHASES
 from obe.catalog import TRACE_SNAPSHOT as SNAPSHOT
 from obe.catalog import TRACE_WINDOW as WINDOW
@@ -65,12 +66,10 @@ def live_pairs(model: TabularMDP) -> np.ndarray:
 
 # --------------------------------------------------------------------------- traced kernel
 @numba.njit(cache=True)
-def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset,
+def _traced_chunk(q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset,
                   first_max, step0, uniforms, next_state, cum_prob, reward, terminal, start_cum,
-                  horizon, gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member, head_step,
-                  oql_mean, eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count, qe_restart,
-                  n_pass, pair_of, goal_action, visits, tries, entries, first_hold3, first_adj3,
-                  first_try3, last_entry, window):
+                  real, ints, ret_sum, ret_count, n_pass, pair_of, goal_action, visits, tries,
+                  entries, first_hold3, first_adj3, first_try3, last_entry, window):
     """``_run_chunk``'s loop (one seed after the other) with the mechanism's counters."""
     B, T, _ = uniforms.shape
     M, A = q.shape[1], q.shape[3]
@@ -79,10 +78,10 @@ def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, nee
         rates = np.empty(M + 1)
         for t in range(T):
             u = uniforms[b, t]
-            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step)
+            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M,
+                        ints[I_HEAD_STEP])
             s = s_cur[b]
-            a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
-                     scratch)
+            a = _act(q[b], q_e[b], n_s[b], s, head[b], u, real, ints, scratch)
             now = step0 + t + 1
             j = pair_of[s]
             if j >= 0:
@@ -93,16 +92,16 @@ def _traced_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, nee
                     tries[b, j] += 1
                     if n_pass[s] == 3 and first_try3[b] < 0:
                         first_try3[b] = now
-            s2, r, done = _transition_update(code, q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
-                                             next_state, cum_prob, reward, terminal, gamma, eta,
-                                             alpha_init, alpha_exp, alpha_offset, per_member,
-                                             boot_p, scratch, rates, qe_restart)
+            s2, r, done = _transition_update(q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
+                                             next_state, cum_prob, reward, terminal, real, ints,
+                                             scratch, rates)
             if done:
                 entries[b, min((now - 1) // window, entries.shape[1] - 1), n_pass[s]] += 1
                 last_entry[b] = now
             if n_pass[s2] == 3 and first_hold3[b] < 0:
                 first_hold3[b] = now
-            _end_step(b, r, done, now, ep_ret, t_ep, first_max, max_reward, horizon, ret_sum,
+            _end_step(b, r, done, now, ep_ret, t_ep, first_max, real[P_MAX_REWARD],
+                      ints[I_HORIZON], ret_sum,
                       ret_count, need_reset)
             s_cur[b] = s2
 
@@ -127,21 +126,16 @@ def traced_run(hyper: TabularHyper, model: TabularMDP, seeds, n_steps: int,
     start_cum = np.cumsum(model.start)
     start_cum[-1] = 1.0
     live = live_pairs(model)
+    real, ints = kernel_params(hyper, model)
     snaps = []
     for _ in range(n_steps // snapshot_every):
         u = draw_uniforms(rngs, snapshot_every, hyper.n_slots)
-        _traced_chunk(hyper.code, state.q, state.q_e, state.n_sa, state.n_upd, state.n_s,
-                      state.s, state.head, state.t_ep, state.ep_return, state.need_reset,
+        _traced_chunk(state.q, state.q_e, state.n_sa, state.n_upd, state.n_s, state.s,
+                      state.head, state.t_ep, state.ep_return, state.need_reset,
                       state.first_max, state.step, u, model.next_state, model.cum_prob,
-                      model.reward, model.terminal, start_cum, model.horizon, model.gamma,
-                      hyper.eta, hyper.alpha_init, hyper.alpha_exponent,
-                      float(hyper.alpha_offset), hyper.alpha_counter == "member_update",
-                      hyper.head_draw == "step", hyper.oql_policy == "mean",
-                      hyper.epsilon_init, hyper.epsilon_exponent, hyper.bootstrap_prob,
-                      model.max_reward - 1e-9, ret_sum, ret_count,
-                      qe_restart_state(hyper, model), n_pass, pair_of, actions, visits, tries,
-                      entries, firsts["hold3"], firsts["adj3"], firsts["try3"],
-                      firsts["last_entry"], WINDOW)
+                      model.reward, model.terminal, start_cum, real, ints, ret_sum, ret_count,
+                      n_pass, pair_of, actions, visits, tries, entries, firsts["hold3"],
+                      firsts["adj3"], firsts["try3"], firsts["last_entry"], WINDOW)
         state.step += snapshot_every
         snaps.append((state.step, snapshot(state, states, actions, live)))
     return {"state": state, "visits": visits, "tries": tries, "entries": entries,

@@ -120,16 +120,8 @@ OPTIONS = {
 #: changes no earlier spec; a spec without it runs the baseline value.
 OPTIONAL = {"qe_terminal": "absorbing", "qe_init": 0.0}
 
-_ALPHA = {"alpha_init", "alpha_exponent", "alpha_offset"}
-_ENSEMBLE = {"alpha_counter", "head_draw", "eval_policy"}
-#: The hyper-parameters each algorithm reads.
-RELEVANT = {
-    "ql": {"init_mean", "init_std", "epsilon_init", "epsilon_exponent"} | _ALPHA,
-    "oiql": {"init_value"} | _ALPHA,
-    "bql": {"n_members", "init_mean", "init_std", "bootstrap_prob"} | _ALPHA | _ENSEMBLE,
-    "oql": ({"n_members", "eta", "init_mean", "init_std", "oql_policy"} | _ALPHA | _ENSEMBLE
-            | set(OPTIONAL)),
-}
+#: The hyper-parameters each algorithm reads: its registry entry's ``reads`` (obe.catalog).
+RELEVANT = {a.name: set(a.reads) for a in catalog.TABULAR}
 #: Values of the fields an algorithm never reads (see TabularHyper.from_relevant).
 INERT = dict(n_members=1, eta=0.0, init_mean=0.0, init_std=0.0, init_value=0.0, alpha_init=1.0,
              alpha_exponent=0.0, epsilon_init=0.0, epsilon_exponent=0.0, bootstrap_prob=1.0,

@@ -14,6 +14,41 @@ from obe.algorithms.tabular.hyper import (BQL, N_FIXED_SLOTS, OIQL, QL, U_EPS, U
 from obe.environments.tabular import TabularMDP
 
 
+# --------------------------------------------------------------------------- parameters
+#: The kernel's parameters, packed (issue 36 item 2): one float64 array (``real``) and one int64
+#: array (``ints``) with named slots, built by :func:`kernel_params` from the hyper-parameters
+#: and the model. A new hyper-parameter is one more slot here and one line there: no kernel
+#: signature changes (the kernel, the mechanism trace and their callers pass the two arrays).
+(P_GAMMA, P_ETA, P_ALPHA_INIT, P_ALPHA_EXP, P_ALPHA_OFFSET, P_EPS_INIT, P_EPS_EXP, P_BOOT_P,
+ P_MAX_REWARD) = range(9)
+N_REAL = 9
+I_CODE, I_HORIZON, I_PER_MEMBER, I_HEAD_STEP, I_OQL_MEAN, I_QE_RESTART = range(6)
+N_INT = 6
+
+
+def kernel_params(hyper: TabularHyper, model: TabularMDP) -> tuple[np.ndarray, np.ndarray]:
+    """(real, ints): every scalar the kernel reads, in its slot (the same float64 and integer
+    values the kernel took as separate arguments before, so the same bits)."""
+    real = np.empty(N_REAL)
+    real[P_GAMMA] = model.gamma
+    real[P_ETA] = hyper.eta
+    real[P_ALPHA_INIT] = hyper.alpha_init
+    real[P_ALPHA_EXP] = hyper.alpha_exponent
+    real[P_ALPHA_OFFSET] = hyper.alpha_offset
+    real[P_EPS_INIT] = hyper.epsilon_init
+    real[P_EPS_EXP] = hyper.epsilon_exponent
+    real[P_BOOT_P] = hyper.bootstrap_prob
+    real[P_MAX_REWARD] = model.max_reward - 1e-9  # "saw the max reward": r >= max - 1e-9
+    ints = np.empty(N_INT, np.int64)
+    ints[I_CODE] = hyper.code
+    ints[I_HORIZON] = model.horizon
+    ints[I_PER_MEMBER] = hyper.alpha_counter == "member_update"
+    ints[I_HEAD_STEP] = hyper.head_draw == "step"
+    ints[I_OQL_MEAN] = hyper.oql_policy == "mean"
+    ints[I_QE_RESTART] = qe_restart_state(hyper, model)
+    return real, ints
+
+
 # --------------------------------------------------------------------------- state
 @dataclass
 class BlockState:
@@ -108,14 +143,15 @@ def _argmax_tie(row, u):
 
 
 @numba.njit(cache=True)
-def _act(code, q, q_e, n_s, s, head, u, eps_init, eps_exp, oql_mean, scratch):
+def _act(q, q_e, n_s, s, head, u, real, ints, scratch):
     """Behaviour policy. QL: epsilon-greedy; OIQL: greedy; BQL: greedy on the current
     head; OQL: greedy on Q~_head + Q_E (the optimistic policy pi_o of Sec. II-A d) or, with
     ``oql_mean``, on mean_m Q~_m + Q_E (pi_o with an unindexed Q~)."""
     M, A = q.shape[0], q.shape[2]
+    code, oql_mean = ints[I_CODE], ints[I_OQL_MEAN]
     if code == QL:
         n_s[s] += 1
-        eps = eps_init * n_s[s] ** (-eps_exp)
+        eps = real[P_EPS_INIT] * n_s[s] ** (-real[P_EPS_EXP])
         if u[U_EPS] < eps:
             return min(int(u[U_RAND] * A), A - 1)
         return _argmax_tie(q[0, s], u[U_TIE])
@@ -240,11 +276,11 @@ def _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_
 
 
 @numba.njit(cache=True, inline="always")
-def _transition_update(code, q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob, reward,
-                       terminal, gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member,
-                       boot_p, scratch, rates, qe_restart):
+def _transition_update(q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob, reward, terminal,
+                       real, ints, scratch, rates):
     """One seed's transition from (s, a) drawn from ``u`` and its algorithm's update (``q``,
     ``q_e``, ``n_sa``, ``n_upd`` are the seed's own slices). Returns (s2, r, done)."""
+    code, gamma, boot_p = ints[I_CODE], real[P_GAMMA], real[P_BOOT_P]
     K = next_state.shape[2]
     k = 0
     while k < K - 1 and cum_prob[s, a, k] <= u[U_TRANS]:
@@ -252,14 +288,15 @@ def _transition_update(code, q, q_e, n_sa, n_upd, s, a, u, next_state, cum_prob,
     s2 = next_state[s, a, k]
     r = reward[s, a, k]
     done = terminal[s2]
-    _learning_rates(code, n_sa, n_upd, s, a, u, boot_p, alpha_init, alpha_exp, alpha_offset,
-                    per_member, rates)
+    _learning_rates(code, n_sa, n_upd, s, a, u, boot_p, real[P_ALPHA_INIT], real[P_ALPHA_EXP],
+                    real[P_ALPHA_OFFSET], ints[I_PER_MEMBER], rates)
     if code == QL or code == OIQL:
         _update_ql(q, s, a, r, s2, done, rates[0], gamma)
     elif code == BQL:
         _update_bql(q, s, a, r, s2, done, rates, gamma, u, boot_p)
     else:
-        _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, eta, scratch, qe_restart)
+        _update_oql(q, q_e, s, a, r, s2, done, rates, gamma, real[P_ETA], scratch,
+                    ints[I_QE_RESTART])
     return s2, r, done
 
 
@@ -279,10 +316,9 @@ def _end_step(b, r, done, now, ep_ret, t_ep, first_max, max_reward, horizon, ret
 
 
 @numba.njit(cache=True, parallel=True)
-def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
-               step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, horizon,
-               gamma, eta, alpha_init, alpha_exp, alpha_offset, per_member, head_step, oql_mean,
-               eps_init, eps_exp, boot_p, max_reward, ret_sum, ret_count, qe_restart):
+def _run_chunk(q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_reset, first_max,
+               step0, uniforms, next_state, cum_prob, reward, terminal, start_cum, real, ints,
+               ret_sum, ret_count):
     B, T, _ = uniforms.shape
     M, A = q.shape[1], q.shape[3]
     for b in numba.prange(B):
@@ -290,16 +326,15 @@ def _run_chunk(code, q, q_e, n_sa, n_upd, n_s, s_cur, head, t_ep, ep_ret, need_r
         rates = np.empty(M + 1)
         for t in range(T):
             u = uniforms[b, t]
-            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M, head_step)
+            _begin_step(b, u, need_reset, s_cur, head, t_ep, ep_ret, start_cum, M,
+                        ints[I_HEAD_STEP])
             s = s_cur[b]
-            a = _act(code, q[b], q_e[b], n_s[b], s, head[b], u, eps_init, eps_exp, oql_mean,
-                     scratch)
-            s2, r, done = _transition_update(code, q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
-                                             next_state, cum_prob, reward, terminal, gamma, eta,
-                                             alpha_init, alpha_exp, alpha_offset, per_member,
-                                             boot_p, scratch, rates, qe_restart)
-            _end_step(b, r, done, step0 + t + 1, ep_ret, t_ep, first_max, max_reward, horizon,
-                      ret_sum, ret_count, need_reset)
+            a = _act(q[b], q_e[b], n_s[b], s, head[b], u, real, ints, scratch)
+            s2, r, done = _transition_update(q[b], q_e[b], n_sa[b], n_upd[b], s, a, u,
+                                             next_state, cum_prob, reward, terminal, real, ints,
+                                             scratch, rates)
+            _end_step(b, r, done, step0 + t + 1, ep_ret, t_ep, first_max, real[P_MAX_REWARD],
+                      ints[I_HORIZON], ret_sum, ret_count, need_reset)
             s_cur[b] = s2
 
 
@@ -314,13 +349,9 @@ def run_chunk(hyper: TabularHyper, model: TabularMDP, state: BlockState, step_rn
     uniforms = draw_uniforms(step_rngs, n_steps, hyper.n_slots)
     start_cum = np.cumsum(model.start)
     start_cum[-1] = 1.0
-    _run_chunk(hyper.code, state.q, state.q_e, state.n_sa, state.n_upd, state.n_s, state.s,
-               state.head, state.t_ep, state.ep_return, state.need_reset, state.first_max,
-               state.step, uniforms, model.next_state, model.cum_prob, model.reward,
-               model.terminal, start_cum, model.horizon, model.gamma, hyper.eta,
-               hyper.alpha_init, hyper.alpha_exponent, float(hyper.alpha_offset),
-               hyper.alpha_counter == "member_update", hyper.head_draw == "step",
-               hyper.oql_policy == "mean", hyper.epsilon_init, hyper.epsilon_exponent,
-               hyper.bootstrap_prob, model.max_reward - 1e-9, ret_sum, ret_count,
-               qe_restart_state(hyper, model))
+    real, ints = kernel_params(hyper, model)
+    _run_chunk(state.q, state.q_e, state.n_sa, state.n_upd, state.n_s, state.s, state.head,
+               state.t_ep, state.ep_return, state.need_reset, state.first_max, state.step,
+               uniforms, model.next_state, model.cum_prob, model.reward, model.terminal,
+               start_cum, real, ints, ret_sum, ret_count)
     state.step += n_steps
