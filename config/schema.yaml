@@ -62,6 +62,20 @@ $defs:
     oiql_init: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
     steps: {$ref: "#/$defs/positive_int"}
     eval_every: {$ref: "#/$defs/positive_int"}
+  toy_text_env:             # any other tabular env: a gymnasium toy-text env read from its
+    type: object            # transition table P (obe.environments.tabular.toy_text; issue 36)
+    additionalProperties: false
+    required: [model, oiql_init, steps, eval_every]
+    properties:
+      <<: *env_common
+      model:
+        type: object
+        additionalProperties: false
+        required: [gym_id]
+        properties:
+          gym_id: {type: string, pattern: "^[A-Za-z0-9_./:-]+-v[0-9]+$"}  # e.g. CliffWalking-v1
+          gamma: {$ref: "#/$defs/gamma"}
+          horizon: {$ref: "#/$defs/positive_int"}  # needed where the env registers no time limit
 properties:
   output_root: {type: string, minLength: 1}
   figures_dir: {type: string, minLength: 1}
@@ -105,7 +119,7 @@ properties:
           qe_init: {type: number, minimum: -1.0e+6, maximum: 1.0e+6}
       envs:
         type: object
-        additionalProperties: false
+        additionalProperties: {$ref: "#/$defs/toy_text_env"}  # any other name: a toy-text env
         minProperties: 1
         properties:
           chain:

@@ -19,6 +19,7 @@ __all__ = [
     "chain",
     "taxi",
     "frozen_lake",
+    "toy_text",
     "TAXI_GRID",
     "make_model",
     "MODEL_BUILDERS",
@@ -252,18 +253,20 @@ def taxi(grid: tuple[str, ...] = TAXI_GRID, success_prob: float = 0.9,
 
 
 # --------------------------------------------------------------------------- frozen lake
-def frozen_lake(env_id: str = "FrozenLake8x8-v1", gamma: float = 0.99) -> TabularMDP:
-    """Gymnasium's own FrozenLake (8x8, slippery), read from its transition table.
-
-    Nothing is retyped: successors, probabilities, rewards and termination come
-    from ``env.unwrapped.P``; the horizon is the registered time limit (200).
-    A state is terminal when gymnasium marks the transitions into it terminated
-    (holes and the goal).
-    """
+def _gym_table(env_id: str):
+    """A gymnasium toy-text env's own tables: (transitions[s][a] = [(p, s', r)], terminal,
+    start distribution, registered time limit or None, the unwrapped env). Nothing is retyped:
+    successors, probabilities, rewards and termination come from ``env.unwrapped.P``; a state is
+    terminal when gymnasium marks the transitions into it terminated."""
     import gymnasium as gym
 
     env = gym.make(env_id)
-    P = env.unwrapped.P
+    u = env.unwrapped
+    if not (hasattr(u, "P") and hasattr(u, "initial_state_distrib")):
+        env.close()
+        raise ValueError(f"{env_id}: not a toy-text env with a transition table "
+                         "(env.unwrapped.P and initial_state_distrib)")
+    P = u.P
     S = env.observation_space.n
     terminal = np.zeros(S, bool)
     for s in range(S):
@@ -271,13 +274,35 @@ def frozen_lake(env_id: str = "FrozenLake8x8-v1", gamma: float = 0.99) -> Tabula
             for (_, s2, _, term) in P[s][a]:
                 terminal[s2] |= term
     trans = [[[(p, s2, r) for (p, s2, r, _) in P[s][a]] for a in sorted(P[s])] for s in range(S)]
-    start = np.asarray(env.unwrapped.initial_state_distrib, float)
+    start = np.asarray(u.initial_state_distrib, float)
     horizon = env.spec.max_episode_steps
-    desc = ["".join(c.decode() for c in row) for row in env.unwrapped.desc]
     env.close()
+    return trans, terminal, start, horizon, u
+
+
+def frozen_lake(env_id: str = "FrozenLake8x8-v1", gamma: float = 0.99) -> TabularMDP:
+    """Gymnasium's own FrozenLake (8x8, slippery), read from its transition table (holes and
+    the goal terminal); the horizon is the registered time limit (200)."""
+    trans, terminal, start, horizon, u = _gym_table(env_id)
+    desc = ["".join(c.decode() for c in row) for row in u.desc]
     return _from_lists("frozenlake", trans, terminal, start, horizon, gamma, 1.0,
                        {"desc": desc, "env_id": env_id,
                         "actions": ["left", "down", "right", "up"]})
+
+
+def toy_text(name: str, gym_id: str, gamma: float = 0.99, horizon: int | None = None
+             ) -> TabularMDP:
+    """Any gymnasium toy-text environment that exposes its transition table (``P``), by config
+    alone (``tabular.envs.<name>.model.gym_id``; issue 36 item 4). The horizon is the config's,
+    else the registered time limit (an env without one needs the config's); the maximal
+    reward ("saw the max reward") is the largest reward in the table."""
+    trans, terminal, start, limit, _ = _gym_table(gym_id)
+    if horizon is None and limit is None:
+        raise ValueError(f"{gym_id} registers no time limit: set tabular/envs/{name}/model/"
+                         "horizon")
+    max_reward = max(r for row in trans for entries in row for (_, _, r) in entries)
+    return _from_lists(name, trans, terminal, start, horizon or limit, gamma, max_reward,
+                       {"env_id": gym_id})
 
 
 MODEL_BUILDERS = {"chain": chain, "taxi": taxi, "frozenlake": frozen_lake}
@@ -285,6 +310,9 @@ MODEL_BUILDERS = {"chain": chain, "taxi": taxi, "frozenlake": frozen_lake}
 
 def make_model(name: str, **kwargs) -> TabularMDP:
     """Build a tabular model by its config name (``chain``, ``taxi``, ``frozenlake``)."""
+    if name not in MODEL_BUILDERS and "gym_id" in kwargs:
+        return toy_text(name, **kwargs)
     if name not in MODEL_BUILDERS:
-        raise ValueError(f"unknown tabular environment {name!r}; known: {sorted(MODEL_BUILDERS)}")
+        raise ValueError(f"unknown tabular environment {name!r}; known: {sorted(MODEL_BUILDERS)}"
+                         " or any name whose model names a toy-text gym_id")
     return MODEL_BUILDERS[name](**kwargs)
