@@ -204,6 +204,7 @@ localrules:
     fig3_returns_deep,
     fig3_time_to_max_deep,
     fig3,
+    fig_time_to_max_km,
     report,
     run_info,
     reproduction_check,

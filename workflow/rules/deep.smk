@@ -27,6 +27,7 @@ DEEP_RUNS = [p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID els
 DEEP_FIGURES = (
     [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_returns_{lab}.{{ext}}")]
     + [p for lab in DEEP_LABELS for p in both(f"{F}/fig3_time_to_max_{lab}.{{ext}}")]
+    + both(f"{F}/fig_time_to_max_km.{{ext}}")
     + [f"{F}/table_deep_summary.md", f"{F}/table_deep_summary.csv"]
     + [f"{F}/table_deep_pairs.md", f"{F}/table_deep_pairs.csv"]
     + [f"{F}/table_summary.md", f"{F}/table_summary.csv"]
@@ -390,3 +391,28 @@ rule fig3:
     shell:
         "python -m obe plot fig3 --envs {params.envs} --curves {input.curves} "
         "--scores {input.scores} --out {output} > {log} 2>&1"
+
+
+rule fig_time_to_max_km:
+    """Time to the maximum reward as Kaplan-Meier survival curves, every env (issue 35 item 4):
+    the censored times that Fig. 3's boxes draw at the budget."""
+    input:
+        scores=[f"{R}/summary/tabular/{e}_scores.csv.gz" for e in TAB_ENVS]
+        + [f"{R}/summary/deep/{lab}_scores.csv.gz" for lab in DEEP_LABELS],
+        info=RUN_INFO,
+    output:
+        report(
+            f"{F}/fig_time_to_max_km.{{ext}}",
+            caption="../report/time_to_max_km.rst",
+            category="Fig. 3",
+            subcategory="Steps to max reward: survival curves",
+        ),
+    log:
+        f"{R}/logs/fig_time_to_max_km/{{ext}}.log",
+    conda:
+        "../../envs/obe.yaml"
+    params:
+        envs=TAB_ENVS + DEEP_LABELS,
+    shell:
+        "python -m obe plot time_to_max_km --envs {params.envs} --scores {input.scores} "
+        "--out {output} > {log} 2>&1"

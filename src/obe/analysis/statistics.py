@@ -48,12 +48,15 @@ def _first_below_half(times: np.ndarray, surv: np.ndarray) -> float:
     return float(times[idx[0]]) if idx.size else math.nan
 
 
-def km_median(times, reached, ci: float = 0.95) -> KMMedian:
-    """Kaplan-Meier median and its ``ci`` interval (see the module docstring for the method).
+def km_survival(times, reached, ci: float = 0.95):
+    """The Kaplan-Meier survival function of the time to the max reward, for drawing: (t, S, lo,
+    hi) at the event times (S(t): the share of seeds that have not seen it by step t; lo, hi:
+    its pointwise ``ci`` band, log-log, as :func:`km_median` uses). Checks as km_median."""
+    t, r = _km_input(times, reached, ci)
+    return _km(t, r, ci)
 
-    ``times``: per seed the step the far reward was first seen, or the budget (censoring time)
-    where ``reached`` is false.
-    """
+
+def _km_input(times, reached, ci):
     t = np.asarray(times, float)
     r = np.asarray(reached, bool)
     if t.ndim != 1 or t.shape != r.shape:
@@ -65,6 +68,10 @@ def km_median(times, reached, ci: float = 0.95) -> KMMedian:
         raise ValueError("km_median: times must be finite and >= 0")
     if not 0 < ci < 1:
         raise ValueError(f"km_median: ci must be in (0, 1), got {ci}")
+    return t, r
+
+
+def _km(t, r, ci):
     sf = stats.ecdf(stats.CensoredData(uncensored=t[r], right=t[~r])).sf
     q, s = sf.quantiles, sf.probabilities
     with warnings.catch_warnings():
@@ -74,6 +81,17 @@ def km_median(times, reached, ci: float = 0.95) -> KMMedian:
         band = sf.confidence_interval(confidence_level=ci, method="log-log")
         lo, hi = band.low.evaluate(q), band.high.evaluate(q)
     lo, hi = np.where(np.isnan(lo), s, lo), np.where(np.isnan(hi), s, hi)
+    return q, s, lo, hi
+
+
+def km_median(times, reached, ci: float = 0.95) -> KMMedian:
+    """Kaplan-Meier median and its ``ci`` interval (see the module docstring for the method).
+
+    ``times``: per seed the step the far reward was first seen, or the budget (censoring time)
+    where ``reached`` is false.
+    """
+    t, r = _km_input(times, reached, ci)
+    q, s, lo, hi = _km(t, r, ci)
     return KMMedian(median=_first_below_half(q, s), ci_low=_first_below_half(q, lo),
                     ci_high=_first_below_half(q, hi), n=int(t.size),
                     fraction_censored=float(1 - r.mean()))

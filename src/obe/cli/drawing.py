@@ -47,6 +47,14 @@ def cmd_plot(args) -> None:
 
         plots.figure_deep_width(read_csv(args.table, "deep width table", columns=COLUMNS),
                                 args.out)
+    elif args.kind == "time_to_max_km":
+        from obe.analysis.survival import figure_time_to_max_km
+
+        envs = args.envs or []
+        need("--envs", envs, None)
+        need("--scores", args.scores, len(envs))
+        figure_time_to_max_km({e: summary("scores", s, e) for e, s in zip(envs, args.scores)},
+                              envs, args.out)
     elif args.kind == "fig3":
         envs = args.envs or []
         need("--envs", envs, None)
@@ -79,7 +87,8 @@ def add_subcommands(sub) -> None:
     """Register ``plot`` and ``report`` on the ``python -m obe`` parser ``sub``."""
     pl = sub.add_parser("plot", help="draw one figure from summary tables")
     pl.add_argument("kind", choices=["entropic_map", "returns", "time_to_max", "fig3",
-                                     "sensitivity", "deep_readings", "deep_width"])
+                                     "time_to_max_km", "sensitivity", "deep_readings",
+                                     "deep_width"])
     pl.add_argument("--table", help="sensitivity, deep_width: the table (.csv)")
     pl.add_argument("--env")
     pl.add_argument("--envs", nargs="+")

@@ -85,9 +85,31 @@ def _validator(schema_path: Path):
     return _VALIDATORS[key]
 
 
+def _unknown_tabular_envs(config: dict, source: str, schema: dict) -> None:
+    """A tabular env the schema does not name is a gymnasium toy-text env only if its model
+    gives a ``gym_id``; any other unknown name is one line naming it (not the toy-text block's
+    missing keys, which would send its writer looking for the wrong fix)."""
+    envs = config.get("tabular", {}).get("envs") if isinstance(config.get("tabular"), dict) \
+        else None
+    try:
+        known = sorted(schema["properties"]["tabular"]["properties"]["envs"]["properties"])
+    except (KeyError, TypeError):
+        return
+    if not isinstance(envs, dict):
+        return
+    bad = [name for name, block in envs.items() if name not in known and not (
+        isinstance(block, dict) and isinstance(block.get("model"), dict)
+        and "gym_id" in block["model"])]
+    if bad:
+        raise ConfigError(f"{source}: tabular/envs: unknown key(s) "
+                          f"{', '.join(repr(b) for b in bad)}; allowed: {', '.join(known)}, or "
+                          "any other name whose model gives a gymnasium toy-text gym_id")
+
+
 def validate(config: dict, source: str = "config", schema_path: Path = SCHEMA) -> dict:
     """Validate ``config`` in place; raise :class:`ConfigError` naming the offending key."""
     validator = _validator(schema_path)
+    _unknown_tabular_envs(config, source, validator.schema)
     errors = sorted(validator.iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
     if errors:  # one line per problem: "<source>: <key path>: <what is wrong; what is allowed>"
         raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
