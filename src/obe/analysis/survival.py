@@ -14,11 +14,12 @@ import numpy as np
 import pandas as pd
 
 from obe.analysis.statistics import km_survival
-from obe.plots import ENV_TITLE, _style, algo_order, color, label, plt, save
 
 
 def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = 0.95, legend: bool = False):
     """One env: every algorithm's S(t) with its band, to the env's budget."""
+    from obe.plots import ENV_TITLE, algo_order, color, label
+
     budget = float(scores.budget.max())
     for algo in algo_order(scores.algo):
         g = scores[scores.algo == algo]
@@ -44,6 +45,10 @@ def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = 0.95, legend:
 def figure_time_to_max_km(scores: dict[str, pd.DataFrame], envs: list[str], path,
                           ci: float = 0.95) -> None:
     """One panel per env: the share of seeds that have not yet seen the maximum reward."""
+    from obe.plots import _style, save  # matplotlib (Agg) only where a figure is drawn
+
+    import matplotlib.pyplot as plt
+
     _style()
     fig, axes = plt.subplots(1, len(envs), figsize=(3.2 * len(envs), 3.4), squeeze=False)
     for j, env in enumerate(envs):
