@@ -250,8 +250,9 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
         if note("taxi"):
             measured += "; " + note("taxi")
         claims.append({
-            "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve, "
-                     "CIs not overlapping)",
+            "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve; "
+                     + ("tested here as ODQN - BDQN on the curve mean, paired by seed, its 95% CI "
+                        "above 0)" if pairs is not None else "CIs not overlapping)"),
             "measured": measured, "verdict": verdict})
     if "acrobot" in envs:
         o, b = _row(summary, "acrobot", "odqn"), _row(summary, "acrobot", "bdqn")
