@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from obe import catalog
 from obe.report_resources import (CLAIM_TARGETS, _machines_for,  # noqa: F401 - re-exported
                                    job_machines, resources_table)
 from obe.results import atomic_write_text
@@ -116,13 +117,44 @@ def tabular_claim_checks(summary: pd.DataFrame) -> list[dict]:
     return checks
 
 
+#: The claims about OQL against the others, and the statistic each compares baseline by baseline
+#: (issue 35 item 2: a claim against "the other algorithms" fails if one baseline beats OQL, so
+#: its row also says, per baseline, in how many envs OQL is ahead of it).
+_PER_BASELINE = {
+    "auc_best": ("AUC above", "auc", 1),
+    "time_to_max": ("median steps to max below", "median_steps_to_max", -1),
+    "fast_all": ("median steps to max below", "median_steps_to_max", -1),
+}
+
+
+def per_baseline(summary: pd.DataFrame, cid: str) -> str:
+    """For a claim of OQL against the others: per baseline, the envs (of the claim's) where OQL
+    is ahead on the claim's statistic, e.g. "OQL's AUC above QL's in 1 of 3 envs (frozenlake)"."""
+    what, col, sign = _PER_BASELINE[cid]
+    envs = [e for e in dict.fromkeys(summary.env)
+            if TABULAR_CLAIMS[cid][1] is None or e in TABULAR_CLAIMS[cid][1]]
+    method = catalog.method(catalog.TABULAR)
+    parts = []
+    for algo in [a for a in dict.fromkeys(summary.algo) if a != method]:
+        ahead = [e for e in envs if sign * (_row(summary, e, method)[col]
+                                            - _row(summary, e, algo)[col]) > 0]
+        name = catalog.ALGORITHMS[algo].label if algo in catalog.ALGORITHMS else algo.upper()
+        where = f" ({', '.join(ahead)})" if ahead else ""
+        parts.append(f"{name}'s in {len(ahead)} of {len(envs)} envs{where}")
+    tie = " (two censored medians, both the budget, are a tie)" if col != "auc" else ""
+    return f"per baseline, OQL's {what} " + ", ".join(parts) + tie
+
+
 def tabular_claims(summary: pd.DataFrame) -> list[dict]:
     """Claims of Sec. III-A about the tabular algorithms, checked on the summary table."""
     checks = tabular_claim_checks(summary)
     claims = []
     for cid, (text, _) in TABULAR_CLAIMS.items():
         mine = [c for c in checks if c["claim"] == cid]
-        claims.append({"claim": text, "measured": "; ".join(c["note"] for c in mine),
+        measured = "; ".join(c["note"] for c in mine)
+        if cid in _PER_BASELINE:
+            measured += "; " + per_baseline(summary, cid)
+        claims.append({"claim": text, "measured": measured,
                        "verdict": _verdict(c["holds"] for c in mine)})
     return claims
 

@@ -329,3 +329,20 @@ def test_the_conclusions_finds_high_values_fast_is_checked_on_every_env():
     claim = next(c for c in tabular_claims(pd.DataFrame(rows)) if "all the problems" in c["claim"])
     assert claim["verdict"] == "partly" and "frozenlake: median steps to max OQL 5,000" in \
         claim["measured"]
+
+
+def test_the_claims_against_the_others_say_it_baseline_by_baseline():
+    """Issue 35 item 2: 'OQL learns faster than the other algorithms' fails if one baseline
+    beats it; the row also says, per baseline, in which envs OQL is ahead."""
+    from obe.report import per_baseline
+
+    rows = [{"env": e, "algo": a, "auc": auc, "median_steps_to_max": m}
+            for e, vals in {"chain": {"ql": (5, 10), "bql": (1, 90), "oql": (3, 50)},
+                            "taxi": {"ql": (9, 20), "bql": (2, 200), "oql": (4, 200)}}.items()
+            for a, (auc, m) in vals.items()]
+    df = pd.DataFrame(rows)
+    assert per_baseline(df, "auc_best") == (
+        "per baseline, OQL's AUC above QL's in 0 of 2 envs, BQL's in 2 of 2 envs (chain, taxi)")
+    text = per_baseline(df, "time_to_max")
+    # chain: OQL 50 below BQL's 90, above QL's 10; taxi: 200 against 200 is a tie
+    assert "QL's in 0 of 2 envs, BQL's in 1 of 2 envs (chain)" in text and "tie" in text
