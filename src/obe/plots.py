@@ -138,30 +138,31 @@ def figure_fig3(curves: dict, scores: dict, envs: list, path) -> None:
 
 def figure_deep_readings(curves: pd.DataFrame, path) -> None:
     """The deep readings on Taxi (issue 23): each reading's mean evaluation return with its CI
-    band, one panel; BDQN readings in BDQN's colour family, ODQN's in ODQN's, the baseline
-    (the first BDQN reading) black."""
+    band, one panel per algorithm (the readings of one algorithm side by side, each in its own
+    colour of the colorblind palette, so no two bands share a hue within a panel); the
+    baseline (the first reading) black, and drawn in every panel as the common reference."""
     _style()
-    fig, ax = plt.subplots(figsize=(6, 3.6))
     names = list(dict.fromkeys(curves.reading))
-    shades = {}
-    for algo in dict.fromkeys(curves.algo):
-        mine = [n for n in names if curves[curves.reading == n].algo.iloc[0] == algo]
-        base = {"bdqn": "Blues", "odqn": "Reds"}.get(algo, "Greens")
-        for n, c in zip(mine, sns.color_palette(base, len(mine) + 2)[2:][::-1]):
-            shades[n] = c
-    styles = ["-", "--", ":", "-."]
-    for i, name in enumerate(names):
-        g = curves[curves.reading == name].sort_values("step")
-        color = "k" if i == 0 else shades[name]
-        ax.plot(g.step, g["mean"], color=color, lw=1.3, ls=styles[i % len(styles)],
-                label=f"{name} ({label(g.algo.iloc[0])})")
-        ax.fill_between(g.step, g.ci_low, g.ci_high, color=color, alpha=0.12, lw=0)
+    algo_of = {n: curves[curves.reading == n].algo.iloc[0] for n in names}
+    algos = algo_order(algo_of.values())
+    fig, axes = plt.subplots(1, len(algos), figsize=(4.2 * len(algos), 3.6), squeeze=False,
+                             sharey=True)
+    palette = sns.color_palette("colorblind", 10)
     n = int(curves.n.max()) if len(curves) else 0
-    ax.set_title(f"Deep readings on Taxi (n={n} grid seeds)")
-    ax.set_xlabel("training steps")
-    ax.set_ylabel("average return")
-    ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
-    ax.legend(frameon=False, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    for ax, algo in zip(axes[0], algos):
+        mine = [m for m in names if algo_of[m] == algo]
+        shown = ([names[0]] if names and names[0] not in mine else []) + mine
+        for i, name in enumerate(shown):
+            g = curves[curves.reading == name].sort_values("step")
+            c = "k" if name == names[0] else palette[i % len(palette)]
+            ax.plot(g.step, g["mean"], color=c, lw=1.3, label=f"{name} ({label(algo_of[name])})")
+            ax.fill_between(g.step, g.ci_low, g.ci_high, color=c, alpha=0.12, lw=0)
+        ax.set_title(f"{label(algo)} readings on Taxi (n={n} grid seeds)", fontsize=9)
+        ax.set_xlabel("training steps")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
+        ax.legend(frameon=False, fontsize=6, loc="upper left")
+    axes[0, 0].set_ylabel("average return")
+    fig.tight_layout()
     save(fig, path)
     plt.close(fig)
 
