@@ -52,4 +52,24 @@ def test_markdown_has_a_row_per_comparison_and_states_the_margin_rule():
     md = pairs_markdown(t, 0.95)
     rows = [line for line in md.splitlines() if line.startswith("| acrobot")]
     assert len(rows) == len(t) == 4
-    assert "ODQN - DQN" in md and "[90% CI]" in md and "uncorrected for the table's 4" in md
+    assert "ODQN - DQN" in md and "[90% CI]" in md and "Holm's adjustment over the table's 4 rows" in md
+
+
+def test_p_values_and_holm_over_the_table():
+    """Issue 35 item 3: each row's paired t-test p (the test its CI inverts) and Holm's
+    adjustment over the table's rows, one family; the caption says whether every "different"
+    verdict survives it."""
+    from scipy import stats
+
+    t = pairs_table(_scores({"odqn": 0.0, "bdqn": 0.0, "dqn": 5.0}), {"acrobot": 2.0}, 0.95)
+    s = _scores({"odqn": 0.0, "bdqn": 0.0, "dqn": 5.0})
+    o, d = (s[s.algo == a].set_index("seed").auc for a in ("odqn", "dqn"))
+    row = t[(t.score == "auc") & (t.baseline == "dqn")].iloc[0]
+    assert row.p == pytest.approx(stats.ttest_1samp((o - d).to_numpy(), 0).pvalue)
+    m = len(t)
+    assert (t.p_holm >= t.p).all() and (t.p_holm <= np.minimum(1, m * t.p) + 1e-12).all()
+    assert t.p_holm.min() == pytest.approx(min(1, m * t.p.min()))
+    # the CI excludes 0 exactly where p < 0.05 (same t statistic)
+    assert ((t.delta_low > 0) | (t.delta_high < 0)).tolist() == (t.p < 0.05).tolist()
+    md = pairs_markdown(t, 0.95)
+    assert "p (Holm)" in md and 'every "different" verdict also holds after it' in md

@@ -14,9 +14,10 @@ the grid's criterion) and the final return. Tables in, tables out.
 from __future__ import annotations
 
 import pandas as pd
+from scipy import stats
 
 from obe.analysis.aggregate import METHOD
-from obe.analysis.statistics import equivalence
+from obe.analysis.statistics import equivalence, holm
 from obe.analysis.width import verdict_class
 
 #: The scores compared, per-seed columns of :func:`obe.analysis.aggregate.per_seed_scores`,
@@ -24,9 +25,13 @@ from obe.analysis.width import verdict_class
 SCORES = {"auc": "curve mean (AUC)", "final_return": "final return"}
 
 COLUMNS = ["env", "method", "baseline", "score", "n", "delta", "delta_low", "delta_high",
-           "tost_low", "tost_high", "p_tost", "min_margin", "margin", "verdict", "outcome"]
+           "tost_low", "tost_high", "p_tost", "min_margin", "margin", "verdict", "outcome",
+           "p", "p_holm"]
 #: ``outcome``: the verdict's class for the report (:data:`obe.analysis.width.CLASSES`: the
-#: method beats the baseline, is equivalent, not shown either way, or is worse).
+#: method beats the baseline, is equivalent, not shown either way, or is worse). ``p``: the
+#: two-sided paired t-test of a zero difference (the test the 95% CI inverts); ``p_holm``:
+#: Holm's adjustment over the table's rows, one family (every paired comparison of the deep
+#: verdicts; issue 35 item 3).
 
 
 def pairs_table(scores: pd.DataFrame, margins: dict, ci: float) -> pd.DataFrame:
@@ -49,25 +54,32 @@ def pairs_table(scores: pd.DataFrame, margins: dict, ci: float) -> pd.DataFrame:
                                  "needs the same seeds")
             other = other.reindex(mine.index)
             for col in SCORES:
-                e = equivalence((mine[col] - other[col]).to_numpy(), float(margins[env]), ci)
+                diff = (mine[col] - other[col]).to_numpy()
+                e = equivalence(diff, float(margins[env]), ci)
+                if diff.std() > 0:
+                    p = float(stats.ttest_1samp(diff, 0.0).pvalue)
+                else:  # every seed the same difference: certainly 0, or certainly not
+                    p = 1.0 if diff.mean() == 0 else 0.0
                 rows.append([env, method, base, col, len(mine), e.mean, e.low, e.high,
                              e.tost_low, e.tost_high, e.p_tost, e.min_margin, e.margin,
-                             e.verdict, verdict_class(e.verdict)])
-    return pd.DataFrame(rows, columns=COLUMNS)
+                             e.verdict, verdict_class(e.verdict), p])
+    table = pd.DataFrame(rows, columns=COLUMNS[:-1])
+    table["p_holm"] = holm(table.p.to_numpy()) if len(table) else []
+    return table
 
 
 def pairs_markdown(table: pd.DataFrame, ci: float) -> str:
     pct, tpct = int(round(ci * 100)), int(round((2 * ci - 1) * 100))
     lines = [f"| env | difference | score | n | mean [{pct}% CI] | [{tpct}% CI] "
-             "| smallest margin shown | verdict (margin) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| smallest margin shown | verdict (margin) | p (Holm) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         d = 3 if abs(r.margin) < 5 else 1
         lines.append(
             f"| {r.env} | {r.method.upper()} - {r.baseline.upper()} | {SCORES[r.score]} | {r.n} "
             f"| {r.delta:+.{d}f} [{r.delta_low:.{d}f}, {r.delta_high:.{d}f}] "
             f"| [{r.tost_low:.{d}f}, {r.tost_high:.{d}f}] | {r.min_margin:.{d}f} "
-            f"| {r.verdict} |")
+            f"| {r.verdict} | {_p(r.p)} ({_p(r.p_holm)}) |")
     caption = (
         f"\n*The deep finals, paired by seed: the paper's method minus each baseline, per seed, on "
         f"the curve mean (AUC) and the final return; mean with its {pct}% Student-t CI, the "
@@ -75,6 +87,22 @@ def pairs_markdown(table: pd.DataFrame, ci: float) -> str:
         f"that interval shows, and the verdict at the env's margin (config `deep_width.margin`, "
         f"5% of the env's range of returns): \"different\" when the {pct}% CI excludes 0, "
         f"\"equivalent\" when the {tpct}% interval lies inside +-margin, otherwise no difference "
-        f"detected and no equivalence shown. Each row is one comparison at {pct}%, uncorrected "
-        f"for the table's {len(table)}.*\n")
+        f"detected and no equivalence shown. p: the two-sided paired t-test of a zero difference "
+        f"(the test the {pct}% CI inverts); in brackets Holm's adjustment over the table's "
+        f"{len(table)} rows, one family (every paired comparison behind the deep verdicts): "
+        f"{_holm_word(table, ci)}.*\n")
     return "\n".join(lines) + "\n" + caption
+
+
+def _p(p: float) -> str:
+    return f"{p:.2g}" if p >= 1e-4 else "<1e-4"
+
+
+def _holm_word(table: pd.DataFrame, ci: float) -> str:
+    """Whether every row the CI calls different also rejects at Holm's adjusted level."""
+    diff = table[table.outcome.isin(["beats", "worse"])]
+    if diff.empty:
+        return "no row is \"different\""
+    if (diff.p_holm < 1 - ci).all():
+        return "every \"different\" verdict also holds after it"
+    return "not every \"different\" verdict holds after it (see the brackets)"
