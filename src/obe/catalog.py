@@ -56,6 +56,12 @@ def names(family: tuple[Algorithm, ...]) -> tuple[str, ...]:
     return tuple(a.name for a in family)
 
 
+def label(name: str) -> str:
+    """An algorithm's label: the registry's, else its name in capitals (an unregistered name
+    is still drawn and tabled, never dropped)."""
+    return ALGORITHMS[name].label if name in ALGORITHMS else name.upper()
+
+
 def method(family: tuple[Algorithm, ...]) -> str:
     """The family's paper method (exactly one is registered as such)."""
     (m,) = [a.name for a in family if a.method]

@@ -35,8 +35,8 @@ def algo_order(algos) -> list[str]:
 
 
 def label(algo: str) -> str:
-    """An algorithm's name in figures: LABEL's, else its name in capitals."""
-    return LABEL.get(algo, algo.upper())
+    """An algorithm's name in figures: the registry's label, else its name in capitals."""
+    return catalog.label(algo)
 
 
 def color(algo: str):

@@ -127,7 +127,7 @@ def per_baseline(summary: pd.DataFrame, cid: str) -> str:
     for algo in [a for a in dict.fromkeys(summary.algo) if a != method]:
         ahead = [e for e in envs if sign * (_row(summary, e, method)[col]
                                             - _row(summary, e, algo)[col]) > 0]
-        name = catalog.ALGORITHMS[algo].label if algo in catalog.ALGORITHMS else algo.upper()
+        name = catalog.label(algo)
         where = f" ({', '.join(ahead)})" if ahead else ""
         parts.append(f"{name}'s in {len(ahead)} of {len(envs)} envs{where}")
     tie = " (two censored medians, both the budget, are a tie)" if col != "auc" else ""

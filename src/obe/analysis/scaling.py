@@ -259,7 +259,7 @@ def crossover_value(r) -> str:
 
 
 def algo_label(algo: str) -> str:
-    return catalog.ALGORITHMS[algo].label if algo in catalog.ALGORITHMS else algo.upper()
+    return catalog.label(algo)
 
 
 def ordered_algos(index) -> list[str]:
