@@ -10,6 +10,8 @@ import pytest
 
 from obe.workflow.config import PAPER_CONFIG, load_config
 
+from tests.report.quoting import stale, unsourced
+
 ROOT = Path(__file__).resolve().parents[2]
 FIG = ROOT / "figures"
 README = (ROOT / "README.md").read_text()
@@ -63,24 +65,17 @@ def _quotes(config) -> dict[str, str]:
     return q
 
 
-#: Numbers in the section that are the paper's own references, not results.
-PAPER_REFERENCES = ("eq. 12's", "eq. 8's", "gamma^2/2", "Fig. 3", "of 15")
+#: Numbers in the section that are not results (quoting.py's kinds).
+LITERALS = {"paper": ("eq. 12's", "eq. 8's", "gamma^2/2")}
 
 
 def test_every_quoted_number_is_its_sources():
-    config = load_config(PAPER_CONFIG)
-    for quoted, value in _quotes(config).items():
-        assert value == quoted, f"README quotes {quoted!r}; its source now gives {value!r}"
-        assert quoted in SECTION, f"{quoted!r} is no longer in the README's verdict list"
+    assert not stale(SECTION, _quotes(load_config(PAPER_CONFIG)))
 
 
 def test_no_number_in_the_verdict_list_without_a_source():
-    config = load_config(PAPER_CONFIG)
-    rest = SECTION
-    for quoted in list(_quotes(config)) + list(PAPER_REFERENCES):
-        rest = rest.replace(quoted, " ")
-    rest = re.sub(r"\[`paper/report.md`\]\(paper/report.md\)", " ", rest)
-    stray = re.findall(r"[-+]?\d+(?:[.,]\d+)*", rest)
+    rest = re.sub(r"\[`paper/report.md`\]\(paper/report.md\)", " ", SECTION)
+    stray = unsourced(rest, _quotes(load_config(PAPER_CONFIG)), LITERALS)
     assert not stray, (f"numbers in README's 'What you get' without a declared source in "
                        f"{Path(__file__).name}: {stray}")
 
