@@ -10,6 +10,10 @@ Every number a document shows is one of two things:
 - **literal**: a number that is not a result: a reference into the paper (``eq. 12``,
   ``Sec. III``), a command's argument (``--cores 2``), an issue number, a date, a version pin, a
   line of an example. Listed verbatim with the context that makes it one, under a kind.
+  One kind is weaker than a quote and says so: ``measured``, a number printed by a dated run of
+  a command that the document names, whose output is not committed anywhere (a timing, a
+  diagnosis trace); the test module names that command (:func:`commands_exist`), so the reader
+  can rerun it, but cannot compare the number.
 
 A number in neither fails the test, so a number added to a document without a source is named
 at once; a source that moves makes its quote stale and fails the comparison. Numbers inside
@@ -27,7 +31,8 @@ from collections.abc import Iterable, Mapping
 NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:[.,]\d+)*")
 
 #: The kinds a literal may have (a kind outside this list is a typo in a test module).
-LITERAL_KINDS = ("paper", "command", "issue", "date", "version", "example", "unit", "prose")
+LITERAL_KINDS = ("paper", "command", "issue", "date", "version", "example", "unit", "prose",
+                 "measured")
 
 
 def numbers(text: str) -> list[str]:
@@ -72,3 +77,16 @@ def unsourced(document: str, quotes: Iterable[str],
     for text in sorted(set(covered), key=len, reverse=True):
         rest = rest.replace(text, " ")
     return numbers(rest)
+
+
+def commands_exist(document: str, commands: Iterable[str], root) -> list[str]:
+    """For ``measured`` literals: the commands (``python benchmarks/x.py ...``) that the document
+    must name and whose script must exist under ``root``; returns what is missing."""
+    missing = []
+    for command in commands:
+        if command not in document:
+            missing.append(f"the document no longer names {command!r}")
+        script = next((w for w in command.split() if w.endswith(".py")), None)
+        if script and not (root / script).exists():
+            missing.append(f"{script} (named by {command!r}) does not exist")
+    return missing
