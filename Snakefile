@@ -149,6 +149,7 @@ PUBLISHED_RUNS = sorted(
         + DEEP_RUNS
         + DR_RUNS
         + W_RUNS
+        + RR_RUNS
         + SENS_RUNS
         + SC_RUNS
         + GC_RUNS
@@ -166,6 +167,7 @@ PUBLISHED_BENCH = training_benchmarks(
     + DEEP_BENCHMARKS
     + DR_BENCHMARKS
     + W_BENCHMARKS
+    + RR_BENCH
     + THEORY_BENCHMARKS
     + SCALING_BENCHMARKS
     + SENS_BENCHMARKS

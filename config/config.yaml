@@ -447,6 +447,17 @@ deep_homogeneity:
                            #   the Taxi ODQN counts were seen before this test was defined,
                            #   which is why the whole family is corrected, not the one test)
 
+# Issue 34 item 2(b): final blocks retrained on the machine the DAG runs on. Rule
+# train_deep_rerun trains each with the final job's own spec and seeds (deep_final_spec: nothing
+# here enters it) into results/reruns/deep/<env>/<algo>/block<b>.csv.gz; the homogeneity table
+# then compares it with the committed block seed by seed, bit for bit, and counts what it saw.
+deep_reruns:
+  - env: taxi              # [ours] ODQN's final block 1, seeds 20-39: the block that saw the
+    algo: odqn             #   reward 15 in 0 of 20 seeds (issue 34's example), made on an AMD
+    block: 1               #   EPYC znver3 host (data/machines.json); rerun on whatever machine
+                           #   runs the DAG (its run_info.json and machines.json say which)
+    reason: "the final block with 0 of 20 seeds at the reward 15, rerun on another CPU: does the machine change the bits, the counts, or neither?"
+
 # Deep readings on Taxi (issue 23, item 3): each reading is ODQN or BDQN on deep Taxi at the grid's
 # seeds (deep.grid.seeds) and budget (deep.grid.n_steps), one job of all 20 seeds, on top of the
 # grid's chosen setting (network, hidden, bootstrap) for BDQN, which ODQN takes as the finals do

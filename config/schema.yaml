@@ -214,6 +214,17 @@ properties:
       resamples: {type: integer, minimum: 100, maximum: 10000000}
       seed: {type: integer, minimum: 0, maximum: 4294967295}  # numpy SeedSequence's 32-bit words
       alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+  deep_reruns:              # issue 34 item 2(b): final blocks rerun on the machine at hand
+    type: array             # (obe.workflow.dag.deep_reruns checks each is a final block)
+    items:
+      type: object
+      additionalProperties: false
+      required: [env, algo, block]
+      properties:
+        env: {enum: [taxi, acrobot]}
+        algo: {$ref: "#/$defs/deep_algo"}
+        block: {type: integer, minimum: 0}
+        reason: {type: string}
   deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is
     type: object            # checked by obe.training.deep.validate_hyper, obe.workflow.config)
     additionalProperties: false

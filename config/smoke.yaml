@@ -27,6 +27,9 @@ deep_readings:              # the grid's run, two retrained BDQN readings and th
   selected: [bdqn_baseline, bdqn_baseline_common, bdqn_head_per_step, odqn_baseline,
              odqn_head_per_step, odqn_qe_continuing]
 
+deep_reruns:                # the smoke's one final block of each deep algorithm has block 0 only:
+  - {env: taxi, algo: odqn, block: 0}  # rerun on the same machine, it must be bit-identical
+
 stats:
   bootstrap_resamples: 200
 

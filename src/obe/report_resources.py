@@ -34,6 +34,8 @@ CLAIM_TARGETS = (
      ("train_deep_reading", "table_deep_readings", "fig_deep_readings")),
     ("ODQN at every BDQN grid point (issue 34; the comparison is the grid's own BDQN runs)",
      "figures/table_deep_width.md", ("train_deep_width", "table_deep_width", "fig_deep_width")),
+    ("Final blocks rerun on the machine at hand (issue 34 item 2(b); compared bit for bit with "
+     "the committed blocks)", "figures/table_deep_homogeneity.md", ("train_deep_rerun",)),
     ("Beyond the paper: time to the far reward against chain length (N = 50 runs are the "
      "tabular claims' own)", "figures/table_chain_scaling.md",
      ("train_scaling", "scaling_scores", "table_chain_scaling", "fig_chain_scaling",

@@ -78,3 +78,42 @@ def test_the_finals_pairs_take_each_deep_envs_margin(paper):
     del lacking["deep_width"]["margin"]["acrobot"]
     with pytest.raises(ConfigError, match="deep_width/margin: no margin for acrobot"):
         deep_margins(lacking)
+
+
+def test_the_rerun_is_the_final_blocks_job_on_its_own_path(paper):
+    """Issue 34 item 2(b): config deep_reruns names final blocks; each rerun's table has its own
+    path (beside nothing the finals read) and the final block's spec, so the homogeneity table
+    can compare the two seed by seed."""
+    from obe.workflow.dag import deep_reruns, final_run, rerun_run
+
+    assert deep_reruns(paper) == [("taxi", "odqn", 1)]
+    assert rerun_run(paper, "taxi", "odqn", 1).endswith("/reruns/deep/taxi/odqn/block1.csv.gz")
+    assert rerun_run(paper, "taxi", "odqn", 1) != final_run(paper, "taxi", "odqn", 1)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"env": "taxi", "algo": "odqn", "block": 5}, "no final block 5"),
+    ({"env": "chain", "algo": "odqn", "block": 0}, "not a deep env"),
+    ({"env": "taxi", "algo": "oql", "block": 0}, "not a deep env and algorithm"),
+    ({"env": "acrobot", "algo": "odqn", "block": 2}, "no final block 2"),
+])
+def test_a_rerun_of_no_final_block_is_refused(paper, entry, message):
+    from obe.workflow.dag import deep_reruns
+
+    with pytest.raises(ConfigError, match=message):
+        deep_reruns(dict(paper, deep_reruns=[entry]))
+    with pytest.raises(ConfigError, match="twice"):
+        deep_reruns(dict(paper, deep_reruns=[{"env": "taxi", "algo": "odqn", "block": 0}] * 2))
+
+
+def test_a_config_without_the_env_drops_its_rerun(paper):
+    from obe.workflow.dag import deep_reruns
+
+    acrobot_only = dict(paper, deep=dict(paper["deep"], envs={"acrobot": paper["deep"]["envs"]
+                                                              ["acrobot"]}))
+    assert deep_reruns(acrobot_only) == []
+
+
+def test_publish_part_waits_for_the_rerun(paper, tmp_path):
+    part = deep_part(dict(paper, output_root=str(tmp_path)))
+    assert any(m.startswith("rerun taxi odqn block1") for m in part.missing)

@@ -122,6 +122,15 @@ def test_smoke_dag_end_to_end(smoke_root):
     assert not (root / "runs" / "deep_readings" / "bdqn_baseline").exists()
     assert (root / "runs" / "deep_readings" / "odqn_qe_continuing" / "block0.csv.gz").exists()
     assert (root / "figures" / "fig_deep_readings.pdf").stat().st_size > 0
+    # issue 34 item 2(b): a final block rerun on the same machine is bit for bit the block, and
+    # the homogeneity table counts it as a rerun of that block, not as another sample
+    rerun = pd.read_csv(root / "reruns" / "deep" / "taxi" / "odqn" / "block0.csv.gz")
+    pd.testing.assert_frame_equal(
+        rerun, pd.read_csv(root / "runs" / "deep" / "taxi" / "odqn" / "block0.csv.gz"))
+    homog = pd.read_csv(root / "figures" / "table_deep_homogeneity.csv")
+    row = homog[(homog.kind == "rerun") & homog.name.str.startswith("reruns/deep/taxi/odqn")]
+    assert list(row["of"]) == ["runs/deep/taxi/odqn/block0"]
+    assert int(row.identical.iloc[0]) == int(row.n.iloc[0]) == 4
     report = (root / "paper" / "report.md").read_text()
     assert "Does any reading make ODQN beat BDQN on Taxi?" in report
     assert "Deviations and errata" in report and "| claim (paper) |" in report

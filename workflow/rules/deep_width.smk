@@ -10,6 +10,7 @@ import sys
 from obe.results.published import packed_path  # noqa: E402
 from obe.workflow.dag import grid_choice, width_against_runs, width_benchmarks  # noqa: E402
 from obe.workflow.dag import width_runs  # noqa: E402
+from obe.workflow.dag import deep_reruns, rerun_benchmark, rerun_run  # noqa: E402
 from obe.workflow.specs import deep_grid_spec, deep_width_spec, width_envs  # noqa: E402
 from obe.workflow.specs import width_margins, width_points  # noqa: E402
 
@@ -159,10 +160,44 @@ rule fig_deep_width:
 # seed groups (config `deep_homogeneity:`)? Every final block, and every grid, reading and width
 # run (those at a final spec, seeds aside, are groups or reruns; obe.analysis.homogeneity).
 H_ON = bool(config.get("deep_homogeneity")) and bool(DEEP_ENVS)
+# Issue 34 item 2(b): final blocks retrained on the machine at hand (config `deep_reruns:`), each
+# the final job's own spec and seeds; the homogeneity table compares them bit for bit per seed
+# with the committed block (a machine that changed the bits shows there, and whether it changed
+# the distribution too).
+RR_BLOCKS = deep_reruns(config) if H_ON else []
+if RR_BLOCKS and SOURCE == "published":
+    # optional in published mode, as the width runs: left out until all are published
+    _RR_PACKED = [
+        packed_path(p, R, DATA)
+        for b in RR_BLOCKS
+        for p in (rerun_run(config, *b), rerun_benchmark(config, *b))
+    ]
+    if not all(os.path.exists(q) for q in _RR_PACKED):
+        print(
+            f"obe: the deep reruns are not all published under {DATA}/: the homogeneity "
+            "table leaves them out",
+            file=sys.stderr,
+        )
+        RR_BLOCKS = []
+RR_RUNS = [rerun_run(config, *b) for b in RR_BLOCKS]
+RR_BENCH = [rerun_benchmark(config, *b) for b in RR_BLOCKS]
 H_SECTION = f"{R}/deep_homogeneity/section.md"
 H_TITLE = "The seed groups at each final spec"
 H_FIGURES = [f"{F}/table_deep_homogeneity.md", f"{F}/table_deep_homogeneity.csv"] if H_ON else []
-H_BENCHMARKS = [f"{R}/benchmarks/table_deep_homogeneity.tsv"] if H_ON else []
+H_BENCHMARKS = RR_BENCH + ([f"{R}/benchmarks/table_deep_homogeneity.tsv"] if H_ON else [])
+
+
+use rule train_deep as train_deep_rerun with:
+    output:
+        f"{R}/reruns/deep/{{denv}}/{{dalgo}}/block{{block}}.csv.gz",
+    log:
+        f"{R}/logs/train_deep_rerun/{{denv}}_{{dalgo}}_block{{block}}.log",
+    benchmark:
+        f"{R}/benchmarks/train_deep_rerun/{{denv}}_{{dalgo}}_block{{block}}.tsv"
+    wildcard_constraints:
+        denv="|".join(sorted({b[0] for b in RR_BLOCKS})) or "^$",
+        dalgo="|".join(sorted({b[1] for b in RR_BLOCKS})) or "^$",
+        block=r"\d+",
 
 
 rule table_deep_homogeneity:
@@ -177,7 +212,8 @@ rule table_deep_homogeneity:
         ],
         others=[p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])]
         + DR_RUNS
-        + W_RUNS,
+        + W_RUNS
+        + RR_RUNS,
         info=RUN_INFO,
     output:
         md=report(

@@ -245,3 +245,38 @@ def width_against_runs(config: dict, env: str) -> list[str]:
     against = config["deep_width"]["against"]
     return [f"{root}/grid/{env}/{grid_tag(dict(p, algo=against))}.csv.gz"
             for p in width_points(config, env)]
+
+
+# --------------------------------------------------------------------------- deep reruns
+def deep_reruns(config: dict) -> list[tuple[str, str, int]]:
+    """The final blocks that config ``deep_reruns:`` retrains on the machine at hand (issue 34
+    item 2(b)), as (env, algo, block). A config that drops a deep env or algorithm drops its
+    reruns (as it drops its width points and readings); a block must be a final block."""
+    from obe.catalog import DEEP, DEEP_ENV_LABEL
+    from obe.errors import ConfigError
+    from obe.workflow.specs import deep_final_blocks
+
+    out = []
+    for i, r in enumerate(config.get("deep_reruns") or []):
+        env, algo, block = r["env"], r["algo"], int(r["block"])
+        if env not in DEEP_ENV_LABEL or algo not in {a.name for a in DEEP}:
+            raise ConfigError(f"deep_reruns[{i}]: {env} {algo} is not a deep env and algorithm")
+        if env not in config["deep"]["envs"] or algo not in config["deep"]["algos"]:
+            continue
+        if block not in deep_final_blocks(config, env):
+            raise ConfigError(f"deep_reruns[{i}]: {env} has no final block {block} (blocks "
+                              f"{deep_final_blocks(config, env)})")
+        out.append((env, algo, block))
+    if len(set(out)) != len(out):
+        raise ConfigError("deep_reruns: a block is listed twice")
+    return out
+
+
+def rerun_run(config: dict, env: str, algo: str, block: int) -> str:
+    """The run table of a rerun of a final block (rule train_deep_rerun's output)."""
+    return f"{config['output_root']}/reruns/deep/{env}/{algo}/block{block}.csv.gz"
+
+
+def rerun_benchmark(config: dict, env: str, algo: str, block: int) -> str:
+    """The benchmark file of a rerun of a final block."""
+    return f"{config['output_root']}/benchmarks/train_deep_rerun/{env}_{algo}_block{block}.tsv"

@@ -23,8 +23,9 @@ from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks,
                                 deep_grid_spec, deep_reading_spec, deep_width_spec, grid_points,
                                 grid_tag, width_envs, width_points)
 from obe.workflow.dag import (deep_reading_benchmark, deep_reading_run, deep_reading_trained,
-                              final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
-                              grid_scores, width_benchmarks, width_runs)
+                              deep_reruns, final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
+                              grid_scores, rerun_benchmark, rerun_run, width_benchmarks,
+                              width_runs)
 from obe.catalog import merge_choice
 
 
@@ -102,7 +103,24 @@ def deep_part(config: dict) -> Part:
                            Path(final_benchmark(config, env, algo, block)), spec)
     _deep_readings_part(config, part, choices.get(DEEP_READINGS_ENV))
     _deep_width_part(config, part)
+    _deep_reruns_part(config, part, choices)
     return part
+
+
+def _deep_reruns_part(config: dict, part: Part, choices: dict) -> None:
+    """The reruns of final blocks (issue 34 item 2(b)): each is its final block's job, so it
+    counts as the final block does (after its env's grid selection, with ``use_grid``)."""
+    use_grid = config["deep"]["final"]["use_grid"]
+    for env, algo, block in deep_reruns(config):
+        name = f"rerun {env} {algo} block{block}"
+        if use_grid and env not in choices:
+            part.missing.append(f"{name}: waits for the grid selection")
+            continue
+        spec = deep_final_spec(config, env, algo, block)
+        if use_grid:
+            spec = dict(spec, hyper=merge_choice(spec["hyper"], choices[env], algo))
+        part.judge(name, Path(rerun_run(config, env, algo, block)),
+                   Path(rerun_benchmark(config, env, algo, block)), spec)
 
 
 def _deep_width_part(config: dict, part: Part) -> None:
