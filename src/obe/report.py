@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from obe.analysis.survival import KM_BAND
 from obe.report_resources import (CLAIM_TARGETS, _machines_for,  # noqa: F401 - re-exported
                                    job_machines, resources_table)
 from obe.report_tabular import (  # noqa: F401 - re-exported
@@ -25,12 +26,20 @@ from obe.results.inputs import read_csv
 #: delivering one passenger (1); below it, the ODQN-vs-BDQN verdict is marked inconclusive.
 TAXI_LEARNED = 1.0
 
+#: The confidence level of the tables' intervals when no config gives one (the paper's 95%);
+#: :func:`build` passes the run's ``stats.ci`` from its config.
+PAPER_CI = 0.95
+
+
+def _pct(ci: float) -> int:
+    return int(round(ci * 100))
+
 
 def _signed_ci(m, lo, hi) -> str:
     return f"{m:+.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def readings_note(readings: pd.DataFrame) -> str:
+def readings_note(readings: pd.DataFrame, ci: float = PAPER_CI) -> str:
     """One sentence for the Taxi claim: what the deep readings (figures/table_deep_readings.csv,
     issue 23) say of it: which ODQN readings beat BDQN (above the baseline, and above BDQN with
     the same change where that ran) and which changes raise the curve against their control."""
@@ -46,7 +55,7 @@ def readings_note(readings: pd.DataFrame) -> str:
             + f" of its {len(odqn)} readings")
     raise_ = others[others.verdict_control == "above"]
     if len(raise_):
-        text += ("; the changes that raise the curve mean at 95% against their control: "
+        text += (f"; the changes that raise the curve mean at {_pct(ci)}% against their control: "
                  + ", ".join(f"{r.reading} " + _signed_ci(r.delta_control, r.delta_control_low,
                                                     r.delta_control_high)
                              for r in raise_.itertuples()))
@@ -55,7 +64,7 @@ def readings_note(readings: pd.DataFrame) -> str:
                      + _signed_ci(r.delta_same, r.delta_same_low, r.delta_same_high)
                      + f" ({r.verdict_same})")
     else:
-        text += "; no change raises the curve mean at 95% against its control"
+        text += f"; no change raises the curve mean at {_pct(ci)}% against its control"
     return text
 
 
@@ -101,13 +110,13 @@ INCONCLUSIVE = "inconclusive"
 
 def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
                 width: pd.DataFrame | None = None,
-                pairs: pd.DataFrame | None = None) -> list[dict]:
+                pairs: pd.DataFrame | None = None, ci: float = PAPER_CI) -> list[dict]:
     """Claims of Sec. III-A about the deep algorithms, checked on the deep summary table;
     ``readings`` (the deep readings' table, if run) adds what they say of the Taxi claim,
     ``width`` (the width table, if run) what every grid point says of each claim, ``pairs``
     (the deep pairs table) the paired differences that decide them: Taxi's "outperforms" by a
     difference whose CI excludes 0, Acrobot's "nearly identical" by equivalence at the env's
-    margin (without it, by the summary's intervals, as the paper reads them)."""
+    margin (without it, by the summary's intervals, as the paper reads them); ``ci``: stats.ci."""
     claims = []
     note = (lambda env: width_note(width, env)) if width is not None else (lambda env: "")
     envs = set(summary.env)
@@ -140,13 +149,14 @@ def deep_claims(summary: pd.DataFrame, readings: pd.DataFrame | None = None,
                          "exploration fails on this maze (deviation 28)")
             verdict += " (the ensembles do not learn Taxi)"
         if readings is not None and len(readings):
-            measured += "; " + readings_note(readings)
+            measured += "; " + readings_note(readings, ci)
         if note("taxi"):
             measured += "; " + note("taxi")
         claims.append({
             "claim": "ODQN outperforms BDQN on Taxi (higher area under the learning curve; "
-                     + ("tested here as ODQN - BDQN on the curve mean, paired by seed, its 95% CI "
-                        "above 0)" if pairs is not None else "CIs not overlapping)"),
+                     + (f"tested here as ODQN - BDQN on the curve mean, paired by seed, its "
+                        f"{_pct(ci)}% CI above 0)" if pairs is not None
+                        else "CIs not overlapping)"),
             "measured": measured, "verdict": verdict})
     if "acrobot" in envs:
         o, b = _row(summary, "acrobot", "odqn"), _row(summary, "acrobot", "bdqn")
@@ -201,13 +211,18 @@ def theory_claims(moments: pd.DataFrame, visits: pd.DataFrame, taylor: pd.DataFr
     """Analytic claims of Sec. II, checked on the theory tables (thresholds live in config)."""
     claims = []
     checked = moments[moments.checked > 0]
+    # the config's own schedule (table_moment_scaling's "config" rows): with alpha_1 = 1 its
+    # first update sets every member to one target, so it checks eq. 12 only trivially
+    first = set(moments.alpha_init[moments.schedule == "config"]) \
+        if "schedule" in moments.columns else set()
+    collapse = (f"; with the config's alpha_1 = {first.pop():g} the members collapse at the "
+                "first visit (trivially true)") if first == {1} else ""
     claims.append({
         "claim": "Eq. 12: after an OQL update the n-th central moment of the members is scaled by "
                  "exactly (1 - alpha)^n",
         "measured": (f"{int(checked.checked.sum()):,} informative updates (alpha < 1) over "
                      f"{checked.env.nunique()} envs, n = {sorted(set(checked.n))}: max relative "
-                     f"error {checked.max_rel_error.max():.1e}; with the config's alpha_1 = 1 the "
-                     f"members collapse at the first visit (trivially true)"),
+                     f"error {checked.max_rel_error.max():.1e}" + collapse),
         "verdict": _verdict(checked.verdict.eq("holds")) if len(checked) else VERDICTS[2]})
     ok = visits[visits.checked > 0]
     claims.append({
@@ -316,6 +331,13 @@ def hyper_table(config_path: str | Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _config_ci(config_path: str | Path) -> float:
+    """The confidence level of the run's tables (``stats.ci`` of its config)."""
+    import yaml
+
+    return float(yaml.safe_load(Path(config_path).read_text())["stats"]["ci"])
+
+
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
           deep_md=None, grid_md=None, deep_readings_csv=None, run_info=None,
@@ -325,6 +347,7 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     (the machine its local jobs ran on); ``machines``: ``data/machines.json`` in published
     mode (the machines of the published training jobs), for the resources table."""
     summary = read_csv(tabular_csv, "tabular summary table", columns=("env", "algo"))
+    ci = _config_ci(config_path)
     fig_rel = lambda p: Path(p).resolve().relative_to(Path(out_md).resolve().parent.parent)  # noqa: E731
     halves = [("Claims, tabular half", _tabular_claims(summary, near_optimal, escape_csv,
                                                        escape_share))]
@@ -341,7 +364,7 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
                  if deep_pairs_csv else None)
         halves.append(("Claims, deep half", deep_claims(
             read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
-            readings, width, pairs)))
+            readings, width, pairs, ci)))
     if theory:
         t = {k: pd.read_csv(v) for k, v in theory.items()}
         halves.append(("Claims, theory (Sec. II)", theory_claims(
@@ -389,29 +412,31 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
         "\n## Claims, commands and resources (Snakemake benchmark files)\n",
         resources_table(bench_files, machines=_machines_for(bench_files, run_info, machines))]
     _write_page(Path(out_md).with_name(APPENDIX), "\n".join(appendix), "obe-artifact appendix")
-    body, captions = number_figures("\n".join(parts))
+    body, captions = number_figures("\n".join(parts), ci)
     marker = "## Claims, tabular half\n"  # the index closes the first section, after the verdicts
     body = body.replace(marker, figure_index(captions) + "\n" + marker, 1)
     _write_page(Path(out_md), body, "obe-artifact report")
 
 
-#: Each figure's caption in the report, by file stem (``{env}``: the env of a per-env figure); a
+#: Each figure's caption in the report, by file stem (``{env}``: the env of a per-env figure;
+#: ``{ci}``: the tables' confidence level, ``{band}``: the survival figure's, in percent); a
 #: figure without one is captioned by its name (issue 35 item 5: numbered, referenced).
 FIGURE_CAPTIONS = {
     "fig1_entropic_map": "Fig. 1 of the paper: function estimates and their entropic-map "
                          "combination for several eta",
-    "fig3_returns_{env}": "Fig. 3, {env}: average greedy return with its 95% CI over the seeds",
+    "fig3_returns_{env}": "Fig. 3, {env}: average greedy return with its {ci}% CI over the seeds",
     "fig3_time_to_max_{env}": "Fig. 3, {env}: steps until the maximum reward was first seen "
                               "(box plots; a seed that never saw it is drawn at the budget)",
     "fig3": "Fig. 3 as one figure (every env, both rows)",
     "fig_time_to_max_km": "Kaplan-Meier survival curves of the steps to the maximum reward, "
-                          "every env, with their 95% bands (censoring-aware)",
+                          "every env, with their {band}% bands (censoring-aware)",
     "moment_scaling": "Eq. 12: the n-th central moment of the members after an update against "
                       "(1 - alpha)^n",
     "bonus_vs_visits": "OQL's exploration bonus Q_E against the visits of its cell",
     "bonus_taylor": "Eq. 8: the bonus against its Taylor expansion in eta",
     "sensitivity": "The tabular verdicts under every reading of the paper's open choices",
     "fig_deep_readings": "Deep readings on Taxi: learning curves",
+    "fig_deep_readings_acrobot": "Deep readings on Acrobot: learning curves",
     "fig_deep_width": "ODQN - BDQN at every grid point, against the width",
     "chain_scaling": "Median steps to the far reward of the N-Chain against N",
     "fig_count_bonus": "The count-bonus learners against OQL: return curves per env and the "
@@ -420,18 +445,20 @@ FIGURE_CAPTIONS = {
 _IMAGE = re.compile(r"^!\[[^\]]*\]\((?P<path>[^)]+)\)\s*$")
 
 
-def _caption(stem: str) -> str:
+def _caption(stem: str, ci: float = PAPER_CI) -> str:
     for key, text in FIGURE_CAPTIONS.items():
         pattern = "^" + re.escape(key).replace(re.escape("{env}"), "(?P<env>.+)") + "$"
         m = re.match(pattern, stem)
         if m:
-            return text.format(env=m.groupdict().get("env", ""))
+            return text.format(env=m.groupdict().get("env", ""), ci=_pct(ci),
+                               band=_pct(KM_BAND))
     return stem.replace("_", " ")
 
 
-def number_figures(md: str) -> tuple[str, list[str]]:
+def number_figures(md: str, ci: float = PAPER_CI) -> tuple[str, list[str]]:
     """Every image of ``md`` numbered in order of appearance, anchored (``figure-N``) and
-    captioned ("*Figure N. caption.*"); returns the new text and the captions."""
+    captioned ("*Figure N. caption.*", ``ci`` the tables' confidence level); returns the new
+    text and the captions."""
     out, captions = [], []
     for line in md.split("\n"):
         m = _IMAGE.match(line)
@@ -439,7 +466,7 @@ def number_figures(md: str) -> tuple[str, list[str]]:
             out.append(line)
             continue
         n = len(captions) + 1
-        cap = _caption(Path(m["path"]).stem)
+        cap = _caption(Path(m["path"]).stem, ci)
         captions.append(cap)
         out += [f'<a id="figure-{n}"></a>![Figure {n}]({m["path"]})', "",
                 f"*Figure {n}. {cap}.*"]

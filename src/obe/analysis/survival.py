@@ -15,8 +15,12 @@ import pandas as pd
 
 from obe.analysis.statistics import km_survival
 
+#: The level of the survival curves' pointwise band (the figure is drawn at this level; the
+#: report's caption and workflow/report/time_to_max_km.rst name it).
+KM_BAND = 0.95
 
-def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = 0.95, legend: bool = False):
+
+def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = KM_BAND, legend: bool = False):
     """One env: every algorithm's S(t) with its band, to the env's budget."""
     from obe.plots import ENV_TITLE, algo_order, color, label
 
@@ -43,7 +47,7 @@ def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = 0.95, legend:
 
 
 def figure_time_to_max_km(scores: dict[str, pd.DataFrame], envs: list[str], path,
-                          ci: float = 0.95) -> None:
+                          ci: float = KM_BAND) -> None:
     """One panel per env: the share of seeds that have not yet seen the maximum reward."""
     from obe.plots import _style, save  # matplotlib (Agg) only where a figure is drawn
 
@@ -54,8 +58,8 @@ def figure_time_to_max_km(scores: dict[str, pd.DataFrame], envs: list[str], path
     for j, env in enumerate(envs):
         survival_panel(axes[0, j], scores[env], env, ci, legend=True)
     axes[0, 0].set_ylabel("seeds not yet at max reward")
-    fig.suptitle("Time to the maximum reward: Kaplan-Meier survival, 95% band (dotted: the "
-                 "median's level)", fontsize=9)
+    fig.suptitle(f"Time to the maximum reward: Kaplan-Meier survival, {ci:.0%} band (dotted: "
+                 "the median's level)", fontsize=9)
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)
