@@ -131,6 +131,7 @@ PUBLISHED_FIGURES = (
     + SENS_FIGURES
     + MECH_FIGURES
     + DR_FIGURES
+    + DRE_FIGURES
     + W_FIGURES
     + H_FIGURES
     + SCALING_FIGURES
@@ -148,6 +149,7 @@ PUBLISHED_RUNS = sorted(
         )
         + DEEP_RUNS
         + DR_RUNS
+        + DRE_RUNS
         + W_RUNS
         + RR_RUNS
         + SENS_RUNS
@@ -166,6 +168,7 @@ PUBLISHED_BENCH = training_benchmarks(
     TAB_BENCHMARKS
     + DEEP_BENCHMARKS
     + DR_BENCHMARKS
+    + DRE_BENCHMARKS
     + W_BENCHMARKS
     + RR_BENCH
     + THEORY_BENCHMARKS
@@ -244,6 +247,7 @@ rule figures:
         SENS_FIGURES,
         MECH_FIGURES,
         DR_FIGURES,
+        DRE_FIGURES,
         W_FIGURES,
         H_FIGURES,
         SCALING_FIGURES,
@@ -360,6 +364,7 @@ rule report:
         mechanism=MECH_SECTION if MECH_JOBS else [],
         deep_readings=DR_SECTION if DR_FIGURES else [],
         deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
+        deep_readings_env=[DRE_SECTIONS[e] for e in DRE_ENVS],
         deep_width=W_SECTION if W_FIGURES else [],
         deep_width_csv=f"{F}/table_deep_width.csv" if W_FIGURES else [],
         deep_homogeneity=H_SECTION if H_ON else [],
@@ -374,6 +379,7 @@ rule report:
         + SENS_BENCHMARKS
         + MECH_BENCHMARKS
         + DR_BENCHMARKS
+        + DRE_BENCHMARKS
         + W_BENCHMARKS
         + H_BENCHMARKS
         + CB_BENCHMARKS
@@ -413,7 +419,8 @@ rule report:
             f"--deep-readings-csv {input.deep_readings_csv}"
             if DR_FIGURES
             else ""
-        ),
+        )
+        + "".join(f" --section '{DRE_TITLES[e]}={DRE_SECTIONS[e]}'" for e in DRE_ENVS),
         width=lambda w, input: (
             f"--section '{W_TITLE}={input.deep_width}' --deep-width-csv {input.deep_width_csv}"
             if W_FIGURES

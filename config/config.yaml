@@ -478,6 +478,19 @@ deep_reruns:
 deep_readings:
   selected: all            # [ours] the readings to run: `all` or a list of names (all nine are
                            #        trained and published, issue 23, by parts)
+  other_envs:              # issue 34 item 3: the readings also run on another deep env, at its
+    acrobot:               #   grid pick (results/grid/acrobot_choice.json) and the grid seeds;
+      - bdqn_baseline      #   [paper] the grid's own BDQN run at the pick (trains nothing)
+      - bdqn_head_per_step #   [authors] the one lever that moved Taxi (the lab's BootPolicy)
+      - odqn_head_per_step #   [ours] ODQN with the same change (against it: the paper's claim
+                           #   under the change). ODQN's own run at the pick is the width point
+                           #   at that spec (figures/table_deep_width.md), so no odqn_baseline
+                           #   here; bdqn_baseline_common neither: Acrobot's grid pick ran on an
+                           #   AMD EPYC with numba's skylake-avx512 target, as these readings
+                           #   (data/machines.json). `common` is Taxi's (its conv engine and
+                           #   flush-to-zero, which its grid runs on) and is not applied here:
+                           #   on Acrobot a reading differs from the grid's run by its own
+                           #   `hyper` only
   common:                  # [ours] hyper applied to every reading with common: true: the fast
     conv_engine: fused     #        conv engine and flush-to-zero of issue 22 (docs/deep_speed.md;
     flush_denormals: true  #        ~2x cheaper). Since the grid itself runs on them (deep.envs.taxi),

@@ -223,7 +223,7 @@ properties:
       properties:
         env: {enum: [taxi, acrobot]}
         algo: {$ref: "#/$defs/deep_algo"}
-        block: {type: integer, minimum: 0}
+        block: {type: integer, minimum: 0, maximum: 100000}  # a final block's number
         reason: {type: string}
   deep_readings:            # issue 23: readings of the deep half on Taxi (every hyper key is
     type: object            # checked by obe.training.deep.validate_hyper, obe.workflow.config)
@@ -235,6 +235,10 @@ properties:
           - {const: all}
           - {type: array, uniqueItems: true, items: {type: string}}
       common: {$ref: "#/$defs/deep_reading_hyper"}
+      other_envs:           # issue 34 item 3: readings also run on another deep env, at its grid
+        type: object        # pick and grid seeds (Taxi's are `selected`)
+        propertyNames: {enum: [acrobot]}
+        additionalProperties: {type: array, uniqueItems: true, items: {type: string}}
       readings:
         type: object
         minProperties: 1

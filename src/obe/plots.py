@@ -136,8 +136,8 @@ def figure_fig3(curves: dict, scores: dict, envs: list, path) -> None:
     plt.close(fig)
 
 
-def figure_deep_readings(curves: pd.DataFrame, path) -> None:
-    """The deep readings on Taxi (issue 23): each reading's mean evaluation return with its CI
+def figure_deep_readings(curves: pd.DataFrame, path, env_label: str = "Taxi") -> None:
+    """The deep readings on Taxi (issue 23) or ``env_label`` (issue 34 item 3): each reading's mean evaluation return with its CI
     band, one panel per algorithm (the readings of one algorithm side by side, each in its own
     colour of the colorblind palette, so no two bands share a hue within a panel); the
     baseline (the first reading) black, and drawn in every panel as the common reference."""
@@ -157,7 +157,7 @@ def figure_deep_readings(curves: pd.DataFrame, path) -> None:
             c = "k" if name == names[0] else palette[i % len(palette)]
             ax.plot(g.step, g["mean"], color=c, lw=1.3, label=f"{name} ({label(algo_of[name])})")
             ax.fill_between(g.step, g.ci_low, g.ci_high, color=c, alpha=0.12, lw=0)
-        ax.set_title(f"{label(algo)} readings on Taxi (n={n} grid seeds)", fontsize=9)
+        ax.set_title(f"{label(algo)} readings on {env_label} (n={n} grid seeds)", fontsize=9)
         ax.set_xlabel("training steps")
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
         ax.legend(frameon=False, fontsize=6, loc="upper left")

@@ -31,7 +31,12 @@ CLAIM_TARGETS = (
      "main and sensitivity runs)", "figures/table_taxi_mechanism.md", ("taxi_mechanism",)),
     ("Deep readings on Taxi (issue 23; the baseline is the grid's own run)",
      "figures/table_deep_readings.md",
-     ("train_deep_reading", "table_deep_readings", "fig_deep_readings")),
+     ("train_deep_reading", "table_deep_readings", "fig_deep_readings"),
+     lambda job: not job.startswith("acrobot_")),
+    ("Deep readings on Acrobot (issue 34 item 3; the baseline is the grid's own run)",
+     "figures/table_deep_readings_acrobot.md",
+     ("train_deep_reading", "table_deep_readings_env", "fig_deep_readings_env"),
+     lambda job: job.startswith("acrobot")),
     ("ODQN at every BDQN grid point (issue 34; the comparison is the grid's own BDQN runs)",
      "figures/table_deep_width.md", ("train_deep_width", "table_deep_width", "fig_deep_width")),
     ("Final blocks rerun on the machine at hand (issue 34 item 2(b); compared bit for bit with "

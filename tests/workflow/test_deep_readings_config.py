@@ -116,6 +116,12 @@ def test_readings_run_on_the_grid_seeds_and_budget(paper):
      "bdqn_head_per_step/hyper/qe_torso"),
     ({"deep_readings/readings/odqn_head_per_step/algo": "dqn"}, "head_draw is read by"),
     ({"deep_readings/common": {"hidden": 64}}, "deep_readings/common: unknown key"),
+    ({"deep_readings/other_envs": {"acrobot": ["bdqn_head_per_step"]}},
+     "other_envs/acrobot: every reading is compared to 'bdqn_baseline'"),
+    ({"deep_readings/other_envs": {"acrobot": ["bdqn_baseline", "nope"]}},
+     "other_envs/acrobot/1: unknown reading 'nope'"),
+    ({"deep_readings/readings/bdqn_head_per_step/hyper": {"head_draw": "sometimes"}},
+     "bdqn_head_per_step/hyper"),
     ({"deep_readings/readings/odqn_chi_1/control": "odqn_chi_2"},
      "odqn_chi_1/control: 'odqn_chi_2' is not another configured reading"),
     ({"deep_readings/readings/odqn_chi_1/control": "odqn_chi_1"},
@@ -137,7 +143,9 @@ def test_smoke_selects_a_few_readings():
 def test_publish_part_waits_for_the_grid_and_lists_the_readings(paper, tmp_path):
     part = deep_part(dict(paper, output_root=str(tmp_path)))
     waiting = [m for m in part.missing if m.startswith("deep reading ")]
-    want = len(deep_reading_trained(paper))  # every trained reading (8 with the shipped common)
+    # every trained reading: Taxi's 8 with the shipped common, Acrobot's 2 (issue 34 item 3)
+    want = len(deep_reading_trained(paper)) + len(deep_reading_trained(paper, "acrobot"))
+    assert want == 10
     assert len(waiting) == want and all("waits for the grid selection" in m for m in waiting)
 
 
@@ -163,3 +171,38 @@ def test_published_mode_leaves_unpublished_readings_out(tmp_path):
     assert "deep readings' tables are not published" in text
     assert "train_deep_reading" not in proc.stdout and "table_deep_readings" not in proc.stdout
     assert "table_deep_summary" in proc.stdout      # the rest of `figures` is still planned
+
+
+def test_acrobot_readings_differ_from_its_grid_pick_by_their_own_hyper_only(paper):
+    """Issue 34 item 3: on Acrobot a reading is the grid's run at the pick (BDQN; ODQN: the
+    width point there) with the reading's own ``hyper``; Taxi's ``common`` (conv engine,
+    flush-to-zero), which Acrobot's grid did not run on, is not applied."""
+    from obe.workflow.specs import deep_reading_envs, deep_width_spec
+
+    assert deep_reading_envs(paper) == ["taxi", "acrobot"]
+    assert deep_readings(paper, "acrobot") == ["bdqn_baseline", "bdqn_head_per_step",
+                                               "odqn_head_per_step"]
+    assert deep_reading_trained(paper, "acrobot") == ["bdqn_head_per_step", "odqn_head_per_step"]
+    assert deep_reading_is_grid_run(paper, "bdqn_baseline", "acrobot")
+    pick = {"network": "mlp", "hidden": 512, "bootstrap": False}
+    for reading, control in (("bdqn_head_per_step", deep_grid_spec(paper, "acrobot", "bdqn",
+                                                                   "mlp", 512, False)),
+                             ("odqn_head_per_step", deep_width_spec(paper, "acrobot", "mlp",
+                                                                    512, False))):
+        spec = deep_reading_spec(paper, reading, "acrobot")
+        spec = dict(spec, hyper=merge_choice(spec["hyper"], {spec["algo"]: pick}, spec["algo"]))
+        assert spec == dict(control, hyper=dict(control["hyper"], head_draw="step"))
+    # its tables under the env's folder, beside Taxi's (whose paths do not move)
+    assert deep_reading_run(paper, "bdqn_head_per_step", "acrobot").endswith(
+        "/runs/deep_readings/acrobot/bdqn_head_per_step/block0.csv.gz")
+    assert deep_reading_run(paper, "bdqn_head_per_step").endswith(
+        "/runs/deep_readings/bdqn_head_per_step/block0.csv.gz")
+    assert deep_reading_grid_runs(paper, "acrobot") == [
+        p for p in grid_runs(paper, "acrobot") if "/bdqn_" in p]
+
+
+def test_a_config_without_acrobot_has_no_acrobot_readings(paper):
+    from obe.workflow.specs import deep_reading_envs
+
+    c = _with(paper, {"deep/envs": {"taxi": paper["deep"]["envs"]["taxi"]}})
+    assert deep_readings(c, "acrobot") == [] and deep_reading_envs(c) == ["taxi"]

@@ -1,6 +1,7 @@
-"""The deep readings on Taxi (issue 23, config ``deep_readings:``): per reading its final return,
+"""The deep readings on Taxi (issue 23, config ``deep_readings:``; on Acrobot, issue 34 item 3,
+``deep_readings.other_envs``): per reading its final return,
 its mean return over the curve (the grid's score, Sec. III-b) and the fraction of seeds that ever
-saw the maximum reward (15), each with a Student-t CI over the grid seeds, and the difference of
+saw the maximum reward (Taxi 15, Acrobot 0), each with a Student-t CI over the grid seeds, and the difference of
 its curve mean against BDQN's baseline (the grid's own run at its chosen point), paired over the
 seeds every reading shares, with a verdict word. Tables in, tables out; the figure only draws
 (:func:`obe.plots.figure_deep_readings`).
@@ -149,7 +150,7 @@ def _ci(m, lo, hi) -> str:
 
 
 def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: float,
-                   baseline: str) -> str:
+                   baseline: str, env_label: str = "Taxi") -> str:
     pct = int(round(ci * 100))
     lines = [f"| reading | algo | source | n | final return [{pct}% CI] "
              f"| curve mean [{pct}% CI] | saw {max_reward:g} "
@@ -165,7 +166,8 @@ def table_markdown(table: pd.DataFrame, ci: float, budget: int, max_reward: floa
                      f"| {diff} | {r.verdict} | {_pair_cell(r, 'control', 'control')} "
                      f"| {_pair_cell(r, 'bdqn_same', 'same')} |")
     caption = (
-        f"\n*Deep readings on Taxi (config `deep_readings:`): each reading is one job of the n "
+        f"\n*Deep readings on {env_label} (config `deep_readings:`): each reading is one job "
+        f"of the n "
         f"grid seeds at the grid's budget ({budget:,} steps) on BDQN's grid choice (ODQN takes "
         f"it, as in the finals); {baseline} is the grid's own run at that point. Final return: "
         f"the majority-vote policy's exact expected return at the end of the budget; curve "
@@ -190,7 +192,7 @@ def _family(table: pd.DataFrame) -> int:
     return int(sum(table[c].notna().sum() for c in ("p", "p_control", "p_same")))
 
 
-def _control_sentences(table, pct, baseline, beat, odqn) -> list[str]:
+def _control_sentences(table, pct, baseline, beat, odqn, env_label="Taxi") -> list[str]:
     """The mechanism paragraph: each reading against its own control, grouped by verdict, and
     what none of the ODQN readings explains."""
     ctl = table[table.control.map(lambda c: isinstance(c, str) and bool(c))]
@@ -215,7 +217,7 @@ def _control_sentences(table, pct, baseline, beat, odqn) -> list[str]:
         out.append(f"What no reading explains: none of the single changes tested on ODQN "
                    f"({', '.join(tested)}) makes it beat BDQN ({baseline}, or BDQN with the "
                    f"same change where it ran): the advantage the paper reports for ODQN on "
-                   f"Taxi is produced by none of them.")
+                   f"{env_label} is produced by none of them.")
     return out
 
 
@@ -234,8 +236,10 @@ def _rows(table: pd.DataFrame, algo: str, baseline: str) -> pd.DataFrame:
     return table[(table.algo == algo) & (table.reading != baseline)]
 
 
-def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str | None) -> str:
-    """The report section "Does any reading make ODQN beat BDQN on Taxi?", every sentence from
+def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str | None,
+                     env_label: str = "Taxi",
+                     table_name: str = "figures/table_deep_readings.md") -> str:
+    """The report section "Does any reading make ODQN beat BDQN on <env>?", every sentence from
     the table."""
     pct = int(round(ci * 100))
     base = table[table.reading == baseline].iloc[0]
@@ -291,11 +295,11 @@ def section_markdown(table: pd.DataFrame, ci: float, baseline: str, figure: str 
         out.append("The BDQN readings: " + "; ".join(
             f"{r.reading} {r.verdict} (difference {_ci(r.delta, r.delta_low, r.delta_high)})"
             for r in others.itertuples()) + ".")
-    out += _control_sentences(table, pct, baseline, beat, odqn)
+    out += _control_sentences(table, pct, baseline, beat, odqn, env_label)
     out.append("")
-    out.append("Table: `figures/table_deep_readings.md`; the readings' reasons are in "
+    out.append(f"Table: `{table_name}`; the readings' reasons are in "
                "`config/config.yaml` (`deep_readings:`) and, where [ours], in the deviations.")
     if figure:
         out.append("")
-        out.append(f"![Deep readings on Taxi: learning curves]({figure})")
+        out.append(f"![Deep readings on {env_label}: learning curves]({figure})")
     return "\n".join(out) + "\n"

@@ -41,7 +41,7 @@ def cmd_plot(args) -> None:
         need("--curves", args.curves)
         curves = read_csv(args.curves[0], "deep readings curves",
                           columns=("reading", "algo", "step", "n", "mean", "ci_low", "ci_high"))
-        plots.figure_deep_readings(curves, args.out)
+        plots.figure_deep_readings(curves, args.out, (args.env or "taxi").capitalize())
     elif args.kind == "deep_width":
         from obe.analysis.width import COLUMNS
 

@@ -31,6 +31,7 @@ def cmd_deep_readings(args) -> None:
     from obe.analysis import deep_readings as dr
     from obe.environments.tabular import taxi
     from obe.errors import InputError
+    from obe.training.deep import ACROBOT_MAX_REWARD
     from obe.results.contract import read_run_tables
     from obe.results.inputs import parse_expect, parse_json_arg
 
@@ -56,14 +57,17 @@ def cmd_deep_readings(args) -> None:
         raise InputError(f"deep-readings: {err}") from None
     base_spec = _with_choice(specs[names.index(args.baseline)], args.choice)
     budget = int(base_spec["hyper"]["n_steps"])
-    max_reward = float(taxi(**base_spec["model"]).max_reward)
+    env = base_spec["env"]
+    max_reward = (float(taxi(**base_spec["model"]).max_reward) if env == "taxi"
+                  else ACROBOT_MAX_REWARD)
+    label = env.capitalize()
     results.atomic_write_text(args.csv, table.to_csv(index=False, float_format="%.6g",
                                                      lineterminator="\n"))
     results.atomic_write_text(args.md, dr.table_markdown(table, args.ci, budget, max_reward,
-                                                         args.baseline))
+                                                         args.baseline, label))
     results.write_table(dr.readings_curves(tables, args.ci), args.curves)
-    results.atomic_write_text(args.section, dr.section_markdown(table, args.ci, args.baseline,
-                                                                args.figure))
+    results.atomic_write_text(args.section, dr.section_markdown(
+        table, args.ci, args.baseline, args.figure, label, args.table_name))
 
 
 def _env_paths(items: list[str], arg: str) -> dict:
@@ -141,6 +145,8 @@ def add_subcommands(sub) -> None:
     d.add_argument("--curves", required=True, help="output: the readings' curves (.csv.gz)")
     d.add_argument("--section", required=True, help="output: the report section (.md)")
     d.add_argument("--figure", help="the figure's path relative to the report (its link)")
+    d.add_argument("--table-name", default="figures/table_deep_readings.md",
+                   help="the markdown table's path as the section names it")
     d.set_defaults(func=cmd_deep_readings)
 
     w = sub.add_parser("deep-width", help="ODQN at every BDQN grid point -> the width table and "

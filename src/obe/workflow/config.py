@@ -165,8 +165,6 @@ def _validate_deep_readings(config: dict, source: str) -> None:
     sec = config.get("deep_readings")
     if not sec:
         return
-    from obe.training.deep_hyper import check_options, validate_hyper
-
     readings = sec["readings"]
     where = f"{source}: deep_readings"
     if sec["selected"] != "all":
@@ -183,23 +181,42 @@ def _validate_deep_readings(config: dict, source: str) -> None:
         if control is not None and (control not in readings or control == name):
             raise ConfigError(f"{where}/readings/{name}/control: {control!r} is not another "
                               f"configured reading; configured: {sorted(readings)}")
-    deep = config["deep"]
     if DEEP_READINGS_BASELINE in readings:
         base = readings[DEEP_READINGS_BASELINE]
         if base["algo"] != "bdqn" or base["common"] or base["hyper"]:
             raise ConfigError(f"{where}/readings/{DEEP_READINGS_BASELINE}: must be BDQN with no "
                               "override (algo: bdqn, common: false, hyper: {}): the grid's run")
-    env = DEEP_READINGS_ENV
+    _validate_readings_on(config, DEEP_READINGS_ENV, list(readings), where)
+    for env, names in (sec.get("other_envs") or {}).items():
+        at = f"{where}/other_envs/{env}"
+        for i, name in enumerate(names):
+            if name not in readings:
+                raise ConfigError(f"{at}/{i}: unknown reading {name!r}; configured: "
+                                  f"{sorted(readings)}")
+        if names and DEEP_READINGS_BASELINE not in names:
+            raise ConfigError(f"{at}: every reading is compared to {DEEP_READINGS_BASELINE!r}; "
+                              "list it too")
+        _validate_readings_on(config, env, names, where)
+
+
+def _validate_readings_on(config: dict, env: str, names: list[str], where: str) -> None:
+    """Each of the readings ``names`` as the learners of deep ``env`` will read it (nothing
+    when the deep half does not run ``env``)."""
+    from obe.training.deep_hyper import check_options, validate_hyper
+
+    deep, sec = config["deep"], config["deep_readings"]
     if env not in deep["envs"]:
         return
     grid, final = deep["grid"], deep["final"]
     nets = grid["network"].get(env) or ["conv"]
-    for name, r in readings.items():
-        at = f"{where}/readings/{name}"
+    for name in names:
+        r = sec["readings"][name]
+        at = f"{where}/readings/{name}" + ("" if env == DEEP_READINGS_ENV else f" (on {env})")
         if r["algo"] not in deep["algos"]:
             raise ConfigError(f"{at}/algo: {r['algo']!r} is not in deep/algos "
                               f"{_list(list(deep['algos']))}")
-        common = sec["common"] if r["common"] else {}
+        # `common` is Taxi's (its grid runs on it): another env takes the reading's own hyper only
+        common = sec["common"] if r["common"] and env == DEEP_READINGS_ENV else {}
         h = {**deep["common"], **deep["envs"][env], **deep["algos"][r["algo"]],
              "n_steps": grid["n_steps"], **common, **r["hyper"]}
         if not final["use_grid"] and env in final["pin"]:
@@ -307,7 +324,8 @@ def _check_count_bonus(config: dict, bad) -> None:
             bad(f"{key}/tune/grid/{algo}", f"not one of the tuned algorithms {tuned}")
     for env in cb["init_value"]:
         if env not in config["tabular"]["envs"]:
-            bad(f"{key}/init_value/{env}", f"not a tabular env ({sorted(config['tabular']['envs'])})")
+            bad(f"{key}/init_value/{env}",
+                f"{env!r} is not a tabular env ({sorted(config['tabular']['envs'])})")
         if env not in cb["margin"]:
             bad(f"{key}/margin", f"no margin for {env!r} (every env of count_bonus/init_value "
                                  "needs one)")

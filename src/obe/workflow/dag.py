@@ -62,30 +62,35 @@ def final_benchmark(config: dict, env: str, algo: str, block: int) -> str:
 
 
 # --------------------------------------------------------------------------- deep readings
-def deep_reading_run(config: dict, reading: str) -> str:
+def deep_reading_run(config: dict, reading: str, env: str = DEEP_READINGS_ENV) -> str:
     """The run table of a trained deep reading (one block of all grid seeds; rule
-    train_deep_reading's output)."""
-    return f"{config['output_root']}/runs/deep_readings/{reading}/block0.csv.gz"
+    train_deep_reading's output on Taxi, train_deep_reading_env's under its env's folder on
+    another env)."""
+    where = reading if env == DEEP_READINGS_ENV else f"{env}/{reading}"
+    return f"{config['output_root']}/runs/deep_readings/{where}/block0.csv.gz"
 
 
-def deep_reading_benchmark(config: dict, reading: str) -> str:
+def deep_reading_benchmark(config: dict, reading: str, env: str = DEEP_READINGS_ENV) -> str:
     """The benchmark file of a trained deep reading's job."""
-    return f"{config['output_root']}/benchmarks/train_deep_reading/{reading}_block0.tsv"
+    name = reading if env == DEEP_READINGS_ENV else f"{env}_{reading}"
+    return f"{config['output_root']}/benchmarks/train_deep_reading/{name}_block0.tsv"
 
 
-def deep_reading_trained(config: dict) -> list[str]:
-    """The selected deep readings that train (the others are the grid's own run)."""
-    return [r for r in deep_readings(config) if not deep_reading_is_grid_run(config, r)]
+def deep_reading_trained(config: dict, env: str = DEEP_READINGS_ENV) -> list[str]:
+    """The selected deep readings of ``env`` that train (the others are the grid's own run)."""
+    return [r for r in deep_readings(config, env)
+            if not deep_reading_is_grid_run(config, r, env)]
 
 
-def deep_reading_grid_runs(config: dict) -> list[str]:
+def deep_reading_grid_runs(config: dict, env: str = DEEP_READINGS_ENV) -> list[str]:
     """The grid tables a reading that trains nothing is picked from (at run time, by the
-    choice file): every grid point of the readings' env and a grid reading's algorithm."""
-    grid_algos = {config["deep_readings"]["readings"][r]["algo"] for r in deep_readings(config)
-                  if deep_reading_is_grid_run(config, r)}
+    choice file): every grid point of ``env`` and a grid reading's algorithm."""
+    grid_algos = {config["deep_readings"]["readings"][r]["algo"]
+                  for r in deep_readings(config, env)
+                  if deep_reading_is_grid_run(config, r, env)}
     root = config["output_root"]
-    return [f"{root}/grid/{DEEP_READINGS_ENV}/{grid_tag(p)}.csv.gz"
-            for p in grid_points(config, DEEP_READINGS_ENV) if p["algo"] in grid_algos]
+    return [f"{root}/grid/{env}/{grid_tag(p)}.csv.gz"
+            for p in grid_points(config, env) if p["algo"] in grid_algos]
 
 
 # --------------------------------------------------------------------------- sensitivity

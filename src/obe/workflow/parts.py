@@ -20,12 +20,12 @@ from obe.results.published import (MACHINES_FILE, cpu_label,  # noqa: F401 - re-
 from obe.results.summaries import read_choice
 from obe.results.inputs import read_csv
 from obe.workflow.specs import (DEEP_READINGS_ENV, deep_envs, deep_final_blocks, deep_final_spec,
-                                deep_grid_spec, deep_reading_spec, deep_width_spec, grid_points,
-                                grid_tag, width_envs, width_points)
+                                deep_grid_spec, deep_reading_envs, deep_reading_spec,
+                                deep_width_spec, grid_points, grid_tag, width_envs, width_points)
 from obe.workflow.dag import (deep_reading_benchmark, deep_reading_run, deep_reading_trained,
-                              deep_reruns, final_benchmark, final_run, grid_benchmarks, grid_choice, grid_runs,
-                              grid_scores, rerun_benchmark, rerun_run, width_benchmarks,
-                              width_runs)
+                              deep_reruns, final_benchmark, final_run, grid_benchmarks,
+                              grid_choice, grid_runs, grid_scores, rerun_benchmark, rerun_run,
+                              width_benchmarks, width_runs)
 from obe.catalog import merge_choice
 
 
@@ -101,7 +101,8 @@ def deep_part(config: dict) -> Part:
                     spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, algo))
                 part.judge(name, Path(final_run(config, env, algo, block)),
                            Path(final_benchmark(config, env, algo, block)), spec)
-    _deep_readings_part(config, part, choices.get(DEEP_READINGS_ENV))
+    for env in deep_reading_envs(config):
+        _deep_readings_part(config, part, choices.get(env), env)
     _deep_width_part(config, part)
     _deep_reruns_part(config, part, choices)
     return part
@@ -133,20 +134,21 @@ def _deep_width_part(config: dict, part: Part) -> None:
             part.judge(f"width point {env} {grid_tag(p)}", table, bench, spec)
 
 
-def _deep_readings_part(config: dict, part: Part, choice: dict | None) -> None:
-    """The trained deep readings (issue 23) as the finals: each counts once its env's grid
-    selection does (with ``use_grid``) and its table holds the reading's run at that choice."""
+def _deep_readings_part(config: dict, part: Part, choice: dict | None, env: str) -> None:
+    """The trained deep readings of ``env`` (issue 23; issue 34 item 3 on Acrobot) as the
+    finals: each counts once its env's grid selection does (with ``use_grid``) and its table
+    holds the reading's run at that choice."""
     use_grid = config["deep"]["final"]["use_grid"]
-    for reading in deep_reading_trained(config):
-        name = f"deep reading {reading}"
+    for reading in deep_reading_trained(config, env):
+        name = f"deep reading {reading}" + ("" if env == DEEP_READINGS_ENV else f" on {env}")
         if use_grid and choice is None:
             part.missing.append(f"{name}: waits for the grid selection")
             continue
-        spec = deep_reading_spec(config, reading)
+        spec = deep_reading_spec(config, reading, env)
         if use_grid:
             spec = dict(spec, hyper=merge_choice(spec["hyper"], choice, spec["algo"]))
-        part.judge(name, Path(deep_reading_run(config, reading)),
-                   Path(deep_reading_benchmark(config, reading)), spec)
+        part.judge(name, Path(deep_reading_run(config, reading, env)),
+                   Path(deep_reading_benchmark(config, reading, env)), spec)
 
 
 def stale_files(data_root: str | Path, keep: list[Path]) -> list[Path]:

@@ -356,51 +356,63 @@ def expected_scores(config: dict, half: str, env: str) -> dict:
 # readings' env (issue 23; defined in obe.workflow.config, which checks them, imported above).
 
 
-def deep_readings(config: dict) -> list[str]:
-    """The selected deep readings, in config order (none without a ``deep_readings`` section or
-    a deep Taxi)."""
+def deep_readings(config: dict, env: str = DEEP_READINGS_ENV) -> list[str]:
+    """The selected deep readings of deep ``env``, in config order: on Taxi ``selected``, on
+    another env its ``other_envs`` list (issue 34 item 3); none without a ``deep_readings``
+    section or when the deep half does not run ``env``."""
     sec = config.get("deep_readings")
-    if not sec or DEEP_READINGS_ENV not in config["deep"]["envs"]:
+    if not sec or env not in config["deep"]["envs"]:
         return []
     names = list(sec["readings"])
+    if env != DEEP_READINGS_ENV:
+        chosen = (sec.get("other_envs") or {}).get(env) or []
+        return [n for n in names if n in chosen]
     return names if sec["selected"] == "all" else [n for n in names if n in sec["selected"]]
 
 
-def deep_reading_overrides(config: dict, reading: str) -> dict:
-    """The reading's changes to the grid's run: ``common`` (if the reading takes it), then its
-    own ``hyper``, without a setting at its default (:data:`SPEC_DEFAULTS`) that the grid's
-    run has at the default too (it changes nothing). A setting back at its default over a grid
-    value off it (``conv_engine: autograd`` over the fused engine) stays: it is a change, and
-    :func:`deep_reading_spec` then leaves it out of the spec with the grid's value."""
+def deep_reading_envs(config: dict) -> list[str]:
+    """The deep envs with readings: Taxi first, then the ``other_envs`` in config order."""
+    sec = config.get("deep_readings") or {}
+    envs = [DEEP_READINGS_ENV] + list(sec.get("other_envs") or {})
+    return [e for e in envs if deep_readings(config, e)]
+
+
+def deep_reading_overrides(config: dict, reading: str, env: str = DEEP_READINGS_ENV) -> dict:
+    """The reading's changes to the grid's run on ``env``: ``common`` (if the reading takes it,
+    on Taxi only: those are Taxi's grid settings), then its own ``hyper``, without a setting at
+    its default (:data:`SPEC_DEFAULTS`) that the grid's run has at the default too (it changes
+    nothing). A setting back at its default over a grid value off it (``conv_engine: autograd``
+    over the fused engine) stays: it is a change, and :func:`deep_reading_spec` then leaves it
+    out of the spec with the grid's value."""
     sec = config["deep_readings"]
     _require("deep reading", reading, sec["readings"])
     r = sec["readings"][reading]
-    grid = _deep_settings(config, DEEP_READINGS_ENV, r["algo"])
-    changes = {**(sec["common"] if r["common"] else {}), **r["hyper"]}
+    grid = _deep_settings(config, env, r["algo"])
+    common = sec["common"] if r["common"] and env == DEEP_READINGS_ENV else {}
+    changes = {**common, **r["hyper"]}
     return {k: v for k, v in changes.items()
             if not (k in SPEC_DEFAULTS and v == SPEC_DEFAULTS[k]
                     and grid.get(k, SPEC_DEFAULTS[k]) == v)}
 
 
-def deep_reading_is_grid_run(config: dict, reading: str) -> bool:
+def deep_reading_is_grid_run(config: dict, reading: str, env: str = DEEP_READINGS_ENV) -> bool:
     """True when the reading is the grid's own run at the chosen point: a grid algorithm with
     no override, while the finals use the grid (it trains nothing, it reads the grid's table)."""
     d = config["deep"]
-    return (d["final"]["use_grid"] and not deep_reading_overrides(config, reading)
+    return (d["final"]["use_grid"] and not deep_reading_overrides(config, reading, env)
             and config["deep_readings"]["readings"][reading]["algo"] in d["grid"]["algorithms"])
 
 
-def deep_reading_spec(config: dict, reading: str) -> dict:
-    """The run spec of a deep reading: all grid seeds, the grid's budget, the deep settings of
-    its algorithm on Taxi with the reading's overrides. With ``use_grid`` the (network, hidden,
-    bootstrap) are not in it: the job reads them from the grid's choice file (as the finals),
-    and the grid's run at that point has exactly this spec plus the choice; without, the
-    final runs' pin."""
+def deep_reading_spec(config: dict, reading: str, env: str = DEEP_READINGS_ENV) -> dict:
+    """The run spec of a deep reading on ``env``: all grid seeds, the grid's budget, the deep
+    settings of its algorithm on ``env`` with the reading's overrides. With ``use_grid`` the
+    (network, hidden, bootstrap) are not in it: the job reads them from the grid's choice file
+    (as the finals), and the grid's run at that point has exactly this spec plus the choice;
+    without, the final runs' pin."""
     d = config["deep"]
     algo = config["deep_readings"]["readings"][reading]["algo"]
-    env = DEEP_READINGS_ENV
     hyper = without_defaults({**deep_hyper(config, env, algo, d["grid"]["n_steps"]),
-                              **deep_reading_overrides(config, reading)}, SPEC_DEFAULTS)
+                              **deep_reading_overrides(config, reading, env)}, SPEC_DEFAULTS)
     hyper = _with_pin(config, env, hyper)
     return {"kind": "deep", "env": env, "algo": algo, "hyper": hyper,
             "model": deep_model(config, env), "seeds": seed_list(d["grid"]["seeds"]),
