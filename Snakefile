@@ -364,7 +364,8 @@ rule report:
         mechanism=MECH_SECTION if MECH_JOBS else [],
         deep_readings=DR_SECTION if DR_FIGURES else [],
         deep_readings_csv=f"{F}/table_deep_readings.csv" if DR_FIGURES else [],
-        deep_readings_env=[DRE_SECTIONS[e] for e in DRE_ENVS],
+        deep_readings_env=[DRE_SECTIONS[e] for e in DRE_ENVS]
+        + [f"{F}/table_deep_readings_{e}.csv" for e in DRE_ENVS],
         deep_width=W_SECTION if W_FIGURES else [],
         deep_width_csv=f"{F}/table_deep_width.csv" if W_FIGURES else [],
         deep_homogeneity=H_SECTION if H_ON else [],
@@ -420,7 +421,12 @@ rule report:
             if DR_FIGURES
             else ""
         )
-        + "".join(f" --section '{DRE_TITLES[e]}={DRE_SECTIONS[e]}'" for e in DRE_ENVS),
+        + "".join(f" --section '{DRE_TITLES[e]}={DRE_SECTIONS[e]}'" for e in DRE_ENVS)
+        + (
+            f" --deep-readings-acrobot-csv {F}/table_deep_readings_acrobot.csv"
+            if "acrobot" in DRE_ENVS
+            else ""
+        ),
         width=lambda w, input: (
             f"--section '{W_TITLE}={input.deep_width}' --deep-width-csv {input.deep_width_csv}"
             if W_FIGURES

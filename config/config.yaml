@@ -321,8 +321,8 @@ deep:
   # Measured at the 50k budget below (`cpu_time` of the jobs' benchmark files, data/benchmarks/,
   # the committed runs, made by parts on AMD EPYC and Intel Xeon machines; `python
   # benchmarks/deep_cost.py`): grid 45 jobs 27,987 CPU-s (Taxi 21,909, Acrobot 6,078); finals
-  # 21 jobs 38,678 CPU-s (a 20-seed Taxi conv 256 ensemble block 2,450-2,750 on a
-  # znver3); the whole deep half 66,671 CPU-s (README, Speed; deviation 15). Before the
+  # 21 jobs 38,678 CPU-s (a 20-seed Taxi conv 256 ensemble block 2,413-2,746 on a
+  # znver3); the whole deep half 66,670 CPU-s (README, Speed; deviation 15). Before the
   # grid was finished (33 points, conv 128 picked; the autograd engine) it was 43,116; at the
   # earlier 10k budget 40 min wall.
   grid:                    # [paper] "a small grid search over the number of neurons of the network,

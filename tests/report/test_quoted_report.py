@@ -33,7 +33,7 @@ SRC = ROOT / "src" / "obe"
 #: writers (each section.md, table .md and caption that paper/report.md splices in), the
 #: theory tables' captions and the reproduction check's paragraph.
 MODULES = (
-    "report.py", "report_tabular.py", "report_resources.py",
+    "report.py", "report_deep.py", "report_tabular.py", "report_resources.py",
     *(f"analysis/{m}.py" for m in (
         "aggregate", "count_bonus", "deep_pairs", "deep_readings", "escape", "grid",
         "homogeneity", "scaling", "scaling_bootstrap", "scaling_gamma", "scaling_section",
@@ -255,7 +255,7 @@ LITERALS = {
     ),
     "issue": (
         "(issue 23; the runs are", "(issue 23; the baseline", "(issue 34; the comparison",
-        "(issue 34 item 2(b);", "N > 100 (issue 24)", "(issue 24, `scaling.gamma_check`)",
+        "(issue 34 item 2(b);", "(issue 34 item 3;", "N > 100 (issue 24)", "(issue 24, `scaling.gamma_check`)",
         "(issue 36; tuning", "Beyond the paper (issue 36)", "*Discount check (issue 24)",
         # workflow/report/*.rst
         "explicit count bonus** (issue 36)", "(issue 34 item 2)", "a difference (issue 35)",

@@ -14,10 +14,7 @@ import numpy as np
 import pandas as pd
 
 from obe.analysis.statistics import km_survival
-
-#: The level of the survival curves' pointwise band (the figure is drawn at this level; the
-#: report's caption and workflow/report/time_to_max_km.rst name it).
-KM_BAND = 0.95
+from obe.report import KM_BAND  # the band's level, named once (the report's caption says it)
 
 
 def survival_panel(ax, scores: pd.DataFrame, env: str, ci: float = KM_BAND, legend: bool = False):

@@ -79,6 +79,7 @@ def cmd_report(args) -> None:
                  if args.theory else None,
                  deep_csv=args.deep_csv, deep_md=args.deep_md, grid_md=args.grid_md,
                  deep_readings_csv=args.deep_readings_csv, run_info=args.run_info,
+                 deep_readings_acrobot_csv=args.deep_readings_acrobot_csv,
                  deep_width_csv=args.deep_width_csv, deep_pairs_csv=args.deep_pairs_csv,
                  machines=args.machines, near_optimal=args.near_optimal,
                  escape_csv=args.escape_csv, escape_share=args.escape_share)
@@ -120,6 +121,8 @@ def add_subcommands(sub) -> None:
                     "(beside it, under benchmarks/)")
     rp.add_argument("--deep-readings-csv",
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
+    rp.add_argument("--deep-readings-acrobot-csv",
+                    help="Acrobot's deep readings' table (.csv): the Acrobot claim's row cites it")
     rp.add_argument("--deep-width-csv",
                     help="the deep width table (.csv): both deep claims' rows cite it")
     rp.add_argument("--deep-pairs-csv",
