@@ -337,6 +337,7 @@ rule report:
         tabular_csv=f"{F}/table_tabular_summary.csv",
         tabular_md=f"{F}/table_tabular_summary.md",
         escape=f"{F}/table_tabular_escape.csv",
+        scaling_csv=f"{F}/table_chain_scaling.csv",
         escape_md=f"{F}/table_tabular_escape.md",
         config="config/config.yaml",
         deviations="paper/deviations.md",
@@ -460,4 +461,4 @@ rule report:
         "--section 'Reproduction check={input.check}' "
         "--section '{params.sc_title}={input.scaling}' {params.count_bonus} {params.grid_md} "
         "--near-optimal {params.near} --escape-csv {input.escape} --escape-share {params.share} "
-        "{params.machines} > {log} 2>&1"
+        "--scaling-csv {input.scaling_csv} {params.machines} > {log} 2>&1"

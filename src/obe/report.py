@@ -19,7 +19,7 @@ from obe.report_resources import (CLAIM_TARGETS, _machines_for,  # noqa: F401 - 
                                    job_machines, resources_table)
 from obe.report_tabular import (  # noqa: F401 - re-exported
     CLAIM_NUMBER, TABULAR_CLAIMS, VERDICTS, _median_text, _ratio, _row, _verdict,
-    escape_claim, per_baseline, tabular_claim_checks, tabular_claims,
+    bql_source_markdown, escape_claim, per_baseline, tabular_claim_checks, tabular_claims,
 )
 from obe.results import atomic_write_text
 from obe.results.inputs import read_csv
@@ -156,12 +156,39 @@ def _config_ci(config_path: str | Path) -> float:
     return float(yaml.safe_load(Path(config_path).read_text())["stats"]["ci"])
 
 
+def _deep_half(deep_csv, readings_csv, width_csv, pairs_csv, readings_acrobot_csv,
+               ci: float) -> list[dict]:
+    """The deep claims' rows from the deep summary and the tables that refine them (each
+    optional: a table that is not given adds nothing)."""
+    def table(path, what, columns):
+        return read_csv(path, what, columns=columns) if path else None
+
+    readings, readings_acrobot = (
+        table(p, "deep readings table", ("reading", "algo", "verdict", "verdict_control"))
+        for p in (readings_csv, readings_acrobot_csv))
+    width = table(width_csv, "deep width table",
+                  ("env", "picked", "verdict", "outcome", "delta", "margin"))
+    pairs = table(pairs_csv, "deep pairs table",
+                  ("env", "baseline", "score", "delta", "verdict", "outcome", "margin"))
+    return deep_claims(read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
+                       readings, width, pairs, ci, readings_acrobot)
+
+
+def _bql_source_part(summary: pd.DataFrame, scaling_csv, config_path) -> list[str]:
+    """The tabular half's section on BQL against its source (issue 35 item 7)."""
+    import yaml
+
+    scaling = read_csv(scaling_csv, "chain scaling table", columns=("n_states", "algo"))
+    return ["\n### BQL against its source (Osband et al. 2016)\n", bql_source_markdown(
+        summary, scaling, yaml.safe_load(Path(config_path).read_text())), "\n"]
+
+
 def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, figures_dir,
           bench_files, extra_sections=(), figure_paths=(), theory=None, deep_csv=None,
           deep_md=None, grid_md=None, deep_readings_csv=None, run_info=None,
           deep_readings_acrobot_csv=None,
           machines=None, deep_width_csv=None, deep_pairs_csv=None, near_optimal=None,
-          escape_csv=None, escape_share=None) -> None:
+          escape_csv=None, escape_share=None, scaling_csv=None) -> None:
     """The report (markdown and HTML). ``run_info``: this results tree's ``run_info.json``
     (the machine its local jobs ran on); ``machines``: ``data/machines.json`` in published
     mode (the machines of the published training jobs), for the resources table."""
@@ -171,20 +198,9 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     halves = [("Claims, tabular half", _tabular_claims(summary, near_optimal, escape_csv,
                                                        escape_share))]
     if deep_csv:
-        readings, readings_acrobot = (
-            read_csv(path, "deep readings table",
-                     columns=("reading", "algo", "verdict", "verdict_control"))
-            if path else None for path in (deep_readings_csv, deep_readings_acrobot_csv))
-        width = (read_csv(deep_width_csv, "deep width table",
-                          columns=("env", "picked", "verdict", "outcome", "delta", "margin"))
-                 if deep_width_csv else None)
-        pairs = (read_csv(deep_pairs_csv, "deep pairs table",
-                          columns=("env", "baseline", "score", "delta", "verdict", "outcome",
-                                   "margin"))
-                 if deep_pairs_csv else None)
-        halves.append(("Claims, deep half", deep_claims(
-            read_csv(deep_csv, "deep summary table", columns=("env", "algo")),
-            readings, width, pairs, ci, readings_acrobot)))
+        halves.append(("Claims, deep half", _deep_half(
+            deep_csv, deep_readings_csv, deep_width_csv, deep_pairs_csv,
+            deep_readings_acrobot_csv, ci)))
     if theory:
         t = {k: pd.read_csv(v) for k, v in theory.items()}
         halves.append(("Claims, theory (Sec. II)", theory_claims(
@@ -204,6 +220,8 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     if escape_csv:
         parts += ["\n### Steps to a near-optimal greedy policy (tabular)\n",
                   Path(escape_csv).with_suffix(".md").read_text(), "\n"]
+    if scaling_csv:
+        parts += _bql_source_part(summary, scaling_csv, config_path)
     for p in figure_paths:
         if str(p).endswith(".png"):
             parts.append(f"![{Path(p).stem}](../{fig_rel(p)})\n")
@@ -238,13 +256,13 @@ def build(out_md: Path, *, tabular_csv, tabular_md, config_path, deviations, fig
     _write_page(Path(out_md), body, "obe-artifact report")
 
 
-#: Each figure's caption in the report, by file stem (``{env}``: the env of a per-env figure;
-#: ``{ci}``: the tables' confidence level, ``{band}``: the survival figure's, in percent); a
-#: figure without one is captioned by its name (issue 35 item 5: numbered, referenced).
 #: The level of the Kaplan-Meier figure's pointwise band (obe.analysis.survival draws it at this
 #: level; the figure's caption below and workflow/report/time_to_max_km.rst name it).
 KM_BAND = 0.95
 
+#: Each figure's caption in the report, by file stem (``{env}``: the env of a per-env figure;
+#: ``{ci}``: the tables' confidence level, ``{band}``: the survival figure's, in percent); a
+#: figure without one is captioned by its name (issue 35 item 5: numbered, referenced).
 FIGURE_CAPTIONS = {
     "fig1_entropic_map": "Fig. 1 of the paper: function estimates and their entropic-map "
                          "combination for several eta",

@@ -190,3 +190,103 @@ def escape_claim(table: pd.DataFrame, share: float, ci: float = 0.95) -> dict:
                      "log-rank OIQL vs OQL, Holm over the envs)",
             "measured": "; ".join(cells) + " (table_tabular_escape)",
             "verdict": _verdict(flags)}
+
+
+#: The source of the tabular BQL (the paper's ref. [25]) and what of it this artifact could read:
+#: the stored copy holds its title, abstract and the opening of Sec. 1 only (issue 35 item 7).
+BQL_SOURCE = ("Osband, Blundell, Pritzel, Van Roy (2016), \"Deep Exploration via Bootstrapped "
+              "DQN\", NeurIPS 2016, the paper's ref. [25]")
+NOT_READ = "not in the stored text"
+
+
+def _pct_reached(x: float) -> str:
+    return f"{x:.0%}"
+
+
+def _km(r) -> str:
+    """A Kaplan-Meier median with its CI, "not reached" where it is not (never the budget)."""
+    if not np.isfinite(r.km_median):
+        return "not reached"
+    hi = "not reached" if not np.isfinite(r.km_ci_high) else f"{r.km_ci_high:,.0f}"
+    return f"{r.km_median:,.0f} [{r.km_ci_low:,.0f}, {hi}]"
+
+
+def bql_source_markdown(summary: pd.DataFrame, scaling: pd.DataFrame | None, config: dict) -> str:
+    """The section "BQL against its source" (issue 35 item 7): this artifact's tabular BQL on the
+    N-Chain, setting by setting (from ``config``, the paper config, and the chain model's own
+    defaults), beside what its source says, and what BQL measures here (the summary and the
+    chain-scaling tables). The source's column is blocked: see :data:`NOT_READ`."""
+    import inspect
+
+    from obe.environments.tabular import chain
+
+    h, env = config["tabular"]["hyper"], config["tabular"]["envs"]["chain"]
+    n = int(env["model"]["n_states"])
+    d = {k: v.default for k, v in inspect.signature(chain).parameters.items()}
+    rows = [
+        ("rewards", f"{d['small_reward']:g} on arriving in s_1, {d['large_reward']:g} in s_N, "
+                    "paid again while staying (`environments/tabular.py`, `chain`)"),
+        ("horizon, start", f"N + 9 = {chain(n).horizon} steps, then truncated; nothing absorbs; "
+                           f"start s_{d['start_state']}; deterministic moves; gamma "
+                           f"{env['model']['gamma']:g}"),
+        ("heads", f"M = {h['n_members']} (`n_members`)"),
+        ("mask", f"a new Bernoulli({h['bootstrap_prob']:.3g}) per head and transition; a "
+                 "masked head skips that update (`bootstrap_prob`)"),
+        ("shared torso", f"none: {h['n_members']} independent {n} x {chain(n).n_actions} "
+                         "tables"),
+        ("initial values, priors", f"Q ~ N({h['init_mean']:g}, {h['init_std']:g}) per head, "
+                                   "state and action (the sd); no prior term afterwards"),
+        ("learning rate", f"alpha = {h['alpha_init']:g} x n(s,a)^-{h['alpha_exponent']:g}, n "
+                          "counting every visit, masked or not"),
+        ("behaviour policy", f"one head per {h['head_draw']}, greedy on it, ties at random, "
+                             "no epsilon (`head_draw`)"),
+        ("evaluation", f"the exact expected return of the {h['eval_policy']} greedy policy "
+                       f"every {env['eval_every']:,} steps"),
+        ("budget, seeds", f"{env['steps']:,} steps per seed, "
+                          f"{config['tabular']['seeds']['count']} seeds"),
+    ]
+    out = [f"The tabular BQL is this artifact's reading of bootstrapped DQN ({BQL_SOURCE}) on a "
+           "table. **The comparison with the source's chain experiment is blocked**: the "
+           "source's stored copy that this artifact can read holds its title, abstract and the "
+           "opening of Sec. 1 only, so none of the chain experiment's settings or results "
+           f"could be checked; each such cell says \"{NOT_READ}\". The paper's own N-Chain "
+           "description (Sec. III) gives the two rewards and the start state, citing [25]; "
+           "the rest of this column is what a reader of the source would fill in.", "",
+           "| setting | this BQL (config) | the source |", "|---|---|---|"]
+    out += [f"| {k} | {v} | {NOT_READ} |" for k, v in rows]
+    b, q = _row(summary, "chain", "bql"), _row(summary, "chain", "ql")
+    out += ["", f"Measured at N = {n} (`figures/table_tabular_summary.md`): BQL's final return "
+            f"{b.final_return:.3f} [{b.final_ci_low:.3f}, {b.final_ci_high:.3f}], AUC "
+            f"{b.auc:.3f} [{b.auc_ci_low:.3f}, {b.auc_ci_high:.3f}]; "
+            f"{_pct_reached(b.fraction_reached)} of {int(b.n)} seeds ever reached the reward "
+            f"{d['large_reward']:g} (QL {_pct_reached(q.fraction_reached)}, Kaplan-Meier median "
+            f"steps {_km(_km_row(q))}; BQL {_km(_km_row(b))})."]
+    if scaling is not None and len(scaling[scaling.algo == "bql"]):
+        s = scaling[scaling.algo == "bql"].sort_values("n_states")
+        ql = scaling[scaling.algo == "ql"].set_index("n_states")
+        out.append("Against the chain's length (`figures/table_chain_scaling.md`), the share "
+                   "of BQL's seeds that reach it and its median steps: " + "; ".join(
+                       f"N = {r.n_states}: {_pct_reached(r.fraction_reached)}, {_km(r)}"
+                       + (f" (QL {_km(ql.loc[r.n_states])})" if r.n_states in ql.index else "")
+                       for r in s.itertuples()) + ".")
+    a1, mu, sd = h["alpha_init"], h["init_mean"], h["init_std"]
+    target = env["model"]["gamma"] * (mu + sd / np.sqrt(np.pi))  # E max of two draws, r = 0
+    out += ["", "Why this BQL explores so little, as read from its code (not tested "
+            f"separately): (1) on a cell's first visit alpha = {a1:g}, so every unmasked head "
+            + ("replaces its draw there with" if a1 == 1 else "moves its draw there towards")
+            + f" r + gamma max Q(s', .), which with r = 0 and the N({mu:g}, {sd:g}) draws of an "
+            f"unvisited s' averages gamma (mu + sd / sqrt(pi)) = {target:.2f} (the larger of "
+            f"two draws), {'above' if target > mu else 'not above'} an untried action's own "
+            f"draw (mean {mu:g}): a greedy head repeats what it tried; (2) on a deterministic "
+            "chain every "
+            "head that updates a cell sees the same (r, s'), so the heads agree wherever data "
+            "arrived and differ only where none did, with no network to carry one head's "
+            "optimism to other states; (3) no epsilon to fall back on. A test of these, not "
+            "run here: BQL with the masks off (p = 1) or with a constant prior per head."]
+    return "\n".join(out) + "\n"
+
+
+def _km_row(r):
+    """A summary row's Kaplan-Meier columns under the scaling table's names."""
+    return pd.Series({"km_median": r.km_median_steps_to_max, "km_ci_low": r.km_ci_low,
+                      "km_ci_high": r.km_ci_high})

@@ -204,6 +204,9 @@ def _quotes(src: dict) -> dict[str, str]:
 #: their context, grouped by the module or caption that types them.
 LITERALS = {
     "paper": (
+        # report_tabular.py: BQL's source, the paper's ref. [25] (issue 35 item 7)
+        "(Osband et al. 2016)", "Van Roy (2016)", "NeurIPS 2016", "opening of Sec. 1 only",
+        "citing [25]", "N + 9 = {}",
         # report.py: the paper, its equations, figures and Taxi's largest reward (Sec. III)
         "(IJCNN 2019)", "Fig. 1 of the paper", "Fig. 3, {env}", "Fig. 3 as one figure",
         "Eq. 12: the n-th central moment", "against (1 - alpha)^n", "Eq. 8: the bonus",
@@ -267,6 +270,9 @@ LITERALS = {
         "goal entries per 1,000 steps",  # obe.training.taxi_trace counts entries per 1000 steps
     ),
     "prose": (
+        # report_tabular.py: the BQL section's numbered reasons and its untested variant
+        "separately): (1) on", "; (2) on a deterministic", "; (3) no epsilon",
+        "with r = 0 and", "masks off (p = 1)",
         # the rules the verdicts apply, stated beside them (report_tabular: rank 1 is the best,
         # OQL's ratio must be below 1, OIQL's at most 1; the code's comparisons are < and <=)
         "(1 = best)", "(< 1 holds)", "(<= 1 holds)", "{}% CI above 0)",

@@ -6,6 +6,8 @@ import pytest
 
 from obe.report import _verdict, hyper_table, job_machines, resources_table
 
+ROOT = Path(__file__).resolve().parents[2]
+
 
 def _bench(path: Path, seconds: float, rss: float) -> Path:
     """A Snakemake benchmark file whose job ran at half a core: wall = 2 x CPU."""
@@ -360,3 +362,28 @@ def test_every_figure_is_numbered_captioned_and_indexed():
     assert "![Figure 1](../figures/fig3_returns_taxi.png)" in body
     index = figure_index(captions)
     assert "[Figure 1](#figure-1)" in index and "[Figure 2](#figure-2)" in index
+
+
+def test_the_bql_source_section_reads_its_numbers_from_the_tables_and_the_config():
+    """Issue 35 item 7: the section on BQL against Osband et al. (2016) states this BQL's
+    settings from the config, its numbers from the summary and chain-scaling tables (a median
+    that is not reached says so, never the budget), and marks the source's column as not read."""
+    import yaml
+
+    from obe.report_tabular import NOT_READ, bql_source_markdown
+
+    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    summary = pd.read_csv(ROOT / "figures" / "table_tabular_summary.csv")
+    scaling = pd.read_csv(ROOT / "figures" / "table_chain_scaling.csv")
+    text = bql_source_markdown(summary, scaling, config)
+    bql = summary[(summary.env == "chain") & (summary.algo == "bql")].iloc[0]
+    assert f"{bql.fraction_reached:.0%} of {bql.n} seeds" in text
+    assert f"M = {config['tabular']['hyper']['n_members']}" in text
+    assert text.count(f"| {NOT_READ} |") == 10 and "blocked" in text
+    assert f"{bql.budget:,}" not in text.split("Measured")[1]  # censored: "not reached"
+    # another config and another table give other text
+    config["tabular"]["hyper"]["n_members"] = 7
+    more = summary.copy()
+    more.loc[(more.env == "chain") & (more.algo == "bql"), "fraction_reached"] = 0.5
+    other = bql_source_markdown(more, None, config)
+    assert "M = 7" in other and "50% of 64 seeds" in other and "chain's length" not in other

@@ -82,7 +82,8 @@ def cmd_report(args) -> None:
                  deep_readings_acrobot_csv=args.deep_readings_acrobot_csv,
                  deep_width_csv=args.deep_width_csv, deep_pairs_csv=args.deep_pairs_csv,
                  machines=args.machines, near_optimal=args.near_optimal,
-                 escape_csv=args.escape_csv, escape_share=args.escape_share)
+                 escape_csv=args.escape_csv, escape_share=args.escape_share,
+                 scaling_csv=args.scaling_csv)
 
 
 def add_subcommands(sub) -> None:
@@ -121,6 +122,8 @@ def add_subcommands(sub) -> None:
                     "(beside it, under benchmarks/)")
     rp.add_argument("--deep-readings-csv",
                     help="the deep readings' table (.csv): the Taxi claim's row cites it")
+    rp.add_argument("--scaling-csv", help="the chain-scaling table (.csv): the section on BQL "
+                    "against its source quotes its BQL and QL rows")
     rp.add_argument("--deep-readings-acrobot-csv",
                     help="Acrobot's deep readings' table (.csv): the Acrobot claim's row cites it")
     rp.add_argument("--deep-width-csv",
