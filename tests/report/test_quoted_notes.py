@@ -9,6 +9,10 @@ revision where the note says so: a revision is immutable, so such a quote cannot
 literal of one of quoting.py's kinds. ``measured`` marks the numbers of a dated run whose output
 is not committed (timings, profiles, the diagnosis traces); the commands the note gives for them
 are in COMMANDS, and the test checks the note still names them and their scripts exist.
+For docs/reliability.md the sources are also the code and the tests themselves: each bad-input
+row's error line is recomputed from the test's own input where that needs no trained table
+(validate() for a config, the CLI for an argument), and its test inputs are read off the test's
+source; ``example`` marks the inputs left, ``measured`` what only a run of the named test prints.
 Quotes and literals are matched against the note with its whitespace collapsed, so a quote may
 span a line break of the source text.
 """
@@ -855,40 +859,485 @@ DIAG_LITERALS = {
 }
 
 
-# --- docs/reliability.md (the fuzz section only; see RELIABILITY_PARTIAL) ---------------------
+# --- docs/reliability.md ---------------------------------------------------------------------
+#
+# Its rows are test inputs and the one error line each gives. Where the code can give that line
+# without training (a bad config through validate(), the function the Snakefile calls; a command
+# that fails on its arguments before it reads a run table), the line is computed here from the
+# test's own input (tests/results/test_reliability.py's CASES) and must be the row's; where the
+# line needs the test's trained tables, its settings (budgets, evaluation steps, seed blocks) are
+# computed from the smoke config and its test inputs read off the test's source. What is left
+# is listed: a test input as ``example`` (naming the test), a value that a run prints and no
+# file holds (a CRC, a count of NaN-spread entries, a SLURM job id) as ``measured``.
+
+REL_TEST = "tests/results/test_reliability.py"
+CONFIG_FUZZ = "tests/workflow/test_config_fuzz.py"
+CLI_FUZZ = "tests/cli/test_cli_fuzz.py"
+
+
+def _rel():
+    """The bad-input cases, as the test defines them."""
+    from tests.results import test_reliability
+    return test_reliability
+
+
+def _exit_statuses() -> tuple[int, int]:
+    """(``python -m obe``, Snakemake): the CLI's one exit status for the project's errors (argparse
+    exits 2 too); the Snakefile's config check raises ``SystemExit(text)``, whose status is 1."""
+    cli = set(re.findall(r"sys\.exit\((\d+)\)", _source("src/obe/cli/__init__.py")))
+    assert len(cli) == 1, cli
+    assert 'raise SystemExit("\\n".join(f"error: {line}"' in _source("Snakefile")
+    smk = subprocess.run([sys.executable, "-c", "raise SystemExit('error: x')"],
+                         capture_output=True, timeout=60).returncode
+    return int(cli.pop()), smk
+
+
+def _config_error(config: dict) -> str:
+    """The one line the Snakefile prints for ``config`` (``error: `` + validate()'s message)."""
+    from obe.errors import ConfigError
+    from obe.workflow.config import validate
+
+    try:
+        validate(config, "config")
+    except ConfigError as err:
+        lines = str(err).splitlines()
+        assert len(lines) == 1, lines
+        return f"error: {lines[0]}"
+    raise AssertionError("validate() accepted the config")
+
+
+def _overlaid(overlay: dict) -> dict:
+    from obe.workflow.config import merge
+    return merge(_smoke(), overlay)
+
+
+def _flow(value) -> str:
+    """A value as the rows write an overlay: YAML flow style, ``1.0e7`` for large floats."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_flow(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_flow(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float) and abs(value) >= 1e6:
+        mantissa, exponent = f"{value:.1e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
+    return str(value)
+
+
+def _e(x: float) -> str:
+    """A power of ten as the note writes it: 1e9, 1e-6."""
+    exponent = round(math.log10(x))
+    assert math.isclose(x, 10.0 ** exponent), x
+    return f"1e{exponent}"
+
+
+def _eta(x: float) -> str:
+    """An eta of the guard tests as the note writes it: 1e-6, 1e-3, 1, 10, 1e3."""
+    return str(int(x)) if x == int(x) and x < 100 else _e(x)
+
+
+@lru_cache(maxsize=None)
+def _config_rows() -> dict[str, str]:
+    """The observed line of every config case (kinds ``smk`` and ``fn``), computed by validate()
+    from the case's own overlay or edited config; ``--config key=value`` as Snakemake reads it
+    (the value as YAML: an empty one is None)."""
+    import tempfile
+
+    from obe.workflow.config import merge
+
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, case in _rel().CASES.items():
+            if case.kind == "fn":
+                out[name] = _config_error(case.make(None, None)), None
+            elif case.kind == "smk":
+                where = Path(tmp) / name
+                where.mkdir()
+                overlay, extra = case.make(None, where)
+                config = _overlaid(overlay)
+                assert not extra or extra[0] == "--config", extra
+                for item in extra[1:]:
+                    key, value = item.split("=", 1)
+                    config = merge(config, {key: yaml.safe_load(value)})
+                out[name] = _config_error(config).replace(str(where), "<tmp>"), (
+                    overlay if not extra else None)
+    return out
+
+
+#: the command cases whose line needs no trained table (they fail on their arguments first),
+#: run in-process with a stand-in for the test's ``mini`` fixture (its paths, not its tables)
+CLI_LIVE = ("aggregate-ci-out-of-range", "aggregate-expect-count", "aggregate-expect-not-json",
+            "grid-table-unpaired", "plot-without-curves", "runs-same-file-twice",
+            "table-join-damaged", "table-reps-zero", "unknown-command")
+
+
+@lru_cache(maxsize=None)
+def _cli_rows() -> dict[str, tuple[int, str]]:
+    """(exit status, the one ``error:`` line) of every ``train-*`` case and of CLI_LIVE, with the
+    case's folder written ``<tmp>`` and the fixture's ``<mini>``, as the rows write them."""
+    import contextlib
+    import tempfile
+
+    from obe.cli import main
+
+    rel = _rel()
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        mini_dir = Path(tmp) / "mini"
+        runs = [mini_dir / "runs" / a / f"block{b}.csv.gz" for a in ("ql", "oql") for b in (0, 1)]
+        mini = rel.Mini(mini_dir, runs, [{}] * len(runs), mini_dir / "curves.csv.gz",
+                        mini_dir / "scores.csv.gz", {})
+        for name, case in rel.CASES.items():
+            if case.kind != "cli" or not (name.startswith("train-") or name in CLI_LIVE):
+                continue
+            where = Path(tmp) / name
+            where.mkdir()
+            argv = [str(a) for a in case.make(mini, where)]
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), pytest.raises(SystemExit) as exc:
+                main(argv)
+            lines = [line for line in err.getvalue().splitlines() if "error:" in line]
+            assert len(lines) == 1, (name, err.getvalue())
+            out[name] = exc.value.code, (lines[0].replace(str(where), "<tmp>")
+                                         .replace(str(mini_dir), "<mini>"))
+    return out
+
+
+def _choices_cut(line: str, keep: int = 4) -> str:
+    """argparse's list of commands, cut after its first ``keep`` (the row shows the start)."""
+    head, choices = re.fullmatch(r"(.*\(choose from )(.*)\)", line).groups()
+    return f"{head}{', '.join(choices.split(', ')[:keep])}, ...)"
+
+
+def _blocks() -> tuple[list[list[int]], list[int], list[int]]:
+    """The smoke Chain runs of the ``mini`` fixture: seed blocks, evaluation steps (from 0) and
+    training-return steps (from the first period)."""
+    from obe.workflow.config import blocks, seed_list
+
+    tab = _smoke()["tabular"]
+    chain = tab["envs"]["chain"]
+    steps, every = chain["steps"], chain["eval_every"]
+    return (blocks(seed_list(tab["seeds"]), tab["block_size"]),
+            list(range(0, steps + 1, every)), list(range(every, steps + 1, every)))
+
+
+def _row_at(seeds: list[int], steps: list[int], index: int) -> str:
+    """The ``index``-th row of one metric in a run table (seed-major, as training writes it)."""
+    seed, step = [(s, t) for s in seeds for t in steps][index]
+    return f"seed {seed} step {step}"
+
+
+def _doc_to(anchor: str, value: str) -> str:
+    """The note's text of ``value``'s length that ends with ``anchor`` (a row's test cell): the
+    quote as the note shows it, so a row the code now answers otherwise reads as stale."""
+    doc = DOCS["reliability"]
+    end = doc.find(anchor) + len(anchor)
+    return doc[max(0, end - len(value)):end] if end >= len(anchor) else anchor
+
+
+def _doc_from(anchor: str, value: str) -> str:
+    """As :func:`_doc_to`, for the text that starts with ``anchor`` (a row's input cell)."""
+    doc = DOCS["reliability"]
+    start = doc.find(anchor)
+    return doc[start:start + len(value)] if start >= 0 else anchor
+
 
 def _reliability_quotes() -> dict[str, str]:
-    """The samples the two fuzz searches draw per run, from the fuzz tests themselves. (The
-    note no longer prints the number of cases or of text arguments: both follow every config key
-    and CLI option added, 3,577 -> 5,652 cases and 160 -> 209 arguments while it was written.)"""
+    """The note's numbers by section: the config (smoke), the schema, the CLI's and the
+    Snakefile's exit statuses, the lines validate() and the CLI give the tests' inputs, and the
+    tests' own constants (read off their source)."""
+    smoke = _smoke()
+    cli, smk = _exit_statuses()
+    rel = _rel()
+    cases = rel.CASES
+    blocks, eval_steps, train_steps = _blocks()
+    q: dict[str, str] = {}
 
+    # "How it works"
+    q["an integer in [1, budget]"] = "an integer in [{}, budget]".format(_constant(
+        "src/obe/results/contract.py", r"must be an integer in \[(\d+), \{steps\}\]"))
+    q["prints `error: ...` with exit status 2"] = f"prints `error: ...` with exit status {cli}"
+
+    # "Faults": the inputs are the fault tests' own constants; the settings the smoke config's
+    chain_jobs = len(smoke["tabular"]["algorithms"]) * len(blocks)
+    assert _constant(REL_TEST, r'f"\{root\}/summary/tabular/(\w+)_scores\.csv\.gz"\]') == "chain"
+    q["its 8 training jobs and their aggregation"] = (
+        f"its {chain_jobs} training jobs and their aggregation")
+    q["all 8 run tables and both summaries"] = f"all {chain_jobs} run tables and both summaries"
+    retries = yaml.safe_load(_source("profiles/slurm/config.yaml"))["retries"]
+    q["`retries: 1` resubmits it"] = f"`retries: {retries}` resubmits it"
+    q["resubmitted once by `--retries 1`"] = f"resubmitted once by `--retries {retries}`"
+    q["plugin 2.8.0"] = "plugin " + _constant(
+        ".ci/slurm_test.sh", r"pip install -q [^\n]*snakemake-executor-plugin-slurm==([\d.]+)")
+    seeds = [int(s) for s in _constant(
+        REL_TEST, r'train_deep_block\("acrobot", "odqn", _tiny_odqn\(1\.0\), \[(\d+, \d+)\]\)'
+    ).split(", ")]
+    poisoned = seeds[int(_constant(REL_TEST, r'agent\.params\["w2"\]\[(\d+), '))]
+    at = int(_constant(REL_TEST, r"if agent\.t == (\d+):"))
+    every = smoke["deep"]["common"]["eval_every"]  # _tiny_odqn keeps the smoke spec's period
+    stop = (at // every + 1) * every
+    q["a NaN written into seed 7's output weights at step 250 of a 2-seed ODQN block"] = (
+        f"a NaN written into seed {poisoned}'s output weights at step {at} of a {len(seeds)}-seed "
+        "ODQN block")
+    q["the job stops at the next evaluation (step 400) naming seed 7 only"] = (
+        f"the job stops at the next evaluation (step {stop}) naming seed {poisoned} only")
+    q["`non-finite values at step 400, seed 7: "] = (
+        f"`non-finite values at step {stop}, seed {poisoned}: ")
+    other = [s for s in seeds if s != poisoned]
+    q["(the NaN has spread through seed 7's gradients, not to seed 5)"] = (
+        f"(the NaN has spread through seed {poisoned}'s gradients, not to seed {other[0]})")
+    nan_row = int(_constant(REL_TEST, r"df\.index\[df\.metric == EVAL_RETURN\]\[(\d+)\]"))
+    q["writes nothing, exit 2, names"] = f"writes nothing, exit {cli}, names"
+    q["the file and the value | `error: <tmp>/x.csv.gz: not written: 1 non-finite eval_return "
+      "value(s), e.g. seed 0 step 1500: nan"] = (  # the test sets one value: the 1
+        "the file and the value | `error: <tmp>/x.csv.gz: not written: 1 non-finite eval_return "
+        f"value(s), e.g. {_row_at(blocks[0], eval_steps, nan_row)}: nan")
+    q["Q_E moves away from 0"] = "Q_E moves away from {}".format(
+        _constant(REL_TEST, r"assert np\.abs\(state\.q_e\)\.max\(\) > (\d+)"))
+
+    def etas(test: str) -> str:
+        listed = _constant(REL_TEST, rf'@pytest\.mark\.parametrize\("eta", \[([^\]]*)\]\)\n'
+                                     rf"def {test}\(")
+        return ", ".join(_eta(float(x)) for x in listed.split(", "))
+
+    q["eta = 1e-6, 1e-3, 1, 10, 1e3 on chain, Taxi and Frozen Lake"] = (
+        f"eta = {etas('test_oql_stays_finite_for_eta_1e_6_to_1e3')} on chain, Taxi and Frozen "
+        "Lake")
+    tiny_steps = _constant(REL_TEST, r"bootstrap=True, n_steps=(\d+),")
+    q["to 1e-6, 1e-3, 1, 1e3 on Acrobot, 400 steps"] = (
+        f"to {etas('test_odqn_stays_finite_for_eta_1e_6_to_1e3')} on Acrobot, {tiny_steps} steps")
+    q["`steps is 2000, expected 4000`"] = "`steps is {}, expected {}`".format(
+        smoke["tabular"]["envs"]["chain"]["steps"],
+        _constant(REL_TEST, r'\("steps", (\d+), "steps is \d+, expected \d+"\)'))
+    q["stderr is exactly one `error:` line, exit 2, nothing written"] = (
+        f"stderr is exactly one `error:` line, exit {cli}, nothing written")
+    q["seed 0 of chain/oql is also in"] = f"seed {blocks[0][0]} of chain/oql is also in"
+
+    # "Bad input": every row's exit status is its kind's (python -m obe, or the Snakefile)
+    q["(2 for `python -m obe`, 1 for Snakemake)"] = (
+        f"({cli} for `python -m obe`, {smk} for Snakemake)")
+    for name, case in cases.items():
+        value = f"({cli if case.kind == 'cli' else smk}) | `test_bad_input[{name}]` |"
+        q[_doc_to(f"`test_bad_input[{name}]` |", value)] = value
+
+    # "Configuration": validate()'s line for the test's own overlay (shown as the row's input)
+    deep_every = smoke["deep"]["common"]["eval_every"]
+    notes = {"config-deep-steps-not-multiple": f" (eval_every {deep_every})"}
+    for name, (line, overlay) in _config_rows().items():
+        value = f"`{line}` ({smk}) | `test_bad_input[{name}]` |"
+        if overlay is not None:
+            value = f"`{_flow(overlay)[1:-1]}`{notes.get(name, '')} | {value}"
+        q[_doc_to(f"`test_bad_input[{name}]` |", value)] = value
+
+    # "Training job arguments and run specs" and the argument rows of the other two tables
+    for name, (code, line) in _cli_rows().items():
+        assert code == cli, (name, code)
+        if name == "unknown-command":
+            line = _choices_cut(line)
+        value = f"`{line}` ({code}) | `test_bad_input[{name}]` |"
+        q[_doc_to(f"`test_bad_input[{name}]` |", value)] = value
+
+    # "Run tables" and "Summaries": the test's trained smoke tables; the settings from the config
+    n = len(blocks[1])
+    dropped = int(_constant(REL_TEST, r"& \(df\.step == (\d+)\)"))
+    kept = [s for s in eval_steps if s != dropped]
+    q["eval_return rows at step 500 dropped"] = f"eval_return rows at step {dropped} dropped"
+    q["eval_return has 8 rows at steps [0, 1000, 1500, 2000], expected 10: one per seed at steps "
+      "[0, 500, 1000, 1500, 2000]"] = (
+        f"eval_return has {n * len(kept)} rows at steps {kept}, expected {n * len(eval_steps)}: "
+        f"one per seed at steps {eval_steps}")
+    cut = int(_constant(REL_TEST, r"df\.iloc\[:-(\d+)\]"))
+    q["last 5 rows dropped"] = f"last {cut} rows dropped"
+    q["train_return has 4 rows at steps [500, 1000, 1500, 2000], expected 8: one per seed at "
+      "steps [500, 1000, 1500, 2000]"] = (  # the rows of one seed are left
+        f"train_return has {len(train_steps)} rows at steps {train_steps}, expected "
+        f"{n * len(train_steps)}: one per seed at steps {train_steps}")
+    row = int(_constant(REL_TEST, r"i = df\.index\[df\.metric == metric\]\[(\d+)\]"))
+    q["1 non-finite train_return value(s), e.g. seed 2 step 1000: inf"] = (
+        f"1 non-finite train_return value(s), e.g. {_row_at(blocks[1], train_steps, row)}: inf")
+    q["1 non-finite eval_return value(s), e.g. seed 2 step 500: nan (allowed: finite values); "] = (
+        f"1 non-finite eval_return value(s), e.g. {_row_at(blocks[1], eval_steps, row)}: nan "
+        "(allowed: finite values); ")
+    compact = lambda x: json.dumps(x, separators=(",", ":"))  # noqa: E731 (canonical JSON)
+    q["(seeds is [0,1], expected [2,3])"] = (
+        f"(seeds is {compact(blocks[0])}, expected {compact(blocks[1])})")
+    kept_bytes = _constant(REL_TEST, r"_agg\(_truncate\((\d+)\)\)")
+    q["first 200 bytes kept"] = f"first {kept_bytes} bytes kept"
+    q["`--expect` with 8 seeds"] = "`--expect` with {} seeds".format(
+        _constant(REL_TEST, r"seeds=list\(range\((\d+)\)\)"))
+    q["seed set [0, 1, 2, 3] differs from"] = f"seed set {sum(blocks, [])} differs from"
+
+    # "Found by the fuzz tests": the samples drawn per run, from the fuzz tests themselves
+    # (the note no longer prints the number of cases or of text arguments: both follow every
+    # config key and CLI option added, 3,577 -> 5,652 cases and 160 -> 209 arguments while it
+    # was written)
     def drawn(path: str) -> str:
         """max_examples of the fuzz test that samples CASES."""
         return _constant(path, r"@settings\(max_examples=(\d+)[^@]*\n@given\(st\.sampled_from"
                                r"\(CASES\)\)")
 
-    config_n = drawn("tests/workflow/test_config_fuzz.py")
-    cli_n = drawn("tests/cli/test_cli_fuzz.py")
-    return {
-        "400 cases drawn per run from every (leaf, mutation) pair": (
-            f"{config_n} cases drawn per run from every (leaf, mutation) pair"),
-        "250 cases drawn per run from every (option, bad value) pair": (
-            f"{cli_n} cases drawn per run from every (option, bad value) pair"),
-    }
+    q["400 cases drawn per run from every (leaf, mutation) pair"] = (
+        f"{drawn(CONFIG_FUZZ)} cases drawn per run from every (leaf, mutation) pair")
+    q["250 cases drawn per run from every (option, bad value) pair"] = (
+        f"{drawn(CLI_FUZZ)} cases drawn per run from every (option, bad value) pair")
+
+    def mutation(label: str) -> str:
+        return _constant(CONFIG_FUZZ, rf'\("{label}", ([^)]+)\)')
+
+    huge = mutation("huge-int")
+    assert huge.startswith("10 ** ")
+    q["NaN, +-inf, 10^30, 1e300, -1, -1e9, 0, a boolean"] = (
+        f"NaN, +-inf, 10^{huge[6:]}, {mutation('huge-float')}, {mutation('negative-int')}, "
+        f"{mutation('negative-float')}, {mutation('zero')}, a boolean")
+    bad = json.loads(_constant(CLI_FUZZ, r"NUMBER_BAD = (\[[^\]]*\])"))
+    assert bad[:2] == ["nan", "inf"] and set(bad[6]) == {"9"}, bad
+    q["or NaN, inf, -1, 0, 1e999, `abc`, 10^23 - 1,"] = (
+        f"or NaN, inf, {bad[2]}, {bad[3]}, {bad[4]}, `{bad[5]}`, 10^{len(bad[6])} - 1,")
+
+    def z_row(how: str, overlay: dict, test: str = "", note: str = "") -> None:
+        value = f"`{how}`{note} | `{_config_error(_overlaid(overlay))}` ({smk})"
+        value += f" | `{test}` |" if test else ""
+        q[_doc_from(f"`{how}`", value)] = value
+
+    z_row("deep: {common: {lr: .nan}}", {"deep": {"common": {"lr": math.nan}}},
+          "test_snakemake_prints_the_same_line")
+    z_row("theory: {obe_operator: {identity_tol: 1e300}}",
+          {"theory": {"obe_operator": {"identity_tol": 1e300}}},
+          "test_every_number_in_the_schema_has_a_stated_range")
+    z_row("deep: {final: {block_size: 4.0}}", {"deep": {"final": {"block_size": 4.0}}},
+          "test_snakemake_prints_the_same_line")
+    z_row("deep: {common: {initial_replay: 400}}", {"deep": {"common": {"initial_replay": 400}}},
+          note=f" (smoke n_steps {smoke['deep']['grid']['n_steps']})")
+    rising = _config_error(_overlaid({"deep": {"common": {"eps_start": 0.01}}}))
+    q["a rising epsilon: `deep/common/eps_start: 0.01 is below eps_end (0.05)"] = (
+        "a rising epsilon: `" + rising.removeprefix("error: config: ").split(": epsilon")[0])
+    q["(1) | `test_misspelled_sibling_key_is_refused_naming_it` |"] = (
+        f"({smk}) | `test_misspelled_sibling_key_is_refused_naming_it` |")
+    q["(1) | `test_source_published_without_data_is_one_line` |"] = (
+        f"({smk}) | `test_source_published_without_data_is_one_line` |")
+    schema = _schema()
+    def maxima_of_tolerances(node) -> set:
+        """The maximum of every ``*tol`` key anywhere in the schema."""
+        if isinstance(node, list):
+            return set().union(*map(maxima_of_tolerances, node))
+        if not isinstance(node, dict):
+            return set()
+        own = {v["maximum"] for k, v in node.get("properties", {}).items() if k.endswith("tol")}
+        return own.union(*map(maxima_of_tolerances, node.values()))
+
+    tolerances = sorted(maxima_of_tolerances(schema))
+    q["steps and periods <= 1e9, tolerances <= 1e-6 or 1e-3"] = (
+        f"steps and periods <= {_e(schema['$defs']['positive_int']['maximum'])}, tolerances <= "
+        f"{' or '.join(_e(t) for t in tolerances)}")
+    index = int(_constant(CONFIG_FUZZ, r'\(\d+, "half", "extra_schedules/(\d+)/name'))
+    config = _smoke()
+    config["theory"]["oql_trace"]["extra_schedules"][index]["name"] = "half"
+    q["`error: config: theory/oql_trace/extra_schedules/1/name: 'half' is taken (by an earlier "
+      "schedule); schedule names must be unique`"] = f"`{_config_error(config)}`"
+    q["`error: <file>: line 2: key 'a' is written twice in one mapping (first on line 1); the "
+      "last would silently win`"] = "`error: {}`".format(_yaml_error("a: 1\na: 2\n"))
+    assert '("a: 1\\na: 2\\n", "key \'a\' is written twice")' in _source(CONFIG_FUZZ)
+    q["an integer above 1e9"] = "an integer above {}".format(_e(float(eval(_constant(  # noqa: S307
+        "src/obe/cli/common.py", r"def _int_at_least\(low: int, high: int = (10 \*\* \d+)\)")))))
+    q["give a path (or the value this option takes)`, exit 2"] = (
+        f"give a path (or the value this option takes)`, exit {cli}")
+    q["150 random such specs, seeded"] = "{} random such specs, seeded".format(_constant(
+        CLI_FUZZ, r"@settings\(max_examples=(\d+), derandomize=True[^@]*\n@given\(_spec_cases"))
+    q["env must be a non-empty string, got 12345`"] = (
+        "env must be a non-empty string, got {}`").format(
+        _constant(CLI_FUZZ, r"return \[(\d+), None, \[value\], \{\"v\": value\}\]"))
+    q["one `error:` line naming the option or the file, exit 2"] = (
+        f"one `error:` line naming the option or the file, exit {cli}")
+
+    # "Outside the artifact"
+    import errno
+    q["`FileNotFoundError: [Errno 2] No such file"] = (
+        f"`FileNotFoundError: [Errno {errno.ENOENT}] No such file")
+    return q
 
 
-#: docs/reliability.md is not yet covered number by number (its fault and bad-input tables are
-#: test inputs and observed lines); only its fuzz counts are compared with their source, and the
-#: document is left out of test_no_number_without_a_source until it is
-RELIABILITY_PARTIAL = True
+def _yaml_error(text: str) -> str:
+    """obe.workflow.strict.read_yaml's line for a config file holding ``text``."""
+    import tempfile
+
+    from obe.errors import ConfigError
+    from obe.workflow.strict import read_yaml
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "overlay.yaml"
+        path.write_text(text)
+        with pytest.raises(ConfigError) as err:
+            read_yaml(path)
+        return str(err.value).replace(str(path), "<file>")
+
+
+def _row_ids() -> tuple[str, ...]:
+    """The bad-input tables' row numbers 1-67 (one per ``test_bad_input`` case, in order), each
+    with its first cell's first word: identifiers, not numbers."""
+    found = re.findall(r"(?<=\| )(\| (\d+) \| \S+)", DOCS["reliability"])
+    assert [int(n) for _, n in found] == list(range(1, len(_rel().CASES) + 1)), found
+    return tuple(text for text, _ in found)
+
+
+#: the commands that print the ``measured`` numbers: the tests the rows name, and the SLURM check
+REL_COMMANDS = (REL_TEST, CONFIG_FUZZ, CLI_FUZZ, ".ci/slurm_test.sh")
+
+def _reliability_literals() -> dict[str, tuple[str, ...]]:
+    """Built when a test asks (the row numbers are checked against the cases)."""
+    return dict(REL_LITERALS, prose=_row_ids())
+
+
+REL_LITERALS = {
+    "issue": ("(issue 25)", "(issue 37)"),
+    "command": ("`OBE_TRACEBACK=1`", "`CI=1`"),
+    "version": ("slurm 22.05.8",),
+    "unit": ("UTF-8",),  # the text encoding
+    "example": (
+        # Faults: the inputs of the tests named in each row (test_reliability.py)
+        "`non-finite values at step 1234, seed 11: q[3, 5, 1] = inf (2 non-finite entries in "
+        "all; also seeds [12])",  # test_check_finite_block_names_seed_step_and_values's inputs
+        "Chain OQL block 0 copied over Chain QL block 0",  # test_stale_table_error_reaches_...
+        # Training job arguments (test_bad_input's CASES)
+        "ODQN with 2 members", "OQL `n_members: 1`", "`steps: 2001`", "`lr: -1.0`",
+        "spec + `foo: 1`", "`--threads 0`",
+        # Run tables (test_bad_input's CASES, on the mini fixture's trained tables)
+        "`--ci 1.5`", "3 specs for 4 files", "OQL block 0 copied over block 1",
+        "QL block copied over OQL block 1", "| 0 bytes |", "(missing [3]); delete it",
+        "has 1 non-finite or non-numeric value(s), e.g. row 2: nan",
+        "the configured [0, 1, 2, 3, 4, 5, ...]",
+        # Summaries (test_bad_input's CASES)
+        "| 2 `--scores`, 1 `--choices` |", "`--reps 0`",
+        # Found by the fuzz tests (test_config_fuzz.py, test_cli_fuzz.py)
+        "takes 4.0 as an integer", "e.g. `stats: {cix: 0.95}`",
+        "`a: 1` then `a: 2`",
+        "steps must be an integer >= 1, got 'x'",
+        # Outside the artifact (test_damaged_configfile_gets_snakemakes_message's input)
+        "`tabular: [` / `- 1`",
+    ),
+    "measured": (
+        # printed by the named tests' runs; no file holds them
+        "`Error in rule train_tabular`, exit 1",  # Snakemake's status for a failed job
+        "`SLURM-job '155' failed", "`Trying to restart job 1.`, the run completed (exit 0)",
+        "weights l1[0, 0, 0] = nan; ... (166 non-finite entries in all)",
+        "(CRC check failed 0xae0e84dc != 0x734f8b1e)",
+        # the fuzz tests' first run, on main before the fixes of issue 25 (a past revision)
+        "On main before this change (3,577 config cases then), 264 config cases were accepted "
+        "silently (NaN or inf where a float is meant, numbers overflowing int64, integral floats "
+        "for integers), 12 ended in a traceback and 21 named another key; of the CLI cases, 23 "
+        "ended in a traceback and 6 named no file",
+    ),
+}
 
 
 # --- the tests -------------------------------------------------------------------------------
 
 QUOTES = {"deep_speed": _speed_quotes, "deep_taxi_diagnosis": _diagnosis_quotes,
           "reliability": _reliability_quotes}
-LITERALS = {"deep_speed": SPEED_LITERALS, "deep_taxi_diagnosis": DIAG_LITERALS}
-COMMANDS = {"deep_speed": SPEED_COMMANDS, "deep_taxi_diagnosis": DIAG_COMMANDS}
+LITERALS = {"deep_speed": SPEED_LITERALS, "deep_taxi_diagnosis": DIAG_LITERALS,
+            "reliability": _reliability_literals}
+COMMANDS = {"deep_speed": SPEED_COMMANDS, "deep_taxi_diagnosis": DIAG_COMMANDS,
+            "reliability": REL_COMMANDS}
 
 
 @pytest.mark.parametrize("name", sorted(QUOTES))
@@ -898,7 +1347,8 @@ def test_every_quoted_number_is_its_sources(name):
 
 @pytest.mark.parametrize("name", sorted(LITERALS))
 def test_no_number_without_a_source(name):
-    stray = unsourced(DOCS[name], QUOTES[name](), LITERALS[name])
+    literals = LITERALS[name]() if callable(LITERALS[name]) else LITERALS[name]
+    stray = unsourced(DOCS[name], QUOTES[name](), literals)
     assert not stray, (f"numbers in docs/{name}.md without a declared source in "
                        f"{Path(__file__).name}: {stray}")
 
@@ -933,6 +1383,38 @@ def test_a_changed_source_is_caught(monkeypatch):
     monkeypatch.setattr(module, "_config", other_lr)
     assert "lr 3e-4" in _diagnosis_quotes()["at the learners' lr 1e-4: 0.00 / 0.00"]
     assert stale(DOCS["deep_taxi_diagnosis"], _diagnosis_quotes())
+
+
+def test_a_changed_reliability_source_is_caught(monkeypatch):
+    """The reliability rows can go stale: smoke evaluation periods that move change the lines
+    the config check and the run-table check print, and a fault test's input that moves changes
+    the row that shows it (the cache of computed config lines is rebuilt around the change)."""
+    module = sys.modules[__name__]
+    real_smoke, real_source = _smoke, _source
+
+    def other_periods():
+        c = real_smoke()
+        c["tabular"]["envs"]["chain"]["eval_every"] = 250
+        c["deep"]["common"]["eval_every"] = 100
+        return c
+
+    def other_step(path):
+        text = real_source(path)
+        return text.replace("if agent.t == 250:", "if agent.t == 260:") if path == REL_TEST \
+            else text
+
+    monkeypatch.setattr(module, "_smoke", other_periods)
+    monkeypatch.setattr(module, "_source", other_step)
+    _config_rows.cache_clear()
+    try:
+        bad = stale(DOCS["reliability"], _reliability_quotes())
+    finally:
+        _config_rows.cache_clear()
+    for shown in ("`deep: {grid: {n_steps: 450}}` (eval_every 200)",  # row 3
+                  "eval_return has 8 rows at steps [0, 1000, 1500, 2000]",  # row 46
+                  "the next evaluation (step 400)",  # F5: the smoke period
+                  "output weights at step 250"):  # F5: the test's own input
+        assert any(shown in line for line in bad), (shown, bad)
 
 
 def test_an_unsourced_number_is_named():
