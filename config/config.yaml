@@ -482,12 +482,13 @@ deep_readings:
     acrobot:               #   grid pick (results/grid/acrobot_choice.json) and the grid seeds;
       - bdqn_baseline      #   [paper] the grid's own BDQN run at the pick (trains nothing)
       - bdqn_head_per_step #   [authors] the one lever that moved Taxi (the lab's BootPolicy)
-      - odqn_head_per_step #   [ours] ODQN with the same change (against it: the paper's claim
-                           #   under the change). ODQN's own run at the pick is the width point
-                           #   at that spec (figures/table_deep_width.md), so no odqn_baseline
-                           #   here; bdqn_baseline_common neither: Acrobot's grid pick ran on an
-                           #   AMD EPYC with numba's skylake-avx512 target, as these readings
-                           #   (data/machines.json). `common` is Taxi's (its conv engine and
+      - odqn_baseline      #   [paper] ODQN at BDQN's pick, as the finals: the control of
+                           #   odqn_head_per_step (its spec is the width point's at the pick,
+                           #   so the homogeneity table shows it as a rerun of that run)
+      - odqn_head_per_step #   [ours] ODQN with the same change (against bdqn_head_per_step: the
+                           #   paper's claim under the change). No bdqn_baseline_common: Acrobot's
+                           #   grid pick ran on an AMD EPYC with numba's skylake-avx512 target,
+                           #   as these readings (data/machines.json). `common` is Taxi's (its conv engine and
                            #   flush-to-zero, which its grid runs on) and is not applied here:
                            #   on Acrobot a reading differs from the grid's run by its own
                            #   `hyper` only

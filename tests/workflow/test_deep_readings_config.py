@@ -143,9 +143,9 @@ def test_smoke_selects_a_few_readings():
 def test_publish_part_waits_for_the_grid_and_lists_the_readings(paper, tmp_path):
     part = deep_part(dict(paper, output_root=str(tmp_path)))
     waiting = [m for m in part.missing if m.startswith("deep reading ")]
-    # every trained reading: Taxi's 8 with the shipped common, Acrobot's 2 (issue 34 item 3)
+    # every trained reading: Taxi's 8 with the shipped common, Acrobot's 3 (issue 34 item 3)
     want = len(deep_reading_trained(paper)) + len(deep_reading_trained(paper, "acrobot"))
-    assert want == 10
+    assert want == 11
     assert len(waiting) == want and all("waits for the grid selection" in m for m in waiting)
 
 
@@ -180,11 +180,15 @@ def test_acrobot_readings_differ_from_its_grid_pick_by_their_own_hyper_only(pape
     from obe.workflow.specs import deep_reading_envs, deep_width_spec
 
     assert deep_reading_envs(paper) == ["taxi", "acrobot"]
-    assert deep_readings(paper, "acrobot") == ["bdqn_baseline", "bdqn_head_per_step",
-                                               "odqn_head_per_step"]
-    assert deep_reading_trained(paper, "acrobot") == ["bdqn_head_per_step", "odqn_head_per_step"]
-    assert deep_reading_is_grid_run(paper, "bdqn_baseline", "acrobot")
+    assert deep_readings(paper, "acrobot") == ["bdqn_baseline", "odqn_baseline",
+                                               "bdqn_head_per_step", "odqn_head_per_step"]
+    assert deep_reading_trained(paper, "acrobot") == ["odqn_baseline", "bdqn_head_per_step",
+                                                      "odqn_head_per_step"]
+    spec = deep_reading_spec(paper, "odqn_baseline", "acrobot")
     pick = {"network": "mlp", "hidden": 512, "bootstrap": False}
+    assert dict(spec, hyper=merge_choice(spec["hyper"], {"odqn": pick}, "odqn")) == \
+        deep_width_spec(paper, "acrobot", "mlp", 512, False)  # a rerun of the width point
+    assert deep_reading_is_grid_run(paper, "bdqn_baseline", "acrobot")
     for reading, control in (("bdqn_head_per_step", deep_grid_spec(paper, "acrobot", "bdqn",
                                                                    "mlp", 512, False)),
                              ("odqn_head_per_step", deep_width_spec(paper, "acrobot", "mlp",
