@@ -2,8 +2,8 @@
 # grid seeds at the grid's budget -> the width table (ODQN - BDQN per point, paired by seed), its
 # figure and report section. Included from the Snakefile after deep.smk and deep_readings.smk;
 # uses their globals R, F, DATA, SOURCE, STATS, RUN_INFO, canonical_json, DEEP_ENVS, DEEP_ALGOS,
-# USE_GRID, DR_RUNS and deep.smk's rule train_deep_grid (whose command, resources and checkpoint
-# flag the training rule reuses). At its end, issue 34 item 2's homogeneity table.
+# USE_GRID, DR_RUNS, DRE_RUNS and deep.smk's rule train_deep_grid (whose command, resources and
+# checkpoint flag the training rule reuses). At its end, issue 34 item 2's homogeneity table.
 import os
 import sys
 
@@ -213,6 +213,7 @@ rule table_deep_homogeneity:
         others=[p for e in DEEP_ENVS for p in (grid_runs(config, e) if USE_GRID else [])]
         + DR_RUNS
         + W_RUNS
+        + DRE_RUNS
         + RR_RUNS,
         info=RUN_INFO,
     output:
