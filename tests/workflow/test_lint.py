@@ -113,3 +113,17 @@ def test_tree_mark_is_new_in_a_new_tree_and_as_old_as_an_old_trees_provenance(tm
     (old / "run_info.json").write_text("{}")
     os.utime(old / "run_info.json", ns=(10**18, 10**18))
     assert Path(dag.tree_mark(str(old))).stat().st_mtime_ns == 10**18
+
+
+def test_published_mode_restores_before_every_training_rule():
+    """Every training rule (``rule train_*`` or ``use rule ... as train_*``) is ordered below
+    restore_published, else published mode finds two rules for a published table (the Acrobot
+    readings' and the reruns' rules once lacked it, caught only by a published-mode run)."""
+    import re
+
+    text = "".join(p.read_text() for p in [ROOT / "Snakefile",
+                                            *sorted((ROOT / "workflow/rules").glob("*.smk"))])
+    training = set(re.findall(r"^(?:rule|use rule \w+ as) (train_\w+)", text, flags=re.M))
+    ordered = set(re.findall(r"^ruleorder: restore_published > (\w+)$",
+                             (ROOT / "workflow/rules/published.smk").read_text(), flags=re.M))
+    assert training and not training - ordered, sorted(training - ordered)

@@ -25,6 +25,8 @@ ruleorder: restore_published > train_deep_grid
 ruleorder: restore_published > train_deep
 ruleorder: restore_published > train_deep_reading
 ruleorder: restore_published > train_deep_width
+ruleorder: restore_published > train_deep_reading_env
+ruleorder: restore_published > train_deep_rerun
 ruleorder: restore_published > train_count_bonus_tune
 ruleorder: restore_published > train_count_bonus
 ruleorder: restore_published > train_count_bonus_scaling
