@@ -88,9 +88,17 @@ set-resources:
     mem_mb: 1400
     runtime: 140
     cpus_per_task: 1
-  train_deep_reading:  # 8 job(s): <= 5176 s wall, <= 764 MB (slowest: odqn_baseline_block0.tsv)
+  train_deep_reading:  # 11 job(s): <= 5176 s wall, <= 764 MB (slowest: odqn_baseline_block0.tsv)
     mem_mb: 1200
     runtime: 130
+    cpus_per_task: 1
+  train_deep_rerun:  # 1 job(s): <= 4147 s wall, <= 673 MB (slowest: taxi_odqn_block1.tsv)
+    mem_mb: 1100
+    runtime: 110
+    cpus_per_task: 1
+  train_deep_width:  # 12 job(s): <= 6380 s wall, <= 596 MB (slowest: acrobot_odqn_mlp_h512_noboot.tsv)
+    mem_mb: 1000
+    runtime: 160
     cpus_per_task: 1
   train_scaling:  # 44 job(s): <= 2597 s wall, <= 1236 MB (slowest: chain300_oql_block0.tsv)
     mem_mb: 1900

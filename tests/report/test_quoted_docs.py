@@ -177,11 +177,12 @@ DATA_README_LITERALS = {
               "of part 1 ran at", "with the 2 cores shared"),
     "date": ("made by parts, 2026-12-15", "next session (2026-12-16, 21:41-23:30)"),
     "issue": ("(issue 24, 2026-12-16)", "(issue 23, 2026-12-16)",  # the issue, and the day
-              "(issue 36 item 5, 2026-12-25)"),
+              "(issue 36 item 5, 2026-12-25)", "(issue 34, 2026-12-25)"),
     # commit hashes (those that start with a digit), and a setting of the config at the commits
     # the section names (scaling.max_n, since removed: `git show a163dff:config/config.yaml`
     # has `max_n: {bql: 200}`; 497263c dropped it)
-    "version": ("07e91cf", "15d5ed6", "2bcdf29", "497263c", "11c681f", "9f1e453",
+    "version": ("07e91cf", "15d5ed6", "2bcdf29", "497263c", "11c681f", "9f1e453", "26abda2",
+                "84d2fb8",
                 "BQL ran up to N = 200 only then"),
     # the load of the shared machine while the jobs ran (uptime), not recorded in any file
     "measured": ("(load 15-33 on 2 cores)", "by 4-10 processes (load 4-10)",

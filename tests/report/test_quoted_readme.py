@@ -140,9 +140,9 @@ def _intro(config) -> dict[str, str]:
 def _three_ways(config) -> dict[str, str]:
     everything, deep = _resources_row("**everything**"), _resources_row("Deep claims")
     return {
-        "`snakemake --cores 2 figures` | >= 12.7 h": (
+        "`snakemake --cores 2 figures` | >= 14.3 h": (
             f"`snakemake --cores 2 figures` | >= {everything['wall'] / 3600:.1f} h"),
-        "~91,600 CPU-s, 66,670 of them the deep half": (
+        "~103,100 CPU-s, 66,670 of them the deep half": (
             f"~{round(everything['cpu'], -2):,.0f} CPU-s, {deep['cpu']:,.0f} of them the deep "
             f"half"),
     }
@@ -359,7 +359,7 @@ def _speed(config) -> dict[str, str]:
             f"Acrobot ODQN block cost {acro_odqn['acrobot_odqn_block0']:,.0f} CPU-s on a znver1 "
             f"and {acro_odqn['acrobot_odqn_block1']:,.0f} on a znver3"),
         "(924 CPU-s)": f"({taxi_odqn2:,.0f} CPU-s)",
-        "(>= 12.7 h on 2 cores, the deep half 66,670 CPU-s (>= 9.3 h of its ~91,600;": (
+        "(>= 14.3 h on 2 cores, the deep half 66,670 CPU-s (>= 9.3 h of its ~103,100;": (
             f"(>= {everything['wall'] / 3600:.1f} h on 2 cores, the deep half {deep['cpu']:,.0f} "
             f"CPU-s (>= {deep['wall'] / 3600:.1f} h of its ~{round(everything['cpu'], -2):,.0f};"),
         "(conv 256 on Taxi: ~7.4 GMAC of dense matmuls per step for 100 seeds": (
@@ -418,6 +418,24 @@ def _deep_width(config) -> dict[str, str]:
         "paired by seed with its 95% CI, the TOST interval (90%)": (
             f"paired by seed with its {_ci(config)} CI, the TOST interval ({_tost(config)})"),
         "deviation 31)": f"deviation {_deviation('ODQN at every grid point')})",
+        **_acrobot_width(),
+    }
+
+
+def _acrobot_width() -> dict[str, str]:
+    """The sentence on Acrobot's width verdicts: figures/table_deep_width.csv's outcomes (the
+    sentence holds while every point beats BDQN or shows no difference, the pick among them)."""
+    t = _csv("table_deep_width.csv")
+    a = t[t.env == "acrobot"]
+    beats, not_shown = int((a.outcome == "beats").sum()), int((a.outcome == "not shown").sum())
+    others = "" if beats + not_shown == len(a) else " (other outcomes too)"
+    pick = a[a.picked].iloc[0].outcome
+    return {
+        "ODQN beats BDQN at 4 of its 12 points, and at the other 8": (
+            f"ODQN beats BDQN at {beats} of its {len(a)} points, and at the other "
+            f"{not_shown}{others}"),
+        "(BDQN's pick among them)": (
+            "(BDQN's pick among them)" if pick == "not shown" else f"(BDQN's pick: {pick})"),
     }
 
 
@@ -431,6 +449,7 @@ def _taxi_gap(config) -> dict[str, str]:
     tests = {r.name.split(" ")[0]: r for r in odqn[odqn.kind == "test"].itertuples()}
     block2 = finals[finals.name.str.endswith("block2")].iloc[0]
     block1 = finals[finals.name.str.endswith("block1")].iloc[0]
+    rerun = odqn[(odqn.kind == "rerun") & (odqn["of"] == block1["name"])].iloc[0]
     top = f"{_taxi_max_reward():.0f}"
     return {
         "ODQN saw the reward 15 in 7 of its 20 grid seeds": (
@@ -447,9 +466,11 @@ def _taxi_gap(config) -> dict[str, str]:
         "(block 2, resumed from a checkpoint, saw 15 in 4 of 20)": (
             f"(block 2, resumed from a checkpoint, saw {top} in {int(block2.saw_max)} of "
             f"{int(block2.n)})"),
-        "the 0-of-20 block (seeds 20-": (
-            f"the {int(block1.saw_max)}-of-{int(block1.n)} block "
-            f"(seeds {block1.seeds.split('-')[0]}-"),
+        "0-of-20 block (seeds 20-39), rerun": (
+            f"{int(block1.saw_max)}-of-{int(block1.n)} block (seeds {block1.seeds}), rerun"),
+        "gave its published bits on 20 of 20 seeds (the table's rerun row)": (
+            f"gave its published bits on {int(rerun.identical)} of {int(rerun.n)} seeds (the "
+            "table's rerun row)" if rerun.identical == rerun.n else "(the rerun's bits differ)"),
     }
 
 
@@ -475,6 +496,31 @@ def _cluster(config) -> dict[str, str]:
             "(`retries: 1`)": f"(`retries: {retries}`)"}
 
 
+def _avx_reruns(config) -> dict[str, str]:
+    """*Speed*'s AVX2-against-AVX-512 sentence: the homogeneity table's rerun rows and the
+    machines data/machines.json records for the two sides of each."""
+    t = _csv("table_deep_homogeneity.csv")
+    machines = json.loads((DATA / "machines.json").read_text())
+
+    def side(name):  # a run's host as machines.json records it
+        return machines[f"{name}.csv.xz"]["host_cpu"]
+
+    def row(env, of):
+        r = t[(t.env == env) & (t.kind == "rerun") & (t["of"] == of)].iloc[0]
+        return r, side(of), side(r["name"])
+
+    block1, b_of, b_new = row("taxi", "runs/deep/taxi/odqn/block1")
+    pick, p_of, p_new = row("acrobot", "width/acrobot/odqn_mlp_h512_noboot")
+    return {
+        "final Taxi block 1, znver3 and znver5, 20 of 20 seeds bit-identical": (
+            f"final Taxi block 1, {b_of} and {b_new}, {int(block1.identical)} of {int(block1.n)} "
+            "seeds bit-identical"),
+        "the width run on a znver3 and the `odqn_baseline` reading on a znver5, 20 of 20)": (
+            f"the width run on a {p_of} and the `odqn_baseline` reading on a {p_new}, "
+            f"{int(pick.identical)} of {int(pick.n)})"),
+    }
+
+
 def _citing(config) -> dict[str, str]:
     cff = (ROOT / "CITATION.cff").read_text()
     date = re.search(r'^date-released: "([^"]+)"', cff, re.M).group(1)
@@ -483,7 +529,7 @@ def _citing(config) -> dict[str, str]:
 
 
 SECTIONS = (_intro, _three_ways, _install, _python_versions, _reproduced_table, _reproduced_text,
-            _layout, _design, _speed, _deep_readings, _deep_width, _taxi_gap, _by_parts,
+            _layout, _design, _speed, _avx_reruns, _deep_readings, _deep_width, _taxi_gap, _by_parts,
             _interrupted, _cluster, _citing)
 
 
@@ -550,7 +596,7 @@ MEASURED = {
     "python benchmarks/deep_cost.py": ("~43,100 on the earlier grid",),
     "python benchmarks/taxi_gap.py": (
         "leave the committed Intel rows at step 14,000", "20 of 20 seeds bit-identical",
-        "1 of 20 seeds bit-identical", "22) gave its published bits again"),
+        "1 of 20 seeds bit-identical"),
 }
 
 LITERALS = {
@@ -566,7 +612,7 @@ LITERALS = {
     ),
     "issue": (
         "(issue 21)", "issue 23", "issue 13", "(issue 22", "issue 22 is not met", "(issue 34",
-        "issue 34 item 2", "(issue 23)",
+        "issue 34 item 2", "(issue 23)", "(issue 34 item 3)",
     ),
     "date": ("`CI=1 bash .ci/run`, 2026-12-25", "(AMD EPYC znver5, 2026-12-25)",
              "(2026-12-15, 10:17-10:23, on idle cores", "denormals.py`, 2026-12-15"),
