@@ -57,7 +57,7 @@ set-threads:
 #   table_*            24 s, 241 MB with 2000 bootstrap resamples over 64 seeds
 #   report and the rest: the default-resources above.
 set-resources:
-  # BEGIN measured: by `python -m obe slurm-resources --write` from data/benchmarks/
+  # BEGIN measured: by `python -m obe slurm-resources --write` from data/benchmarks/ (and data/partial/*/benchmarks/)
   # (1.5x the largest wall time and peak RSS of the rule's committed jobs, rounded up to 10 min
   # and 100 MB, at least 10 min and 1000 MB); regenerate it, do not edit it.
   theory_taylor_data:  # 1 job(s): <= 1 s wall, <= 154 MB (slowest: taylor.tsv)
@@ -96,9 +96,9 @@ set-resources:
     mem_mb: 1100
     runtime: 110
     cpus_per_task: 1
-  train_deep_width:  # 12 job(s): <= 6380 s wall, <= 596 MB (slowest: acrobot_odqn_mlp_h512_noboot.tsv)
-    mem_mb: 1000
-    runtime: 160
+  train_deep_width:  # 28 job(s): <= 8404 s wall, <= 804 MB (slowest: taxi_odqn_conv_h256_noboot.tsv)
+    mem_mb: 1300
+    runtime: 220
     cpus_per_task: 1
   train_scaling:  # 44 job(s): <= 2597 s wall, <= 1236 MB (slowest: chain300_oql_block0.tsv)
     mem_mb: 1900
@@ -117,10 +117,6 @@ set-resources:
     runtime: 10
     cpus_per_task: 1
   # END measured
-  train_deep_width:    # hand-set until its jobs are published under data/benchmarks/ (then the
-    mem_mb: 1500       # measured block above holds it: delete this entry): the grid's points
-    runtime: 150       # with ODQN, ~1.1x BDQN's grid cost (acrobot mlp 512 no-boot: 6,380 s
-    cpus_per_task: 1   # wall beside other jobs, 1,338 CPU-s, 596 MB) -> train_deep_grid's x1.1
   aggregate_tabular:
     mem_mb: 2000       # reads every block of one env at once; grows with the number of seeds
     runtime: 15

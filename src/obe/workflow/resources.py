@@ -73,11 +73,20 @@ def read_benchmark(path: Path) -> dict[str, float]:
 
 
 def measure(bench_dir: Path = ROOT / "data" / "benchmarks") -> dict[str, Measured]:
-    """Per rule: the largest wall time, peak RSS and CPU time over its committed files."""
+    """Per rule: the largest wall time, peak RSS and CPU time over its committed files: those
+    under ``bench_dir`` and, for a job not there, a part's under ``<bench_dir>/../partial/*/
+    benchmarks/`` (a rule whose jobs are published by parts, e.g. the width runs, is measured on
+    every job done so far, not only on those folded into data/)."""
     rows: dict[str, list[tuple[str, dict]]] = {}
-    for path in sorted(bench_dir.rglob("*.tsv")):
-        rel = path.relative_to(bench_dir).as_posix()
-        rows.setdefault(rule_of(rel), []).append((rel, read_benchmark(path)))
+    seen = set()
+    parts = sorted(bench_dir.parent.glob("partial/*/benchmarks"))
+    for root in [bench_dir, *parts]:
+        for path in sorted(root.rglob("*.tsv")):
+            rel = path.relative_to(root).as_posix()
+            if rel in seen:
+                continue
+            seen.add(rel)
+            rows.setdefault(rule_of(rel), []).append((rel, read_benchmark(path)))
     out = {}
     for rule, items in sorted(rows.items()):
         slowest = max(items, key=lambda it: it[1]["s"])
@@ -89,7 +98,8 @@ def measure(bench_dir: Path = ROOT / "data" / "benchmarks") -> dict[str, Measure
 
 def profile_block(measured: dict[str, Measured]) -> list[str]:
     """The set-resources entries (indented two spaces, as under ``set-resources:``)."""
-    lines = [f"  # {BEGIN}: by `python -m obe slurm-resources --write` from data/benchmarks/",
+    lines = [f"  # {BEGIN}: by `python -m obe slurm-resources --write` from data/benchmarks/ "
+             "(and data/partial/*/benchmarks/)",
              f"  # ({MARGIN}x the largest wall time and peak RSS of the rule's committed jobs, "
              f"rounded up to {RUNTIME_STEP_MIN} min",
              f"  # and {MEM_STEP_MB} MB, at least {RUNTIME_FLOOR_MIN} min and {MEM_FLOOR_MB} MB); "
@@ -103,7 +113,8 @@ def profile_block(measured: dict[str, Measured]) -> list[str]:
 
 
 def doc_table(measured: dict[str, Measured]) -> list[str]:
-    lines = [f"<!-- {BEGIN}: `python -m obe slurm-resources --write` (from data/benchmarks/) -->",
+    lines = [f"<!-- {BEGIN}: `python -m obe slurm-resources --write` (from data/benchmarks/ "
+             "and data/partial/*/benchmarks/) -->",
              "", "| rule | jobs | largest wall time | largest CPU time | largest peak RSS "
              f"| `runtime` ({MARGIN}x, min) | `mem_mb` ({MARGIN}x) |", "|---|---|---|---|---|---|---|"]
     for m in measured.values():
