@@ -214,10 +214,12 @@ def _control_sentences(table, pct, baseline, beat, odqn, env_label="Taxi") -> li
                f"{', '.join(groups[NO_DIFFERENCE]) or 'none'}{marginal}.")
     tested = [r for r in odqn.reading if r in set(ctl.reading)]
     if tested and not len(beat):
+        # the paper reports an advantage on Taxi only (on Acrobot: "nearly identical" curves)
+        claim = (f": the advantage the paper reports for ODQN on {env_label} is produced by "
+                 "none of them" if env_label == "Taxi" else "")
         out.append(f"What no reading explains: none of the single changes tested on ODQN "
                    f"({', '.join(tested)}) makes it beat BDQN ({baseline}, or BDQN with the "
-                   f"same change where it ran): the advantage the paper reports for ODQN on "
-                   f"{env_label} is produced by none of them.")
+                   f"same change where it ran){claim}.")
     return out
 
 
