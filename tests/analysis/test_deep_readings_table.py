@@ -188,3 +188,20 @@ def test_a_difference_the_family_does_not_support_is_not_called_above():
     assert r.delta_low > 0 and r.p < 0.05 <= r.p_holm, (r.p, r.p_holm)
     assert r.verdict == dr.NOT_AFTER_HOLM
     assert (t.loc[[f"bdqn_noise{k}" for k in range(4)], "verdict"] == dr.NO_DIFFERENCE).all()
+
+
+def test_the_papers_advantage_is_named_on_taxi_only():
+    """Issue 34 item 3: the same section on another env names that env, and says that no change
+    produces "the advantage the paper reports" only on Taxi (the paper reports one there; on
+    Acrobot it reports nearly identical curves)."""
+    no_up = {k: v for k, v in _runs().items() if k != "odqn_up"}
+    t = dr.readings_table(no_up, META, "bdqn_baseline", 0.95)
+    taxi = dr.section_markdown(t, 0.95, "bdqn_baseline", "fig.png")
+    acrobot = dr.section_markdown(t, 0.95, "bdqn_baseline", "fig.png", "Acrobot",
+                                  "figures/table_deep_readings_acrobot.md")
+    assert "the advantage the paper reports for ODQN on Taxi" in taxi
+    assert "advantage the paper reports" not in acrobot
+    assert "Deep readings on Acrobot: learning curves" in acrobot
+    assert "`figures/table_deep_readings_acrobot.md`" in acrobot
+    assert "Deep readings on Acrobot" in dr.table_markdown(t, 0.95, 200, 0.0, "bdqn_baseline",
+                                                           "Acrobot")
